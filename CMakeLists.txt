@@ -1,0 +1,10 @@
+cmake_minimum_required(VERSION 3.18...3.31)
+project(cdprkit LANGUAGES CXX)
+
+find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(nanobind CONFIG REQUIRED)
+
+nanobind_add_module(_core NB_STATIC cdprkit/cpp/bindings.cpp)
+target_compile_features(_core PRIVATE cxx_std_17)
+target_include_directories(_core PRIVATE cdprkit/cpp/include)
+install(TARGETS _core LIBRARY DESTINATION cdprkit)

@@ -1,0 +1,23 @@
+"""Command line: `cdprkit COMMAND`. The library does the work; each command only parses and reports."""
+
+from __future__ import annotations
+
+import click
+
+from .. import __version__
+from .check import check
+from .ik import ik
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="cdprkit")
+def cli() -> None:
+    """Certified forward kinematics for cable-driven parallel robots."""
+
+
+cli.add_command(check)
+cli.add_command(ik)
+
+
+def main() -> None:
+    cli(prog_name="cdprkit")
