@@ -17,3 +17,7 @@ class GeometryError(CdprkitError):
     def __init__(self, problems: list[str]):
         self.problems = list(problems)
         super().__init__("\n".join(self.problems))
+
+
+class LogError(CdprkitError):
+    """A log (MCAP) cannot be read or written as asked: wrong channel, unknown cables, truncated file."""
