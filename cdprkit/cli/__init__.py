@@ -7,6 +7,7 @@ import click
 from .. import __version__
 from .check import check
 from .ik import ik
+from .simulate import simulate
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -17,6 +18,7 @@ def cli() -> None:
 
 cli.add_command(check)
 cli.add_command(ik)
+cli.add_command(simulate)
 
 
 def main() -> None:

@@ -1,0 +1,140 @@
+"""Fast CDR (little-endian, XCDR1 as ROS 2 uses) encoders for the few fixed-layout messages cdprkit writes.
+
+mcap-ros2-support's dynamic encoder handles any msgdef but costs ~20 us a message; these
+precompiled `struct` layouts cost ~1 us, which matters at 20k samples/s with three messages each.
+Tests check every encoder against mcap-ros2-support's decoder (`tests/test_logs_io.py`).
+Alignment is relative to the byte after the 4-byte encapsulation header; float64 aligns to 8.
+"""
+
+from __future__ import annotations
+
+import struct
+
+ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR_LE
+
+
+def _pad(position: int, alignment: int) -> int:
+    return (-position) % alignment
+
+
+def _string_field(text: str) -> tuple[bytes, int]:
+    data = text.encode() + b"\x00"
+    return struct.pack("<I", len(data)) + data, len(data) + 4
+
+
+class PoseStampedEncoder:
+    """geometry_msgs/msg/PoseStamped with a fixed frame_id: encode(sec, nanosec, x, y, z, qx, qy, qz, qw)."""
+
+    def __init__(self, frame_id: str):
+        frame, size = _string_field(frame_id)
+        position = 8 + size
+        self._struct = struct.Struct(f"<4siI{size}s{_pad(position, 8)}x7d")
+        self._frame = frame
+
+    def encode(self, sec: int, nanosec: int, x, y, z, qx, qy, qz, qw) -> bytes:
+        return self._struct.pack(ENCAPSULATION, sec, nanosec, self._frame, x, y, z, qx, qy, qz, qw)
+
+
+class TFMessageEncoder:
+    """tf2_msgs/msg/TFMessage holding one transform parent -> child."""
+
+    def __init__(self, parent: str, child: str):
+        parent_field, parent_size = _string_field(parent)
+        child_field, child_size = _string_field(child)
+        position = 4 + 8 + parent_size
+        pad1 = _pad(position, 4)
+        position += pad1 + child_size
+        pad2 = _pad(position, 8)
+        self._struct = struct.Struct(f"<4sIiI{parent_size}s{pad1}x{child_size}s{pad2}x7d")
+        self._parent, self._child = parent_field, child_field
+
+    def encode(self, sec: int, nanosec: int, x, y, z, qx, qy, qz, qw) -> bytes:
+        return self._struct.pack(ENCAPSULATION, 1, sec, nanosec, self._parent, self._child, x, y, z, qx, qy, qz, qw)
+
+
+class JointStateEncoder:
+    """sensor_msgs/msg/JointState with fixed names, empty frame_id, velocity and effort."""
+
+    def __init__(self, names, frame_id: str = ""):
+        frame, frame_size = _string_field(frame_id)
+        body = bytearray()
+        position = 8 + frame_size  # after stamp and frame_id
+        body += frame
+        pad = _pad(position, 4)
+        body += b"\x00" * pad
+        position += pad
+        body += struct.pack("<I", len(names))
+        position += 4
+        for name in names:
+            pad = _pad(position, 4)
+            field, size = _string_field(name)
+            body += b"\x00" * pad + field
+            position += pad + size
+        pad = _pad(position, 4)
+        body += b"\x00" * pad + struct.pack("<I", len(names))
+        position += pad + 4
+        pad = _pad(position, 8)
+        body += b"\x00" * pad
+        position += pad + 8 * len(names)
+        self._n = len(names)
+        self._prefix = bytes(body)
+        # velocity and effort: empty sequences (uint32 0, aligned to 4; already aligned after float64s).
+        self._suffix = struct.pack("<II", 0, 0)
+        self._struct = struct.Struct(f"<4siI{len(self._prefix)}s{self._n}d8s")
+
+    def encode(self, sec: int, nanosec: int, positions) -> bytes:
+        return self._struct.pack(ENCAPSULATION, sec, nanosec, self._prefix, *positions, self._suffix)
+
+
+class JointStateDecoder:
+    """Decode header.stamp, name and position of a little-endian CDR sensor_msgs/msg/JointState.
+
+    Consecutive messages of a log nearly always share frame_id and names; their bytes are kept
+    and compared, so a repeat costs one slice comparison and one `unpack_from`. Raises ValueError
+    on anything it does not understand (big-endian, short buffer); callers then fall back to
+    mcap-ros2-support's general decoder.
+    """
+
+    def __init__(self):
+        self._prefix = b""  # bytes 12.. up to the first float64 of `position`
+        self._names: list[str] = []
+        self._positions = struct.Struct("<0d")
+        self._offset = 0
+
+    def decode(self, data: bytes) -> tuple[int, int, list[str], tuple[float, ...]]:
+        if data[:2] != b"\x00\x01":
+            raise ValueError("not little-endian CDR")
+        sec, nanosec = struct.unpack_from("<iI", data, 4)
+        end = 12 + len(self._prefix)
+        if self._prefix and data[12:end] == self._prefix:
+            return sec, nanosec, self._names, self._positions.unpack_from(data, end)
+        return (sec, nanosec, *self._parse(data))
+
+    def _parse(self, data: bytes):
+        try:
+            position = 12  # absolute offset; CDR alignment is relative to offset 4
+            (size,) = struct.unpack_from("<I", data, position)
+            position += 4 + size  # frame_id
+            position += (-(position - 4)) % 4
+            (count,) = struct.unpack_from("<I", data, position)
+            position += 4
+            names = []
+            for _ in range(count):
+                position += (-(position - 4)) % 4
+                (size,) = struct.unpack_from("<I", data, position)
+                if position + 4 + size > len(data):
+                    raise ValueError("name runs past the end of the message")
+                raw = data[position + 4 : position + 4 + size]
+                names.append(raw[:-1].decode() if raw.endswith(b"\x00") else raw.decode())
+                position += 4 + size
+            position += (-(position - 4)) % 4
+            (n,) = struct.unpack_from("<I", data, position)
+            position += 4
+            if n:
+                position += (-(position - 4)) % 8
+            positions = struct.Struct(f"<{n}d")
+            values = positions.unpack_from(data, position)
+        except struct.error as exc:
+            raise ValueError(f"truncated JointState: {exc}") from None
+        self._prefix, self._names, self._positions = bytes(data[12:position]), names, positions
+        return names, values

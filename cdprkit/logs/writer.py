@@ -1,0 +1,215 @@
+"""Solved poses into an MCAP log, for ROS 2 tools (`ros2`) or Foxglove (`foxglove`).
+
+Topics (both formats):
+  /cdpr/platform_pose  geometry_msgs/msg/PoseStamped (ros2, CDR) | foxglove.PoseInFrame (JSON)
+  /tf                  tf2_msgs/msg/TFMessage        (ros2, CDR) | foxglove.FrameTransform (JSON)
+  /cdpr/scene          foxglove.SceneUpdate (JSON), foxglove format only: cables and platform
+  /cdpr/fk_status      cdprkit.FkStatus (JSON), one per input sample, in both formats
+The pose's frame is the geometry's `frame`; the transform goes from it to `child_frame`
+("platform" unless told otherwise). The file appears under its name only when the writer closes
+without an exception (see `AtomicOutput`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+from mcap.writer import CompressionType, Writer
+
+from .. import __version__
+from ..errors import LogError
+from ..geometry import Geometry
+from ..rotations import quaternion_from_rotation
+from . import schemas
+from .atomic import AtomicOutput
+from .cdr import PoseStampedEncoder, TFMessageEncoder
+from .scene import SceneRenderer
+
+FORMATS = ("ros2", "foxglove")
+POSE_TOPIC = "/cdpr/platform_pose"
+TF_TOPIC = "/tf"
+SCENE_TOPIC = "/cdpr/scene"
+STATUS_TOPIC = "/cdpr/fk_status"
+TRUE_POSE_TOPIC = "/cdpr/true_pose"
+JOINT_STATES_TOPIC = "/cdpr/joint_states"
+LIBRARY = f"cdprkit/{__version__}"
+
+
+def quaternion_of(rotation) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of one rotation matrix: `quaternion_from_rotation` without numpy's per-call cost."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(rotation, dtype=float).tolist()
+    trace = m00 + m11 + m22
+    if trace >= max(m00, m11, m22):
+        q = (m21 - m12, m02 - m20, m10 - m01, 1.0 + trace)
+    elif m00 >= m11 and m00 >= m22:
+        q = (1.0 + m00 - m11 - m22, m01 + m10, m02 + m20, m21 - m12)
+    elif m11 >= m22:
+        q = (m01 + m10, 1.0 - m00 + m11 - m22, m12 + m21, m02 - m20)
+    else:
+        q = (m02 + m20, m12 + m21, 1.0 - m00 - m11 + m22, m10 - m01)
+    s = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if q[3] < 0:
+        s = -s
+    return (q[0] / s, q[1] / s, q[2] / s, q[3] / s)
+
+
+def _json(value) -> bytes:
+    try:
+        return json.dumps(value, separators=(",", ":"), allow_nan=False).encode()
+    except ValueError:  # NaN/inf somewhere: JSON has no such numbers, write null
+        return json.dumps(_finite(value), separators=(",", ":"), allow_nan=False).encode()
+
+
+def _finite(value):
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+class McapOutput:
+    """An MCAP writer on an `AtomicOutput`, with channel registration by (topic, type)."""
+
+    def __init__(self, path, force: bool, profile: str):
+        self.out = AtomicOutput(path, force)
+        try:
+            self.writer = Writer(self.out.file, compression=CompressionType.ZSTD)
+            self.writer.start(profile=profile, library=LIBRARY)
+        except BaseException:
+            self.out.abort()
+            raise
+        self.channels: dict[str, int] = {}
+        self.path = self.out.path
+        self.messages = 0
+
+    def channel_ros2(self, topic: str, type_name: str) -> int:
+        schema = self.writer.register_schema(type_name, "ros2msg", schemas.ROS2_MSGDEFS[type_name].encode())
+        return self._channel(topic, "cdr", schema)
+
+    def channel_json(self, topic: str, type_name: str) -> int:
+        schema = self.writer.register_schema(type_name, "jsonschema", schemas.json_schema_bytes(type_name))
+        return self._channel(topic, "json", schema)
+
+    def _channel(self, topic: str, encoding: str, schema_id: int) -> int:
+        channel = self.writer.register_channel(topic=topic, message_encoding=encoding, schema_id=schema_id)
+        self.channels[topic] = channel
+        return channel
+
+    def add(self, channel: int, log_time: int, data: bytes) -> None:
+        self.writer.add_message(channel_id=channel, log_time=log_time, publish_time=log_time, data=data)
+        self.messages += 1
+
+    def close(self) -> None:
+        try:
+            self.writer.finish()
+        except BaseException:
+            self.out.abort()
+            raise
+        self.out.commit()
+
+    def abort(self) -> None:
+        self.out.abort()
+
+
+class PoseLogWriter:
+    """Context manager writing poses and per-sample status; see the module docstring.
+
+    >>> with PoseLogWriter("out.mcap", geometry, format="foxglove") as out:
+    ...     out.write_pose(log_time, (sec, nanosec), position, rotation)
+    ...     out.write_status(log_time, {"status": "certified", ...})
+    """
+
+    def __init__(self, path, geometry: Geometry, format: str = "ros2", force: bool = False, child_frame: str = "platform"):
+        if format not in FORMATS:
+            raise LogError(f"unknown output format {format!r}; choose one of {', '.join(FORMATS)}")
+        if child_frame == geometry.frame:
+            raise LogError(f"the platform frame {child_frame!r} must differ from the geometry's frame")
+        self.geometry, self.format, self.child_frame = geometry, format, child_frame
+        self.poses = self.statuses = 0
+        self._out = McapOutput(path, force, profile="ros2" if format == "ros2" else "")
+        self.path = self._out.path
+        out = self._out
+        try:
+            if format == "ros2":
+                self._pose = out.channel_ros2(POSE_TOPIC, schemas.POSE_STAMPED)
+                self._tf = out.channel_ros2(TF_TOPIC, schemas.TF_MESSAGE)
+                self._pose_encoder = PoseStampedEncoder(geometry.frame)
+                self._tf_encoder = TFMessageEncoder(geometry.frame, child_frame)
+            else:
+                self._pose = out.channel_json(POSE_TOPIC, "foxglove.PoseInFrame")
+                self._tf = out.channel_json(TF_TOPIC, "foxglove.FrameTransform")
+                self._scene = out.channel_json(SCENE_TOPIC, "foxglove.SceneUpdate")
+                self._scene_renderer = SceneRenderer(geometry, child_frame)
+                frame, child = json.dumps(geometry.frame), json.dumps(child_frame)
+                pose = '"position":{"x":%r,"y":%r,"z":%r},"orientation":{"x":%r,"y":%r,"z":%r,"w":%r}'
+                self._pose_template = '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":' + frame.replace("%", "%%") + ',"pose":{' + pose + "}}"
+                self._tf_template = (
+                    '{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":' + frame.replace("%", "%%")
+                    + ',"child_frame_id":' + child.replace("%", "%%")
+                    + ',"translation":{"x":%r,"y":%r,"z":%r},"rotation":{"x":%r,"y":%r,"z":%r,"w":%r}}'
+                )  # fmt: skip
+            self._status = out.channel_json(STATUS_TOPIC, schemas.FK_STATUS)
+        except BaseException:
+            out.abort()
+            raise
+
+    # --- writing -------------------------------------------------------------------------------
+    def write_pose(self, log_time: int, stamp, position, rotation=None, quaternion=None) -> None:
+        """One pose: position (3,) metres, and rotation (3, 3) or quaternion (x, y, z, w)."""
+        x, y, z = (float(v) for v in position)
+        q = quaternion_of(rotation) if quaternion is None else tuple(float(v) for v in quaternion)
+        values = (x, y, z, *q)
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"pose at log time {log_time} is not finite: {values}")
+        sec, nanosec = int(stamp[0]), int(stamp[1])
+        out = self._out
+        if self.format == "ros2":
+            out.add(self._pose, log_time, self._pose_encoder.encode(sec, nanosec, *values))
+            out.add(self._tf, log_time, self._tf_encoder.encode(sec, nanosec, *values))
+        else:
+            out.add(self._pose, log_time, (self._pose_template % (sec, nanosec, *values)).encode())
+            out.add(self._tf, log_time, (self._tf_template % (sec, nanosec, *values)).encode())
+            R = rotation if rotation is not None else _rotation(q)
+            out.add(self._scene, log_time, self._scene_renderer.render(sec, nanosec, (x, y, z), R))
+        self.poses += 1
+
+    def write_poses(self, log_times, stamps, positions, rotations) -> None:
+        """A batch: log_times (N,), stamps (N, 2), positions (N, 3), rotations (N, 3, 3)."""
+        quaternions = quaternion_from_rotation(rotations)
+        rotations = np.asarray(rotations)
+        for i, t in enumerate(np.asarray(log_times).tolist()):
+            self.write_pose(t, stamps[i], positions[i], rotations[i] if self.format == "foxglove" else None, quaternions[i])
+
+    def write_status(self, log_time: int, status: dict) -> None:
+        """The outcome of one sample on /cdpr/fk_status (a JSON object; NaN/inf become null)."""
+        self._out.add(self._status, log_time, _json(status))
+        self.statuses += 1
+
+    # --- closing -------------------------------------------------------------------------------
+    def close(self) -> None:
+        """Finish the file and move it to its name."""
+        self._out.close()
+
+    def abort(self) -> None:
+        """Drop everything written; nothing appears under the output name."""
+        self._out.abort()
+
+    def __enter__(self) -> "PoseLogWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+def _rotation(q) -> np.ndarray:
+    from ..rotations import rotation_from_quaternion
+
+    return rotation_from_quaternion(np.asarray(q))

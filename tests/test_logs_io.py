@@ -1,0 +1,413 @@
+"""MCAP log I/O: simulate -> read back, pose writer read back by independent decoders, damage."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from mcap_ros2.writer import Writer as Ros2Writer
+
+from cdprkit.errors import LogError
+from cdprkit.logs import CableLengthLog, PoseLogWriter, read_cable_lengths, simulate_log
+from cdprkit.logs.cdr import JointStateDecoder, JointStateEncoder, PoseStampedEncoder, TFMessageEncoder
+from cdprkit.logs.scene import platform_mesh
+from cdprkit.logs.schemas import JOINT_STATE, ROS2_MSGDEFS
+from cdprkit.rotations import angles_xyz, quaternion_from_rotation, rotation_from_quaternion, rotation_xyz
+
+N = 400
+
+
+def decoded(path):
+    """Every message as (topic, schema name, log_time, decoded), by mcap's reader alone."""
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        out = []
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.message_encoding == "json":
+                value = json.loads(message.data)
+            else:
+                value = reader._decoder_factories[0].decoder_for(channel.message_encoding, schema)(message.data)
+            out.append((channel.topic, schema.name, message.log_time, value))
+        return out
+
+
+@pytest.fixture(scope="module", params=["ros2", "json"])
+def simulated(request, tmp_path_factory, ipanema3):
+    path = tmp_path_factory.mktemp("sim") / f"sim-{request.param}.mcap"
+    report = simulate_log(ipanema3, path, samples=N, rate=500.0, format=request.param, seed=3)
+    assert report.samples == N and report.messages == 2 * N
+    return request.param, path
+
+
+def true_poses(path, fmt):
+    poses = [m for m in decoded(path) if m[0] == "/cdpr/true_pose"]
+    times, stamps, positions, quats = [], [], [], []
+    for _topic, _schema, log_time, msg in poses:
+        times.append(log_time)
+        if fmt == "ros2":
+            stamps.append((msg.header.stamp.sec, msg.header.stamp.nanosec))
+            p, q = msg.pose.position, msg.pose.orientation
+        else:
+            stamps.append((msg["timestamp"]["sec"], msg["timestamp"]["nsec"]))
+            p, q = (type("P", (), msg["pose"]["position"]), type("Q", (), msg["pose"]["orientation"]))
+        positions.append([p.x, p.y, p.z])
+        quats.append([q.x, q.y, q.z, q.w])
+    return times, stamps, np.array(positions), np.array(quats)
+
+
+def test_simulated_lengths_are_the_ik_of_the_true_poses(simulated, ipanema3):
+    fmt, path = simulated
+    times, stamps, positions, quats = true_poses(path, fmt)
+    samples = list(read_cable_lengths(path, ipanema3))
+    assert len(samples) == len(times) == N
+    assert [s.log_time for s in samples] == times
+    assert [s.stamp for s in samples] == stamps
+    assert all(s.problem is None for s in samples)
+    assert times[1] - times[0] == 2_000_000  # 500 Hz
+    assert stamps[0][0] * 10**9 + stamps[0][1] == times[0]
+    np.testing.assert_allclose(np.linalg.norm(quats, axis=1), 1, atol=1e-12)
+    lengths = np.array([s.lengths for s in samples])
+    expected = ipanema3.inverse_kinematics(positions, rotation_from_quaternion(quats))
+    np.testing.assert_allclose(lengths, expected, rtol=0, atol=1e-9)
+    assert lengths.dtype == np.float64 and lengths.shape == (N, ipanema3.num_cables)
+    assert np.all(ipanema3.workspace.contains(positions, angles_xyz(rotation_from_quaternion(quats))))
+    assert np.max(np.abs(np.diff(positions, axis=0))) < 0.01  # smooth: small steps at 500 Hz
+
+
+def test_log_metadata_before_reading(simulated, ipanema3):
+    fmt, path = simulated
+    log = CableLengthLog(path, ipanema3)
+    assert log.topic == "/cdpr/joint_states" and log.kind == fmt and log.message_count == N and log.has_summary
+
+
+def test_noise_is_gaussian_with_the_given_sigma(tmp_path, ipanema3):
+    clean, noisy = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    simulate_log(ipanema3, clean, samples=2000, seed=1)
+    simulate_log(ipanema3, noisy, samples=2000, seed=1, noise=0.002)
+    a = np.array([s.lengths for s in read_cable_lengths(clean, ipanema3)])
+    b = np.array([s.lengths for s in read_cable_lengths(noisy, ipanema3)])
+    assert abs(np.std(b - a) - 0.002) < 0.0002 and abs(np.mean(b - a)) < 0.0002
+
+
+# --- writer -------------------------------------------------------------------------------------
+
+def random_poses(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1, 1, (n, 3)), rotation_xyz(rng.uniform(-0.5, 0.5, (n, 3)))
+
+
+def test_ros2_output_read_back_by_mcap_ros2(tmp_path, ipanema3):
+    path = tmp_path / "out.mcap"
+    positions, rotations = random_poses(20)
+    with PoseLogWriter(path, ipanema3, format="ros2") as out:
+        for i in range(10):
+            out.write_pose(1000 + i, (7, i), positions[i], rotations[i])
+            out.write_status(1000 + i, {"status": "certified", "method": "certified", "boxes": 4, "enclosure_width": 1e-9})
+        out.write_poses(np.arange(10, 20) + 1000, [(7, i) for i in range(10, 20)], positions[10:], rotations[10:])
+        out.write_status(1020, {"status": "no_solution", "message": "x", "max_cable_residual": float("nan")})
+    with open(path, "rb") as f:
+        assert make_reader(f).get_header().profile == "ros2"
+    messages = decoded(path)
+    poses = [m for m in messages if m[0] == "/cdpr/platform_pose"]
+    tfs = [m for m in messages if m[0] == "/tf"]
+    statuses = [m for m in messages if m[0] == "/cdpr/fk_status"]
+    assert len(poses) == len(tfs) == 20 and len(statuses) == 11
+    assert {m[1] for m in poses} == {"geometry_msgs/msg/PoseStamped"} and {m[1] for m in tfs} == {"tf2_msgs/msg/TFMessage"}
+    for i, (_, _, log_time, msg) in enumerate(poses):
+        assert log_time == 1000 + i
+        assert msg.header.frame_id == ipanema3.frame and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (7, i)
+        p, q = msg.pose.position, msg.pose.orientation
+        np.testing.assert_allclose([p.x, p.y, p.z], positions[i], atol=1e-15)
+        assert abs(np.linalg.norm([q.x, q.y, q.z, q.w]) - 1) < 1e-12
+        np.testing.assert_allclose(rotation_from_quaternion([q.x, q.y, q.z, q.w]), rotations[i], atol=1e-12)
+        transform = tfs[i][3].transforms[0]
+        assert transform.header.frame_id == ipanema3.frame and transform.child_frame_id == "platform"
+        assert transform.transform.translation.x == p.x and transform.transform.rotation.w == q.w
+    assert statuses[0][3] == {"status": "certified", "method": "certified", "boxes": 4, "enclosure_width": 1e-9}
+    assert statuses[-1][3]["max_cable_residual"] is None  # NaN is not JSON
+
+
+def test_foxglove_output_read_back_as_plain_json(tmp_path, ipanema3):
+    path = tmp_path / "out.mcap"
+    positions, rotations = random_poses(5)
+    with PoseLogWriter(path, ipanema3, format="foxglove") as out:
+        for i in range(5):
+            out.write_pose(i, (3, 500 + i), positions[i], rotations[i])
+            out.write_status(i, {"status": "certified"})
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+    kinds = {c.topic: (c.message_encoding, summary.schemas[c.schema_id]) for c in summary.channels.values()}
+    assert {t: (e, s.name, s.encoding) for t, (e, s) in kinds.items()} == {
+        "/cdpr/platform_pose": ("json", "foxglove.PoseInFrame", "jsonschema"),
+        "/tf": ("json", "foxglove.FrameTransform", "jsonschema"),
+        "/cdpr/scene": ("json", "foxglove.SceneUpdate", "jsonschema"),
+        "/cdpr/fk_status": ("json", "cdprkit.FkStatus", "jsonschema"),
+    }
+    for _, schema in kinds.values():
+        assert json.loads(schema.data)["title"] == schema.name
+    messages = decoded(path)
+    poses = [m[3] for m in messages if m[0] == "/cdpr/platform_pose"]
+    tfs = [m[3] for m in messages if m[0] == "/tf"]
+    scenes = [m[3] for m in messages if m[0] == "/cdpr/scene"]
+    assert len(poses) == len(tfs) == len(scenes) == 5
+    for i in range(5):
+        assert poses[i]["timestamp"] == {"sec": 3, "nsec": 500 + i} and poses[i]["frame_id"] == ipanema3.frame
+        q = poses[i]["pose"]["orientation"]
+        assert abs(np.linalg.norm([q["x"], q["y"], q["z"], q["w"]]) - 1) < 1e-12
+        assert quaternion_from_rotation(rotations[i]) == pytest.approx([q["x"], q["y"], q["z"], q["w"]], abs=1e-12)
+        assert tfs[i]["parent_frame_id"] == ipanema3.frame and tfs[i]["child_frame_id"] == "platform"
+        assert tfs[i]["translation"] == dict(zip("xyz", positions[i].tolist()))
+        cables, platform = scenes[i]["entities"]
+        assert cables["frame_id"] == ipanema3.frame and platform["frame_id"] == "platform" and platform["frame_locked"]
+        line = cables["lines"][0]
+        assert line["type"] == 2 and len(line["points"]) == 2 * ipanema3.num_cables
+        points = np.array([[p["x"], p["y"], p["z"]] for p in line["points"]])
+        np.testing.assert_allclose(points[0::2], ipanema3.anchors, atol=1e-12)
+        attach = (rotations[i] @ ipanema3.platform_points.T).T + positions[i]
+        np.testing.assert_allclose(points[1::2], attach, atol=1e-12)
+        lengths = np.linalg.norm(points[0::2] - points[1::2], axis=1)
+        np.testing.assert_allclose(lengths, ipanema3.inverse_kinematics(positions[i], rotations[i]), atol=1e-12)
+        assert len(platform["triangles"][0]["points"]) % 3 == 0 and platform["lines"][0]["points"]
+
+
+def test_platform_mesh_of_a_box_and_of_a_planar_platform():
+    box = np.array([[x, y, z] for x in (0, 1) for y in (0, 2) for z in (0, 3)], dtype=float)
+    pts, triangles, edges = platform_mesh(box)
+    assert len(pts) == 8 and len(triangles) == 12 and len(edges) == 12
+    square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 0]], dtype=float)
+    pts, triangles, edges = platform_mesh(square)
+    assert len(triangles) == 2 and len(edges) == 4
+
+
+def test_existing_output_is_refused_without_force_and_replaced_with_it(tmp_path, ipanema3):
+    path = tmp_path / "out.mcap"
+    path.write_bytes(b"old")
+    with pytest.raises(LogError, match="already exists; use --force"):
+        PoseLogWriter(path, ipanema3)
+    assert path.read_bytes() == b"old"
+    with PoseLogWriter(path, ipanema3, force=True) as out:
+        out.write_status(1, {"status": "certified"})
+    assert path.read_bytes()[:8] == b"\x89MCAP0\r\n"
+    assert os.listdir(tmp_path) == ["out.mcap"]
+
+
+@pytest.mark.parametrize("error", [RuntimeError, KeyboardInterrupt])
+def test_an_interrupted_writer_leaves_no_file(tmp_path, ipanema3, error):
+    path = tmp_path / "out.mcap"
+    with pytest.raises(error):
+        with PoseLogWriter(path, ipanema3, format="foxglove") as out:
+            out.write_pose(1, (0, 1), [0, 0, 1], np.eye(3))
+            raise error("stop")
+    assert os.listdir(tmp_path) == []
+    with pytest.raises(error):
+        simulate_log(ipanema3, path, samples=10, progress=lambda n: (_ for _ in ()).throw(error("stop")))
+    assert os.listdir(tmp_path) == []
+
+
+def test_writer_rejects_a_non_finite_pose(tmp_path, ipanema3):
+    with PoseLogWriter(tmp_path / "o.mcap", ipanema3) as out:
+        with pytest.raises(ValueError, match="not finite"):
+            out.write_pose(1, (0, 0), [np.nan, 0, 0], np.eye(3))
+
+
+# --- CDR -----------------------------------------------------------------------------------------
+
+def test_fast_cdr_encoders_match_mcap_ros2_byte_for_byte():
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    def generic(type_name, msg):
+        return serialize_dynamic(type_name, ROS2_MSGDEFS[type_name])[type_name](msg)
+
+    stamp = {"sec": 5, "nanosec": 7}
+    for frame in ["", "w", "world", "odom_123"]:
+        pose = {"position": {"x": 1.0, "y": -2.0, "z": 3.5}, "orientation": {"x": 0.0, "y": 0.6, "z": 0.0, "w": 0.8}}
+        assert PoseStampedEncoder(frame).encode(5, 7, 1.0, -2.0, 3.5, 0.0, 0.6, 0.0, 0.8) == generic(
+            "geometry_msgs/msg/PoseStamped", {"header": {"stamp": stamp, "frame_id": frame}, "pose": pose}
+        )
+        tf = {"translation": pose["position"], "rotation": pose["orientation"]}
+        for child in ["p", "platform", "abc"]:
+            assert TFMessageEncoder(frame, child).encode(5, 7, 1.0, -2.0, 3.5, 0.0, 0.6, 0.0, 0.8) == generic(
+                "tf2_msgs/msg/TFMessage",
+                {"transforms": [{"header": {"stamp": stamp, "frame_id": frame}, "child_frame_id": child, "transform": tf}]},
+            )
+        names = ["a", "bb", frame + "ccc", "dddd", "e", "f7"]
+        joint = {"header": {"stamp": stamp, "frame_id": frame}, "name": names, "position": [1.0, 2, 3, 4, 5, 6.5], "velocity": [], "effort": []}
+        data = generic(JOINT_STATE, joint)
+        assert JointStateEncoder(names, frame).encode(5, 7, [1.0, 2, 3, 4, 5, 6.5]) == data
+        decoder = JointStateDecoder()
+        for _ in range(2):  # the second decode takes the cached path
+            assert decoder.decode(data) == (5, 7, names, (1.0, 2, 3, 4, 5, 6.5))
+
+
+def test_fast_decoder_handles_velocity_effort_and_changing_names():
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    encode = serialize_dynamic(JOINT_STATE, ROS2_MSGDEFS[JOINT_STATE])[JOINT_STATE]
+    decoder = JointStateDecoder()
+    for names in (["x", "y"], ["x", "y"], ["long_name", "y", "z"], ["x", "y"]):
+        values = [float(len(n)) for n in names]
+        msg = {"header": {"stamp": {"sec": 1, "nanosec": 2}, "frame_id": "f"}, "name": names, "position": values,
+               "velocity": values, "effort": [9.0]}  # fmt: skip
+        assert decoder.decode(encode(msg)) == (1, 2, names, tuple(values))
+    with pytest.raises(ValueError):
+        decoder.decode(b"\x00\x00\x00\x00" + bytes(20))  # big-endian: declined
+
+
+# --- reader: names, values, channels, damage -----------------------------------------------------
+
+def write_joint_states(path, messages, topic="/joints", more_topics=()):
+    """A ROS 2 log written by mcap-ros2-support (an encoder independent of cdprkit's)."""
+    with Ros2Writer(str(path)) as writer:
+        schema = writer.register_msgdef(JOINT_STATE, ROS2_MSGDEFS[JOINT_STATE])
+        for t in (topic, *more_topics):
+            for i, (names, position) in enumerate(messages):
+                msg = {"header": {"stamp": {"sec": 1, "nanosec": i}, "frame_id": ""}, "name": names,
+                       "position": position, "velocity": [], "effort": []}  # fmt: skip
+                writer.write_message(t, schema, msg, log_time=100 + i)
+    return path
+
+
+def cables(geometry, order=None):
+    names = list(geometry.cable_names)
+    return [names[i] for i in order] if order else names
+
+
+def test_names_are_matched_in_any_order(tmp_path, ipanema3):
+    names = cables(ipanema3)
+    shuffled = names[::-1]
+    path = write_joint_states(tmp_path / "a.mcap", [(shuffled, [float(n[-1]) for n in shuffled])] * 3)
+    samples = list(read_cable_lengths(path, ipanema3))
+    assert len(samples) == 3
+    np.testing.assert_array_equal(samples[0].lengths, [float(n[-1]) for n in names])
+    assert samples[1].stamp == (1, 1) and samples[2].log_time == 102
+
+
+@pytest.mark.parametrize(
+    "change, expected",
+    [
+        (lambda n: n[:2] + n[3:], "missing cable(s) cable_3"),
+        (lambda n: n + ["cable_9"], "unknown name(s) cable_9"),
+        (lambda n: ["winch_1"] + n[1:], "missing cable(s) cable_1; unknown name(s) winch_1"),
+    ],
+)
+def test_a_log_wide_name_mismatch_is_an_error_listing_the_cables(tmp_path, ipanema3, change, expected):
+    names = change(cables(ipanema3))
+    path = write_joint_states(tmp_path / "a.mcap", [(names, [5.0] * len(names))] * 2)
+    with pytest.raises(LogError, match="do not match geometry 'ipanema3-wek'") as info:
+        list(read_cable_lengths(path, ipanema3))
+    assert expected in str(info.value) and "geometry cables: cable_1, cable_2" in str(info.value)
+
+
+def test_bad_samples_get_a_problem_and_the_others_go_on(tmp_path, ipanema3):
+    names = cables(ipanema3)
+    good = [5.0] * 8
+    nan = good[:3] + [float("nan")] + good[4:]
+    negative = good[:1] + [-0.5] + good[2:]
+    messages = [(names, good), (names, nan), (names, negative), (names[1:], good[1:]), (names, good[:7]), (names, good)]
+    path = write_joint_states(tmp_path / "a.mcap", messages)
+    samples = list(read_cable_lengths(path, ipanema3))
+    assert len(samples) == 6
+    problems = [s.problem for s in samples]
+    assert problems[0] is None and problems[5] is None
+    assert problems[1] == "invalid cable length(s): cable_4 = nan"
+    assert problems[2] == "invalid cable length(s): cable_2 = -0.5 < 0"
+    assert problems[3] == "missing cable(s) cable_1" and np.isnan(samples[3].lengths[0]) and samples[3].lengths[1] == 5.0
+    assert problems[4] == "7 positions for 8 names"
+
+
+def test_several_channels_need_a_topic(tmp_path, ipanema3):
+    names = cables(ipanema3)
+    path = write_joint_states(tmp_path / "a.mcap", [(names, [5.0] * 8)] * 2, topic="/a", more_topics=["/b"])
+    with pytest.raises(LogError, match="several joint-state channels, choose one with --topic") as info:
+        CableLengthLog(path, ipanema3)
+    assert "/a (sensor_msgs/msg/JointState, cdr encoding)" in str(info.value) and "/b (" in str(info.value)
+    assert len(list(read_cable_lengths(path, ipanema3, topic="/b"))) == 2
+    with pytest.raises(LogError, match="no channel on topic '/c'.*\n  /a .*\n  /b "):
+        CableLengthLog(path, ipanema3, topic="/c")
+
+
+def test_a_log_without_joint_states_lists_its_channels(tmp_path, ipanema3):
+    path = tmp_path / "poses.mcap"
+    with PoseLogWriter(path, ipanema3) as out:
+        out.write_status(1, {"status": "x"})
+    with pytest.raises(LogError, match="no sensor_msgs/msg/JointState channel.*\n  /cdpr/fk_status"):
+        CableLengthLog(path, ipanema3)
+    with pytest.raises(LogError, match="'/cdpr/fk_status' is not a supported joint-state channel"):
+        CableLengthLog(path, ipanema3, topic="/cdpr/fk_status")
+    not_mcap = tmp_path / "x.mcap"
+    not_mcap.write_text("hello")
+    with pytest.raises(LogError, match="not an MCAP file"):
+        CableLengthLog(not_mcap, ipanema3)
+
+
+def test_json_reader_accepts_nsec_and_schemaless_channels_when_named(tmp_path, ipanema3):
+    from mcap.writer import Writer
+
+    path = tmp_path / "j.mcap"
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start()
+        channel = writer.register_channel("/lengths", "json", 0)
+        for i in range(3):
+            msg = {"header": {"stamp": {"sec": 2, "nsec": i}}, "name": cables(ipanema3), "position": [4.0] * 8}
+            writer.add_message(channel, 10 + i, json.dumps(msg).encode(), 10 + i)
+        writer.add_message(channel, 20, b"{not json", 20)
+        writer.finish()
+    with pytest.raises(LogError, match="no sensor_msgs/msg/JointState channel"):
+        CableLengthLog(path, ipanema3)
+    samples = list(read_cable_lengths(path, ipanema3, topic="/lengths"))
+    assert [s.stamp for s in samples[:3]] == [(2, 0), (2, 1), (2, 2)] and samples[0].lengths.tolist() == [4.0] * 8
+    assert samples[3].problem.startswith("cannot decode message")
+
+
+@pytest.fixture(scope="module")
+def full_log(tmp_path_factory, ipanema3):
+    path = tmp_path_factory.mktemp("damage") / "full.mcap"
+    simulate_log(ipanema3, path, samples=3000, seed=5)
+    return path, list(read_cable_lengths(path, ipanema3))
+
+
+@pytest.mark.parametrize("fraction", [0.1, 0.5, 0.9, 0.999])
+def test_a_truncated_log_yields_every_readable_message_then_says_where_it_broke(tmp_path, ipanema3, full_log, fraction):
+    path, complete = full_log
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * fraction)])
+    samples, log = [], None
+    with pytest.raises(LogError, match=r"breaks at byte \d+ \(\w+ record\)") as info:
+        log = CableLengthLog(cut, ipanema3)
+        assert not log.has_summary and log.message_count is None
+        for sample in log:
+            samples.append(sample)
+    if log is None:  # cut inside the first compressed block: not even the channel is readable
+        assert fraction < 0.5 and "no sensor_msgs/msg/JointState channel" in str(info.value)
+        return
+    assert f"{len(samples)} messages on /cdpr/joint_states were read before it" in str(info.value)
+    assert log.messages_read == len(samples)
+    assert 0 < len(samples) <= len(complete)
+    if fraction > 0.99:  # only the summary is gone: every message is there
+        assert len(samples) == len(complete)
+    for got, want in zip(samples, complete):
+        assert got.log_time == want.log_time and np.array_equal(got.lengths, want.lengths)
+
+
+def test_a_log_cut_before_its_first_channel_is_a_clean_error(tmp_path, ipanema3, full_log):
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(full_log[0].read_bytes()[:40])
+    with pytest.raises(LogError, match="(?s)no sensor_msgs/msg/JointState channel.*breaks at byte 8"):
+        CableLengthLog(cut, ipanema3)
+
+
+def test_corrupt_bytes_in_a_chunk_are_reported(tmp_path, ipanema3, full_log):
+    path, _ = full_log
+    data = bytearray(path.read_bytes())
+    middle = len(data) // 3
+    data[middle : middle + 16] = bytes(16)
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    log = CableLengthLog(bad, ipanema3)
+    with pytest.raises(LogError, match=r"breaks at byte \d+ \(Chunk record\): (chunk fails its CRC|cannot decompress)"):
+        list(log)
