@@ -2,7 +2,8 @@
 
 from importlib.metadata import PackageNotFoundError, version as _version
 
-from .errors import CdprkitError, GeometryError
+from .bundle import Bundle, load_bundle
+from .errors import BundleError, CdprkitError, GeometryError, PipelineError
 from .geometry import Geometry, Workspace, is_planar
 from .reference_points import (
     ReferencePoints,
@@ -21,6 +22,10 @@ except PackageNotFoundError:  # running from a checkout that was never installed
     __version__ = "0+unknown"
 
 __all__ = [
+    "Bundle",
+    "BundleError",
+    "PipelineError",
+    "load_bundle",
     "CdprkitError",
     "Geometry",
     "GeometryError",

@@ -19,5 +19,17 @@ class GeometryError(CdprkitError):
         super().__init__("\n".join(self.problems))
 
 
+class PipelineError(CdprkitError):
+    """A pipeline file is malformed, or a stage cannot run. `problems` holds one line per problem."""
+
+    def __init__(self, problems: list[str] | str):
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        super().__init__("\n".join(self.problems))
+
+
+class BundleError(CdprkitError):
+    """A solver bundle is missing, tampered with, truncated or written by an incompatible format."""
+
+
 class LogError(CdprkitError):
     """A log (MCAP) cannot be read or written as asked: wrong channel, unknown cables, truncated file."""

@@ -7,6 +7,9 @@ import click
 from .. import __version__
 from .check import check
 from .ik import ik
+from .info import info
+from .retrain import retrain
+from .train import train
 from .simulate import simulate
 
 
@@ -18,6 +21,9 @@ def cli() -> None:
 
 cli.add_command(check)
 cli.add_command(ik)
+cli.add_command(train)
+cli.add_command(retrain)
+cli.add_command(info)
 cli.add_command(simulate)
 
 

@@ -28,3 +28,20 @@ geometry_argument = click.argument("geometry", type=click.Path(dir_okay=False, p
 
 def load_geometry(path: str) -> Geometry:
     return Geometry.from_yaml(path)
+
+
+def pipeline_options(command):
+    """Options shared by `train` and `retrain`: where the stage cache lives, threads, progress bars."""
+    command = click.option(
+        "--progress/--no-progress", default=True, show_default=True, help="Show a progress bar with the loss while training."
+    )(command)
+    command = click.option(
+        "--threads", type=click.IntRange(min=1), default=None, help="torch threads for training (default: torch's choice)."
+    )(command)
+    command = click.option(
+        "--cache",
+        type=click.Path(file_okay=False, path_type=str),
+        default=None,
+        help="Stage cache folder (default: .cache next to the bundle folder).",
+    )(command)
+    return command

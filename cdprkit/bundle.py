@@ -1,0 +1,219 @@
+"""Solver bundles: everything the forward-kinematics solver needs for one robot, in one folder.
+
+Layout (format 1)::
+
+    manifest.json              format version, versions, geometry sha256, pipeline params, stage keys,
+                               calibrated bounds, test-set error statistics, sha256 of every other file
+    geometry.yaml              copy of the robot description the bundle was trained for
+    reference_points.json      reference points b_k, conversion matrix C, distances delta, handedness
+    network.safetensors        network weights and normalisation (arrays only: loading runs no code)
+    lm/{residual,jacobian,lm_step,lm_solve}.casadi   Levenberg-Marquardt functions, casadi serialisation
+    lm/cdprkit_lm.c, lm/cdprkit_lm.h                 the same functions as C source (when generated)
+    report/report.png, report/report.json           loss curve + test-error histogram, and the numbers
+
+`load_bundle` refuses (BundleError, naming the file) a bundle with a missing, extra, truncated or
+changed file, a malformed or edited manifest, or another format version. The checksums detect
+corruption and accidental edits; they are not a signature against deliberate forgery.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from .errors import BundleError, CdprkitError
+from .geometry import Geometry
+from .nn import NumpyNetwork, load_network
+from .reference_points import ReferencePoints, points_to_pose
+from .rotations import angles_xyz
+
+FORMAT_VERSION = 1
+MANIFEST = "manifest.json"
+SELF_HASH = "manifest_sha256"
+REQUIRED_FILES = ("geometry.yaml", "reference_points.json", "network.safetensors", "lm/lm_solve.casadi")
+MANIFEST_KEYS = ("format_version", "cdprkit_version", "geometry", "pipeline", "stages", "bounds", "errors", "files", SELF_HASH)
+
+
+def manifest_self_hash(manifest: dict) -> str:
+    from .pipeline.cache import key_of
+
+    return key_of({k: v for k, v in manifest.items() if k != SELF_HASH})
+
+
+def write_manifest(folder: Path, manifest: dict) -> None:
+    from .pipeline.cache import tree_checksums
+
+    manifest = dict(manifest)
+    manifest["files"] = tree_checksums(folder, exclude=(MANIFEST,))
+    manifest[SELF_HASH] = manifest_self_hash(manifest)
+    (Path(folder) / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
+
+
+class Prediction(NamedTuple):
+    points: np.ndarray       # (N, f, 3) reference-point guess, metres
+    position: np.ndarray     # (N, 3) platform position of the least-squares rigid fit
+    angles: np.ndarray       # (N, 3) its XYZ angles, radians
+    lower: np.ndarray        # (N, f, 3) points - bound: the interval solver's starting box
+    upper: np.ndarray        # (N, f, 3) points + bound
+
+
+@dataclass(frozen=True)
+class Bundle:
+    path: Path
+    manifest: dict
+    geometry: Geometry
+    reference: ReferencePoints
+    network: NumpyNetwork
+    bound: np.ndarray                      # (f, 3) half-width of the box around a guess, metres
+    _lm: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def name(self) -> str:
+        return self.geometry.name
+
+    def predict_points(self, lengths) -> np.ndarray:
+        """Reference-point positions (N, f, 3), or (f, 3) for one set of lengths (m,)."""
+        return self.network(lengths)
+
+    def predict(self, lengths) -> Prediction:
+        """Network guess: reference points, the pose they imply, and the certified starting box."""
+        lengths = np.asarray(lengths, dtype=float)
+        if lengths.shape[-1] != self.geometry.num_cables:
+            raise ValueError(f"expected {self.geometry.num_cables} cable lengths per row, got shape {lengths.shape}")
+        points = self.network(lengths)
+        position, rotation = points_to_pose(self.reference, points)
+        return Prediction(points, position, angles_xyz(rotation), points - self.bound, points + self.bound)
+
+    def lm_function(self, name: str = "lm_solve"):
+        """A casadi Function from the bundle: lm_solve(l, x0) -> (x, residual_norm, mu), lm_step, residual, jacobian."""
+        if name not in self._lm:
+            import casadi as ca
+
+            path = self.path / "lm" / f"{name}.casadi"
+            if not path.is_file():
+                raise BundleError(f"{path}: no such LM function in the bundle")
+            self._lm[name] = ca.Function.load(str(path))
+        return self._lm[name]
+
+    def summary(self) -> str:
+        return describe_manifest(self.manifest)
+
+
+def _fail(path: Path, message: str) -> BundleError:
+    return BundleError(f"{path}: {message}")
+
+
+def read_manifest(path) -> dict:
+    """The manifest of a bundle folder, checked for format and self-consistency (not the files)."""
+    folder = Path(path)
+    if not folder.is_dir():
+        raise BundleError(f"{folder}: not a bundle folder (no such directory)")
+    file = folder / MANIFEST
+    if not file.is_file():
+        raise _fail(file, "missing: this folder is not a cdprkit bundle, or the manifest was deleted")
+    try:
+        manifest = json.loads(file.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise _fail(file, f"malformed manifest (truncated or corrupted?): {exc}") from None
+    if not isinstance(manifest, dict):
+        raise _fail(file, "malformed manifest: expected a JSON object")
+    version = manifest.get("format_version")
+    if version != FORMAT_VERSION:
+        raise _fail(
+            file,
+            f"bundle format {version!r}, but this cdprkit ({_version()}) reads format {FORMAT_VERSION}; "
+            "rebuild the bundle with `cdprkit train` or `cdprkit retrain`",
+        )
+    missing = [k for k in MANIFEST_KEYS if k not in manifest]
+    if missing:
+        raise _fail(file, f"malformed manifest: missing {', '.join(missing)}")
+    if manifest[SELF_HASH] != manifest_self_hash(manifest):
+        raise _fail(file, "manifest checksum mismatch: the manifest was edited or corrupted")
+    if not isinstance(manifest["files"], dict):
+        raise _fail(file, "malformed manifest: 'files' must map file names to sha256")
+    return manifest
+
+
+def verify_files(folder: Path, manifest: dict) -> None:
+    from .pipeline.cache import sha256_file
+
+    listed = manifest["files"]
+    present = {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file()} - {MANIFEST}
+    for name in sorted(listed):
+        if name not in present:
+            raise _fail(folder / name, "missing: listed in the manifest but not in the bundle")
+    for name in sorted(present - set(listed)):
+        raise _fail(folder / name, "unexpected file: not listed in the manifest")
+    for name in REQUIRED_FILES:
+        if name not in listed:
+            raise _fail(folder / name, "required bundle file not listed in the manifest")
+    for name in sorted(listed):
+        if sha256_file(folder / name) != listed[name]:
+            raise _fail(folder / name, "checksum mismatch: the file was changed, truncated or corrupted")
+
+
+def load_bundle(path) -> Bundle:
+    """Load a solver bundle after verifying its format version and every file's checksum."""
+    folder = Path(path)
+    manifest = read_manifest(folder)
+    verify_files(folder, manifest)
+    try:
+        geometry = Geometry.from_yaml(folder / "geometry.yaml")
+    except CdprkitError as exc:
+        raise _fail(folder / "geometry.yaml", f"invalid geometry: {exc}") from None
+    if geometry.sha256 != manifest["geometry"].get("sha256"):
+        raise _fail(folder / "geometry.yaml", "its canonical numbers do not match the manifest's geometry sha256")
+    from .pipeline.stages import reference_from_dict
+
+    try:
+        reference = reference_from_dict(json.loads((folder / "reference_points.json").read_text()))
+        network = load_network(folder / "network.safetensors")
+    except Exception as exc:  # checksums matched, so this is a writer bug or a hand-made manifest
+        raise _fail(folder, f"cannot read the bundle's arrays: {exc}") from None
+    bound = np.array(manifest["bounds"]["per_coordinate"], dtype=float)
+    if bound.shape != (reference.count, 3) or network.spec.points != reference.count:
+        raise _fail(folder / MANIFEST, f"bounds {bound.shape} / network do not match {reference.count} reference points")
+    if network.spec.inputs != geometry.num_cables:
+        raise _fail(folder / "network.safetensors", f"network takes {network.spec.inputs} lengths, the robot has {geometry.num_cables} cables")
+    bound.flags.writeable = False
+    return Bundle(folder, manifest, geometry, reference, network, bound)
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+def _mm(value: float) -> str:
+    return f"{value * 1e3:.3f} mm"
+
+
+def describe_manifest(manifest: dict) -> str:
+    """The manifest as a person reads it."""
+    g, p, b, e = manifest["geometry"], manifest["pipeline"], manifest["bounds"], manifest["errors"]
+    lines = [
+        f"bundle      {g['name']} (format {manifest['format_version']}, cdprkit {manifest['cdprkit_version']}, created {manifest.get('created', '?')})",
+        f"geometry    {g['num_cables']} cables, {g.get('reference_points', '?')} reference points, sha256 {g['sha256'][:16]}...",
+        f"pipeline    {p['name']}" + (f" ({p['description']})" if p.get("description") else ""),
+        f"network     {manifest.get('network', {}).get('description', '?')}, {manifest.get('network', {}).get('parameters', '?')} parameters",
+        f"training    {manifest.get('training', {}).get('seconds', float('nan')):.1f} s, kept epoch {manifest.get('training', {}).get('best_epoch', '?')}"
+        f" of {manifest.get('training', {}).get('epochs_run', '?')}, {p['params']['sample']['train']} training poses",
+        f"test set    {e['test_poses']} poses: max {_mm(e['max'])}, mean {_mm(e['mean'])}, 99th percentile {_mm(e['p99'])}",
+        f"pose guess  position max {_mm(e['position_max'])}, orientation max {e['orientation_max_deg']:.4f} deg",
+        f"bound       ±{_mm(b['max'])} (largest coordinate; max error "
+        + (f"x {1 + b['margin']:g}" if b["margin_mode"] == "relative" else f"+ {b['margin']:g} m")
+        + ")",
+    ]
+    per = np.array(b["per_coordinate"]) * 1e3
+    for k, row in enumerate(per):
+        lines.append(f"              point {k + 1}: x ±{row[0]:.3f}  y ±{row[1]:.3f}  z ±{row[2]:.3f} mm")
+    lines.append("stages      " + ", ".join(f"{name} {info['key'][:12]}" for name, info in manifest["stages"].items()))
+    lines.append(f"files       {len(manifest['files'])} + manifest, all checksummed (sha256)")
+    for name in sorted(manifest["files"]):
+        lines.append(f"              {name}")
+    return "\n".join(lines)

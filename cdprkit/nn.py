@@ -1,0 +1,254 @@
+"""The networks that guess reference-point positions from cable lengths (paper, section 3.1).
+
+A model is G independent multilayer perceptrons evaluated side by side ("grouped"): G = f gives
+the paper's one network per reference point (8 x 70 x 70 x 70 x 70 x 3 for IPAnema), G = 1 one
+joint network for all f points. Each group maps the same normalised features to its own slice of
+the (normalised) outputs, optionally plus a polynomial skip term
+(started at the least-squares fit, so the MLP learns only what the polynomial misses).
+
+Two implementations share one weight layout:
+
+* `torch_model(spec)` builds the trainable torch module (torch is imported only there);
+* `NumpyNetwork` evaluates saved weights in float64 numpy, so loading and using a bundle needs
+  neither torch nor pickle.
+
+Weights are named ``layers.{j}.weight`` (G, in, out) and ``layers.{j}.bias`` (G, 1, out),
+``skip.weight`` (G, M, out) for the M monomials of the polynomial skip term; normalisation arrays are
+``input.low``/``input.high`` (features) and ``output.mean``/``output.std`` (f*3 coordinates).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+ACTIVATIONS = ("tanh", "relu", "silu", "gelu", "logistic")
+FEATURES = ("lengths", "squared")
+
+
+@dataclass(frozen=True)
+class NetworkSpec:
+    """Architecture of a grouped MLP: everything needed to rebuild it from its weights."""
+
+    inputs: int                 # number of cables m
+    points: int                 # number of reference points f
+    groups: int                 # 1 (joint) or f (one network per reference point)
+    hidden: tuple[int, ...]     # widths of the hidden layers
+    activation: str = "tanh"
+    features: str = "lengths"   # "lengths": l_i; "squared": l_i^2 (nearly linear in the positions)
+    skip_degree: int = 0        # add a polynomial (all monomials up to this degree) of the normalised
+                                # features to each group's output; 0: none, 1: linear
+
+    def __post_init__(self):
+        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"activation must be one of {ACTIVATIONS}, got {self.activation!r}")
+        if self.features not in FEATURES:
+            raise ValueError(f"features must be one of {FEATURES}, got {self.features!r}")
+        object.__setattr__(self, "skip_degree", int(self.skip_degree))
+        if not 0 <= self.skip_degree <= 6:
+            raise ValueError(f"skip_degree must be in 0..6, got {self.skip_degree}")
+        if self.groups not in (1, self.points):
+            raise ValueError(f"groups must be 1 or the number of reference points {self.points}, got {self.groups}")
+
+    @property
+    def outputs(self) -> int:
+        return 3 * self.points
+
+    @property
+    def outputs_per_group(self) -> int:
+        return self.outputs // self.groups
+
+    @property
+    def widths(self) -> tuple[int, ...]:
+        return (self.inputs, *self.hidden, self.outputs_per_group)
+
+    def parameter_count(self) -> int:
+        w = self.widths
+        count = sum((a + 1) * b for a, b in zip(w[:-1], w[1:])) * self.groups
+        if self.skip_degree:
+            count += len(monomials(self.inputs, self.skip_degree)) * self.outputs
+        return count
+
+    def describe(self) -> str:
+        layers = " x ".join(str(w) for w in self.widths)
+        each = "one network per reference point" if self.groups > 1 else "one joint network"
+        skip = f" + degree-{self.skip_degree} polynomial skip" if self.skip_degree else ""
+        return f"{self.groups} x ({layers}) {self.activation}{skip}, {each}, features {self.features}"
+
+    def to_dict(self) -> dict:
+        return {
+            "inputs": self.inputs,
+            "points": self.points,
+            "groups": self.groups,
+            "hidden": list(self.hidden),
+            "activation": self.activation,
+            "features": self.features,
+            "skip_degree": self.skip_degree,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "NetworkSpec":
+        return cls(**data)
+
+
+def monomials(inputs: int, degree: int) -> list[tuple[int, ...]]:
+    """Index tuples into [1, x_1, ..., x_m]: every monomial of degree <= `degree`, constant first."""
+    return list(itertools.combinations_with_replacement(range(inputs + 1), degree))
+
+
+def monomial_matrix(x: np.ndarray, degree: int) -> np.ndarray:
+    """(N, m) -> (N, M) values of all monomials up to `degree` (column order of `monomials`)."""
+    extended = np.hstack([np.ones((len(x), 1)), x])
+    index = np.array(monomials(x.shape[1], degree))
+    return np.prod(extended[:, index], axis=-1)
+
+
+def features(spec: NetworkSpec, lengths) -> np.ndarray:
+    lengths = np.asarray(lengths, dtype=float)
+    return lengths**2 if spec.features == "squared" else lengths
+
+
+def _activation_np(name: str, x: np.ndarray) -> np.ndarray:
+    if name == "tanh":
+        return np.tanh(x)
+    if name == "relu":
+        return np.maximum(x, 0.0)
+    if name == "logistic":
+        return 0.5 * (1.0 + np.tanh(0.5 * x))
+    if name == "silu":
+        return x * (0.5 * (1.0 + np.tanh(0.5 * x)))
+    if name == "gelu":  # exact (erf) form, as torch.nn.functional.gelu by default
+        from math import erf, sqrt
+
+        return 0.5 * x * (1.0 + np.vectorize(erf, otypes=[float])(x / sqrt(2.0)))
+    raise ValueError(name)
+
+
+class NumpyNetwork:
+    """Saved weights evaluated in float64 numpy: lengths (N, m) -> reference points (N, f, 3)."""
+
+    def __init__(self, spec: NetworkSpec, arrays: dict[str, np.ndarray]):
+        self.spec = spec
+        self.arrays = {k: np.asarray(v, dtype=np.float64) for k, v in arrays.items()}
+        missing = [k for k in weight_names(spec) if k not in self.arrays]
+        if missing:
+            raise KeyError(f"missing weights: {', '.join(missing)}")
+        self._layers = [
+            (self.arrays[f"layers.{j}.weight"], self.arrays[f"layers.{j}.bias"]) for j in range(len(spec.hidden) + 1)
+        ]
+        for j, (w, b) in enumerate(self._layers):
+            shape = (spec.groups, spec.widths[j], spec.widths[j + 1])
+            if w.shape != shape or b.shape != (spec.groups, 1, shape[2]):
+                raise ValueError(f"layers.{j}: expected weight {shape}, got {w.shape} / bias {b.shape}")
+
+    def normalised_features(self, lengths) -> np.ndarray:
+        low, high = self.arrays["input.low"], self.arrays["input.high"]
+        return 2.0 * (features(self.spec, lengths) - low) / (high - low) - 1.0
+
+    def __call__(self, lengths) -> np.ndarray:
+        lengths = np.asarray(lengths, dtype=float)
+        single = lengths.ndim == 1
+        x = self.normalised_features(np.atleast_2d(lengths))
+        h = np.broadcast_to(x, (self.spec.groups, *x.shape))
+        last = len(self._layers) - 1
+        for j, (w, b) in enumerate(self._layers):
+            h = np.matmul(h, w) + b
+            if j < last:
+                h = _activation_np(self.spec.activation, h)
+        if self.spec.skip_degree:
+            h = h + np.matmul(monomial_matrix(x, self.spec.skip_degree), self.arrays["skip.weight"])
+        y = np.concatenate(list(h), axis=-1)  # (N, f*3), group g owns columns [g*k, (g+1)*k)
+        y = y * self.arrays["output.std"] + self.arrays["output.mean"]
+        points = y.reshape(len(x), self.spec.points, 3)
+        return points[0] if single else points
+
+
+def weight_names(spec: NetworkSpec) -> list[str]:
+    names = [f"layers.{j}.{kind}" for j in range(len(spec.hidden) + 1) for kind in ("weight", "bias")]
+    if spec.skip_degree:
+        names += ["skip.weight"]
+    return names + ["input.low", "input.high", "output.mean", "output.std"]
+
+
+# --- safetensors files ------------------------------------------------------------------------
+
+def save_network(path, spec: NetworkSpec, arrays: dict[str, np.ndarray]) -> None:
+    """Write weights and normalisation as safetensors (float32 weights, float64 normalisation)."""
+    from safetensors.numpy import save_file
+
+    tensors = {}
+    for name in weight_names(spec):
+        value = np.ascontiguousarray(arrays[name])
+        dtype = np.float64 if name.startswith(("input.", "output.")) else np.float32
+        tensors[name] = value.astype(dtype)
+    save_file(tensors, str(path), metadata={"cdprkit.network": json.dumps(spec.to_dict(), sort_keys=True)})
+
+
+def load_network(path) -> NumpyNetwork:
+    """Read a safetensors network (no code is executed: safetensors holds only arrays and text)."""
+    from safetensors import safe_open
+
+    with safe_open(str(path), framework="numpy") as handle:
+        metadata = handle.metadata() or {}
+        if "cdprkit.network" not in metadata:
+            raise ValueError("no 'cdprkit.network' architecture in the safetensors metadata")
+        spec = NetworkSpec.from_dict(json.loads(metadata["cdprkit.network"]))
+        arrays = {name: handle.get_tensor(name) for name in handle.keys()}
+    return NumpyNetwork(spec, arrays)
+
+
+# --- torch ------------------------------------------------------------------------------------
+
+def torch_model(spec: NetworkSpec):
+    """The trainable torch module for `spec` (normalised features in, normalised outputs out)."""
+    import torch
+
+    activations = {
+        "tanh": torch.tanh,
+        "relu": torch.relu,
+        "silu": torch.nn.functional.silu,
+        "gelu": torch.nn.functional.gelu,
+        "logistic": torch.sigmoid,
+    }
+
+    class GroupedMLP(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.spec = spec
+            self.act = activations[spec.activation]
+            widths = spec.widths
+            self.layers = torch.nn.ModuleList()
+            for fan_in, fan_out in zip(widths[:-1], widths[1:]):
+                layer = torch.nn.Module()
+                bound = 1.0 / fan_in**0.5  # torch.nn.Linear's default initialisation, per group
+                layer.weight = torch.nn.Parameter(torch.empty(spec.groups, fan_in, fan_out).uniform_(-bound, bound))
+                layer.bias = torch.nn.Parameter(torch.empty(spec.groups, 1, fan_out).uniform_(-bound, bound))
+                self.layers.append(layer)
+            if spec.skip_degree:
+                index = torch.tensor(monomials(spec.inputs, spec.skip_degree), dtype=torch.long)
+                self.register_buffer("monomial_index", index, persistent=False)
+                self.skip = torch.nn.Module()
+                self.skip.weight = torch.nn.Parameter(torch.zeros(spec.groups, len(index), spec.outputs_per_group))
+
+        def forward(self, x):  # x (N, m) -> (N, f*3)
+            h = x.unsqueeze(0).expand(spec.groups, *x.shape)
+            last = len(self.layers) - 1
+            for j, layer in enumerate(self.layers):
+                h = torch.baddbmm(layer.bias, h, layer.weight)
+                if j < last:
+                    h = self.act(h)
+            if spec.skip_degree:
+                extended = torch.cat([torch.ones_like(x[:, :1]), x], dim=1)
+                h = h + torch.matmul(extended[:, self.monomial_index].prod(dim=-1), self.skip.weight)
+            return torch.cat(list(h.unbind(0)), dim=-1)
+
+    return GroupedMLP()
+
+
+def torch_state_arrays(model) -> dict[str, np.ndarray]:
+    """The module's parameters as numpy arrays under the saved names."""
+    return {name: p.detach().cpu().numpy().copy() for name, p in model.named_parameters()}

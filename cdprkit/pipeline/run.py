@@ -1,0 +1,365 @@
+"""Run the pipeline: keys first, then only the stages whose key has no cache entry.
+
+`train_bundle(geometry, pipeline, output)` computes every stage's key from what it reads (no stage
+runs for that), compares the bundle key with the manifest of a bundle already at `output`
+(nothing to do when equal and the bundle verifies), and otherwise takes each stage from the cache
+or runs it. Stage outputs live in a content-addressed cache (default ``<output>/../.cache``), and
+the bundle is assembled in a temporary folder next to `output` and renamed into place.
+
+`retrain(folder)` does this for every bundle under a folder (with the geometry and pipeline files
+recorded in each manifest) and for every geometry in a geometries folder that has no bundle yet.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..bundle import FORMAT_VERSION, MANIFEST, load_bundle, read_manifest, write_manifest
+from ..errors import BundleError, CdprkitError, GeometryError, PipelineError
+from ..geometry import Geometry
+from . import stages as st
+from .cache import Cache, key_of, replace_dir
+from .params import Pipeline, default_pipeline, load_pipeline
+
+DEFAULT_PIPELINE = Path("pipelines") / "default.yaml"
+
+
+def _version() -> str:
+    from .. import __version__
+
+    return __version__
+
+
+@dataclass
+class StageReport:
+    name: str
+    key: str
+    status: str            # "ran", "cached" (taken from the cache) or "up to date" (bundle already current)
+    seconds: float = 0.0
+
+
+@dataclass
+class RunResult:
+    output: Path
+    geometry: str
+    pipeline: str
+    stages: list[StageReport] = field(default_factory=list)
+    manifest: dict = field(default_factory=dict)
+    note: str = ""
+
+    @property
+    def did_work(self) -> bool:
+        return any(s.status == "ran" for s in self.stages)
+
+    @property
+    def ran(self) -> list[str]:
+        return [s.name for s in self.stages if s.status == "ran"]
+
+    def summary(self) -> str:
+        lines = [f"{self.geometry} with pipeline '{self.pipeline}' -> {self.output}"]
+        for s in self.stages:
+            took = f"{s.seconds:7.1f} s" if s.status == "ran" else " " * 9
+            lines.append(f"  {s.name:<11} {s.status:<11} {took}  key {s.key[:12]}")
+        if self.note:
+            lines.append(f"  {self.note}")
+        bounds, errors = self.manifest.get("bounds"), self.manifest.get("errors")
+        if bounds and errors:
+            lines.append(
+                f"  calibrated bound ±{bounds['max'] * 1e3:.3f} mm (test-set max error {errors['max'] * 1e3:.3f} mm, "
+                f"mean {errors['mean'] * 1e3:.3f} mm, 99th percentile {errors['p99'] * 1e3:.3f} mm over {errors['test_poses']} poses)"
+            )
+        return "\n".join(lines)
+
+
+def resolve_pipeline(pipeline) -> Pipeline:
+    """A Pipeline from a path, a Pipeline, or None (pipelines/default.yaml if present, else built-in)."""
+    if isinstance(pipeline, Pipeline):
+        return pipeline
+    if pipeline is None:
+        return load_pipeline(DEFAULT_PIPELINE) if DEFAULT_PIPELINE.is_file() else default_pipeline()
+    return load_pipeline(pipeline)
+
+
+def stage_keys(geometry: Geometry, pipeline: Pipeline, geometry_text: str) -> tuple[dict[str, str], dict[str, dict]]:
+    """The key of every stage and the payload it hashes (what the stage reads)."""
+    keys, payloads = {}, {}
+    for stage in st.STAGES:
+        if stage.name == "bundle":
+            reads = {"geometry_file_sha256": key_of({"text": geometry_text}), "geometry_sha256": geometry.sha256, "pipeline_name": pipeline.name}
+        else:
+            reads = stage.geometry_reads(geometry)
+        payload = {
+            "stage": stage.name,
+            "stage_format": stage.format,
+            "cdprkit_version": _version(),
+            "geometry": reads,
+            "params": pipeline.params.get(stage.name, {}),
+            "upstream": {name: keys[name] for name in stage.upstream},
+        }
+        if stage.name == "bundle":
+            payload["bundle_format"] = FORMAT_VERSION
+        keys[stage.name], payloads[stage.name] = key_of(payload), payload
+    return keys, payloads
+
+
+def _geometry_text(geometry: Geometry) -> str:
+    import yaml
+
+    if geometry.path is not None and Path(geometry.path).is_file():
+        return Path(geometry.path).read_text(encoding="utf-8")
+    return yaml.safe_dump(geometry.to_dict(), sort_keys=False)
+
+
+def _existing_bundle_key(output: Path) -> tuple[str | None, str]:
+    """(bundle key of a valid bundle at output, or None; why not)."""
+    if not output.exists():
+        return None, "no bundle yet"
+    try:
+        bundle = load_bundle(output)
+    except BundleError as exc:
+        if not (output / MANIFEST).exists() and any(output.iterdir()):
+            raise PipelineError(f"{output}: exists and is not a cdprkit bundle; refusing to replace it (choose another -o)") from None
+        return None, f"existing bundle is invalid and will be replaced ({str(exc).splitlines()[0]})"
+    return bundle.manifest["stages"]["bundle"]["key"], "existing bundle is out of date"
+
+
+def train_bundle(
+    geometry,
+    pipeline=None,
+    output=None,
+    cache=None,
+    progress: bool = True,
+    threads: int | None = None,
+    echo=None,
+) -> RunResult:
+    """Build (or confirm up to date) the solver bundle of one geometry. See the module docstring."""
+    geometry = geometry if isinstance(geometry, Geometry) else Geometry.from_yaml(geometry)
+    pipeline = resolve_pipeline(pipeline)
+    output = Path(output) if output is not None else Path("bundles") / geometry.name
+    cache = Cache(cache if cache is not None else output.parent / ".cache")
+    echo = echo or (lambda message: None)
+    text = _geometry_text(geometry)
+    keys, payloads = stage_keys(geometry, pipeline, text)
+    result = RunResult(output, geometry.name, pipeline.name)
+
+    existing, why = _existing_bundle_key(output)
+    if existing == keys["bundle"]:
+        result.stages = [StageReport(s.name, keys[s.name], "up to date") for s in st.STAGES]
+        result.manifest = read_manifest(output)
+        result.note = "nothing changed: the bundle is up to date, no work done"
+        return result
+    result.note = why
+
+    folders: dict[str, Path] = {}
+
+    def stage(name: str, produce) -> None:
+        key = keys[name]
+        found = cache.lookup(name, key)
+        if found is not None:
+            folders[name] = found
+            result.stages.append(StageReport(name, key, "cached"))
+            return
+        echo(f"{name}: running (key {key[:12]})")
+        start = time.perf_counter()
+        folders[name] = cache.write(name, key, produce, payloads[name])
+        result.stages.append(StageReport(name, key, "ran", time.perf_counter() - start))
+
+    def produce_sample(tmp: Path):
+        st.write_samples(tmp, st.sample(geometry, pipeline.section("sample")))
+
+    def produce_conversion(tmp: Path):
+        st.write_reference(tmp, st.conversion(geometry))
+
+    def produce_train(tmp: Path):
+        samples = st.read_samples(folders["sample"])
+        reference = st.read_reference(folders["conversion"])
+        st.write_training(tmp, st.train(samples, reference, pipeline.section("train"), progress=progress, threads=threads))
+
+    def produce_calibrate(tmp: Path):
+        samples = st.read_samples(folders["sample"])
+        reference = st.read_reference(folders["conversion"])
+        network = st.read_network(folders["train"])
+        report = st.calibrate(samples, reference, network, st.read_history(folders["train"]), pipeline.section("calibrate"))
+        st.write_report(tmp, report, f"{geometry.name}, pipeline '{pipeline.name}': {network.spec.describe()}")
+
+    stage("sample", produce_sample)
+    stage("conversion", produce_conversion)
+    stage("train", produce_train)
+    stage("calibrate", produce_calibrate)
+
+    echo("bundle: writing")
+    start = time.perf_counter()
+    result.manifest = write_bundle(output, geometry, text, pipeline, keys, folders, cache)
+    result.stages.append(StageReport("bundle", keys["bundle"], "ran", time.perf_counter() - start))
+    return result
+
+
+def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline: Pipeline, keys: dict, folders: dict, cache: Cache) -> dict:
+    """Assemble the bundle in a temporary folder beside `output`, then rename it into place."""
+    from ..lm import build_lm_functions, generate_c, save_lm_functions
+
+    output.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{output.name}.tmp-", dir=output.parent))
+    try:
+        (tmp / "geometry.yaml").write_text(geometry_text, encoding="utf-8")
+        shutil.copy2(folders["conversion"] / st.REFERENCE_FILE, tmp / st.REFERENCE_FILE)
+        shutil.copy2(folders["train"] / st.NETWORK_FILE, tmp / st.NETWORK_FILE)
+        (tmp / "report").mkdir()
+        for name in (st.REPORT_JSON, st.REPORT_PNG):
+            shutil.copy2(folders["calibrate"] / name, tmp / "report" / name)
+        params = pipeline.section("bundle")
+        functions = build_lm_functions(geometry, params["lm_iterations"], params["lm_damping"])
+        save_lm_functions(functions, tmp / "lm")
+        if params["generate_c"]:
+            generate_c(functions, tmp / "lm")
+        report = st.read_report(folders["calibrate"])
+        reference = st.read_reference(folders["conversion"])
+        network = st.read_network(folders["train"])
+        stage_info = {}
+        for name in keys:
+            info = {"key": keys[name]}
+            if name in folders:
+                info["seconds"] = round(cache.meta(name, keys[name]).get("seconds", 0.0), 3)
+            stage_info[name] = info
+        errors = report["error"]
+        manifest = {
+            "format_version": FORMAT_VERSION,
+            "cdprkit_version": _version(),
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "geometry": {
+                "name": geometry.name,
+                "sha256": geometry.sha256,
+                "num_cables": geometry.num_cables,
+                "reference_points": reference.count,
+                "reference_cables": [geometry.cable_names[i] for i in reference.indices],
+                "file": "geometry.yaml",
+            },
+            "pipeline": {"name": pipeline.name, "description": pipeline.description, "sha256": pipeline.sha256, "params": pipeline.params},
+            "source": {
+                "geometry": _relative(geometry.path, output),
+                "pipeline": _relative(pipeline.path, output),
+            },
+            "stages": stage_info,
+            "network": {"description": network.spec.describe(), "parameters": network.spec.parameter_count(), "spec": network.spec.to_dict()},
+            "training": report["training"],
+            "bounds": {
+                "unit": "m",
+                "per_coordinate": report["bound"],
+                "max": report["bound_max"],
+                "margin": report["margin"],
+                "margin_mode": report["margin_mode"],
+                "meaning": "interval solver starting box: network guess ± bound, per reference point and coordinate",
+            },
+            "errors": {
+                "test_poses": report["test_poses"],
+                "unit": "m",
+                "max": errors["max"],
+                "mean": errors["mean"],
+                "rms": errors["rms"],
+                "p99": errors["p99"],
+                "per_coordinate_max": errors["per_coordinate_max"],
+                "position_max": report["pose_error"]["position_max"],
+                "position_mean": report["pose_error"]["position_mean"],
+                "orientation_max_deg": report["pose_error"]["orientation_max_deg"],
+                "orientation_mean_deg": report["pose_error"]["orientation_mean_deg"],
+            },
+            "files": {},
+        }
+        write_manifest(tmp, manifest)
+        replace_dir(tmp, output)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return read_manifest(output)
+
+
+def _relative(path, output: Path) -> str | None:
+    """A source file's path relative to the bundle folder (so a moved checkout still resolves)."""
+    if path is None:
+        return None
+    return os.path.relpath(Path(path).resolve(), output.resolve())
+
+
+# --- retrain ----------------------------------------------------------------------------------
+
+@dataclass
+class RetrainResult:
+    results: list[RunResult] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+
+def find_bundles(folder: Path) -> list[Path]:
+    """Bundle folders (holding a manifest.json) under folder, skipping hidden folders such as .cache."""
+    found = []
+    for root, dirs, files in os.walk(folder):
+        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+        if MANIFEST in files:
+            found.append(Path(root))
+            dirs[:] = []
+    return found
+
+
+def retrain(
+    folder="bundles",
+    geometries="geometries",
+    pipeline=None,
+    cache=None,
+    progress: bool = True,
+    threads: int | None = None,
+    echo=None,
+) -> RetrainResult:
+    """Bring every bundle under `folder` up to date, and build one for each new geometry file."""
+    folder = Path(folder)
+    echo = echo or (lambda message: None)
+    cache = cache if cache is not None else folder / ".cache"
+    out = RetrainResult()
+    claimed: set[Path] = set()
+    jobs: list[tuple[Path, object, Path]] = []  # (geometry file, pipeline, bundle folder)
+    for bundle in find_bundles(folder) if folder.is_dir() else []:
+        try:
+            manifest = json.loads((bundle / MANIFEST).read_text())
+            source = manifest["source"]
+        except (OSError, ValueError, KeyError, TypeError):
+            out.problems.append(f"{bundle}: unreadable manifest (no recorded geometry); rebuild it with `cdprkit train GEOMETRY -o {bundle}`")
+            continue
+        geometry_file = (bundle / source["geometry"]).resolve() if source.get("geometry") else None
+        if geometry_file is None or not geometry_file.is_file():
+            out.problems.append(f"{bundle}: its geometry file {source.get('geometry')!r} no longer exists; skipped")
+            continue
+        pipeline_file = (bundle / source["pipeline"]).resolve() if source.get("pipeline") else None
+        if pipeline_file is not None and not pipeline_file.is_file():
+            out.problems.append(f"{bundle}: its pipeline file {source['pipeline']!r} no longer exists; skipped")
+            continue
+        claimed.add(geometry_file)
+        jobs.append((geometry_file, pipeline_file if pipeline_file else default_pipeline(), bundle))
+    if geometries is not None and Path(geometries).is_dir():
+        targets = {job[2].resolve() for job in jobs}
+        for path in sorted(Path(geometries).glob("*.yaml")) + sorted(Path(geometries).glob("*.yml")):
+            if path.resolve() in claimed:
+                continue
+            try:
+                name = Geometry.from_yaml(path).name
+            except GeometryError as exc:
+                out.problems.extend(exc.problems)
+                continue
+            target = folder / name
+            if target.resolve() in targets:
+                out.problems.append(f"{path}: bundle folder {target} already belongs to another geometry file; skipped")
+                continue
+            targets.add(target.resolve())
+            jobs.append((path, pipeline, target))
+    for geometry_file, job_pipeline, target in jobs:
+        try:
+            result = train_bundle(geometry_file, job_pipeline, target, cache, progress, threads, echo)
+        except CdprkitError as exc:
+            out.problems.append(f"{geometry_file}: {exc}")
+            continue
+        out.results.append(result)
+        echo(result.summary())
+    return out

@@ -1,0 +1,210 @@
+"""Supervised training of the reference-point networks (paper, section 3.1), seeded and deterministic.
+
+`train_network` is a plain function: arrays and a parameter mapping in, weights and a history out.
+The pipeline's train stage calls it; tests call it directly.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .nn import NetworkSpec, NumpyNetwork, features, monomial_matrix, torch_model, torch_state_arrays
+
+
+@dataclass
+class TrainingResult:
+    spec: NetworkSpec
+    arrays: dict[str, np.ndarray]          # weights and normalisation, as `nn.save_network` writes them
+    history: dict[str, list] = field(default_factory=dict)
+    best_epoch: int = 0
+    seconds: float = 0.0
+    stopped_early: bool = False
+
+    def network(self) -> NumpyNetwork:
+        return NumpyNetwork(self.spec, self.arrays)
+
+
+def _lr_factor(schedule: str, epoch_float: float, epochs: int, warmup: float, final_fraction: float) -> float:
+    """Learning-rate multiplier at a (fractional) epoch."""
+    if warmup > 0 and epoch_float < warmup:
+        return max(epoch_float / warmup, 1e-3)
+    if schedule == "constant":
+        return 1.0
+    progress = min(max((epoch_float - warmup) / max(epochs - warmup, 1e-12), 0.0), 1.0)
+    if schedule == "cosine":
+        return final_fraction + (1.0 - final_fraction) * 0.5 * (1.0 + math.cos(math.pi * progress))
+    if schedule == "exponential":
+        return final_fraction**progress
+    raise ValueError(f"unknown schedule {schedule!r}")
+
+
+def _loss(predicted, target, power: float, std):
+    diff = predicted - target
+    if power == 2:
+        return diff.square().mean()
+    # Higher powers weigh the worst samples more (towards the maximum error), in metre-scaled units.
+    return (diff * std).abs().pow(power).mean()
+
+
+def least_squares_polynomial(x: np.ndarray, y: np.ndarray, degree: int, chunk: int = 20_000) -> np.ndarray:
+    """Coefficients (M, outputs) of the least-squares polynomial fit, by chunked normal equations."""
+    gram, rhs = 0.0, 0.0
+    for start in range(0, len(x), chunk):
+        design = monomial_matrix(x[start:start + chunk], degree)
+        gram = gram + design.T @ design
+        rhs = rhs + design.T @ y[start:start + chunk]
+    ridge = 1e-10 * np.trace(gram) / len(gram)  # only guards against exactly singular designs
+    return np.linalg.solve(gram + ridge * np.eye(len(gram)), rhs)
+
+
+def train_network(
+    spec: NetworkSpec,
+    lengths: np.ndarray,
+    points: np.ndarray,
+    params: dict,
+    progress: bool = True,
+    description: str = "train",
+) -> TrainingResult:
+    """Fit the networks of `spec` to map lengths (N, m) to reference points (N, f, 3).
+
+    `params` holds the `train` section of a pipeline (see `cdprkit.pipeline.params`). A fraction
+    `validation_fraction` of the samples is held out (never trained on) to pick the best epoch by
+    `monitor` and to stop early after `early_stopping_patience` epochs without improvement.
+    """
+    import torch
+
+    start = time.perf_counter()
+    torch.manual_seed(params["seed"])
+    try:
+        torch.use_deterministic_algorithms(True)
+    except Exception:  # pragma: no cover - older torch builds
+        pass
+    rng = np.random.default_rng(params["seed"])
+
+    lengths = np.asarray(lengths, dtype=float)
+    targets = np.asarray(points, dtype=float).reshape(len(lengths), -1)
+    order = rng.permutation(len(lengths))
+    n_val = int(round(params["validation_fraction"] * len(lengths)))
+    val_idx, fit_idx = order[:n_val], order[n_val:]
+
+    feats = features(spec, lengths)
+    low, high = feats[fit_idx].min(axis=0), feats[fit_idx].max(axis=0)
+    span = np.where(high - low > 0, high - low, 1.0)
+    high = low + span
+    mean, std = targets[fit_idx].mean(axis=0), targets[fit_idx].std(axis=0)
+    std = np.where(std > 0, std, 1.0)
+    x_all = 2.0 * (feats - low) / span - 1.0
+    y_all = (targets - mean) / std
+
+    model = torch_model(spec)
+    if spec.skip_degree:  # start the polynomial at the least-squares fit; the MLP learns the rest
+        coeffs = least_squares_polynomial(x_all[fit_idx], y_all[fit_idx], spec.skip_degree)
+        k = spec.outputs_per_group
+        with torch.no_grad():
+            for g in range(spec.groups):
+                model.skip.weight[g] = torch.from_numpy(coeffs[:, g * k:(g + 1) * k].astype(np.float32))
+            last = model.layers[-1]
+            last.weight.mul_(params["residual_init_scale"])
+            last.bias.mul_(params["residual_init_scale"])
+
+    x_fit = torch.from_numpy(x_all[fit_idx].astype(np.float32))
+    y_fit = torch.from_numpy(y_all[fit_idx].astype(np.float32))
+    x_val = torch.from_numpy(x_all[val_idx].astype(np.float32))
+    y_val_m = targets[val_idx]  # metres, for the monitored errors
+
+    lr = params["learning_rate"]
+    name = params["optimizer"]
+    if name == "adam":
+        optimizer = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=params["weight_decay"])
+    elif name == "adamw":
+        optimizer = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=params["weight_decay"])
+    elif name == "sgd":
+        optimizer = torch.optim.SGD(model.parameters(), lr=lr, momentum=params["momentum"], weight_decay=params["weight_decay"])
+    else:  # validated earlier; kept for direct callers
+        raise ValueError(f"unknown optimizer {name!r}")
+
+    epochs, batch = params["epochs"], params["batch_size"]
+    batches = max(1, math.ceil(len(fit_idx) / batch))
+    generator = torch.Generator().manual_seed(params["seed"])
+    loss_power = params["loss_power"]
+    monitor = params["monitor"]
+    patience = params["early_stopping_patience"]
+    std_t = torch.from_numpy(std.astype(np.float32))
+
+    def evaluate() -> tuple[float, float]:
+        if n_val == 0:
+            return float("nan"), float("nan")
+        with torch.no_grad():
+            pred = model(x_val).double().numpy() * std + mean
+        err = np.abs(pred - y_val_m)
+        return float(np.sqrt(np.mean(err**2))), float(err.max())
+
+    history = {"epoch": [], "train_loss": [], "val_rms": [], "val_max": [], "learning_rate": [], "seconds": []}
+    best, best_epoch, best_state, since_best = math.inf, 0, None, 0
+    stopped_early = False
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=epochs, desc=description, unit="epoch", leave=False, dynamic_ncols=True)
+    def record(epoch: int, loss: float) -> bool:
+        """Log an epoch; True when it is the best so far (its weights are kept)."""
+        nonlocal best, best_epoch, best_state, since_best
+        val_rms, val_max = evaluate()
+        history["epoch"].append(epoch)
+        history["train_loss"].append(loss)
+        history["val_rms"].append(val_rms)
+        history["val_max"].append(val_max)
+        history["learning_rate"].append(optimizer.param_groups[0]["lr"])
+        history["seconds"].append(time.perf_counter() - start)
+        score = val_max if monitor == "val_max" else val_rms
+        if n_val == 0 or score < best:
+            best, best_epoch, since_best = score, epoch, 0
+            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+            return True
+        since_best += 1
+        return False
+
+    model.eval()
+    with torch.no_grad():
+        initial = _loss(model(x_fit), y_fit, loss_power, std_t)
+    record(0, float(initial))  # epoch 0: the initial weights (the least-squares polynomial, if any)
+    try:
+        for epoch in range(epochs):
+            model.train()
+            perm = torch.randperm(len(fit_idx), generator=generator)
+            total = 0.0
+            for b in range(batches):
+                factor = _lr_factor(params["schedule"], epoch + b / batches, epochs, params["warmup_epochs"], params["final_lr_fraction"])
+                for group in optimizer.param_groups:
+                    group["lr"] = lr * factor
+                idx = perm[b * batch:(b + 1) * batch]
+                loss = _loss(model(x_fit[idx]), y_fit[idx], loss_power, std_t)
+                optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                optimizer.step()
+                total += float(loss.detach()) * len(idx)
+            model.eval()
+            record(epoch + 1, total / len(fit_idx))
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(
+                    loss=f"{history['train_loss'][-1]:.3g}",
+                    val_rms=f"{history['val_rms'][-1] * 1e3:.3f}mm",
+                    val_max=f"{history['val_max'][-1] * 1e3:.2f}mm",
+                )
+            if patience and since_best >= patience:
+                stopped_early = True
+                break
+    finally:
+        if bar is not None:
+            bar.close()
+    if best_state is not None:
+        model.load_state_dict(best_state)
+    arrays = torch_state_arrays(model)
+    arrays.update({"input.low": low, "input.high": high, "output.mean": mean, "output.std": std})
+    return TrainingResult(spec, arrays, history, best_epoch, time.perf_counter() - start, stopped_early)
