@@ -4,7 +4,9 @@ project(cdprkit LANGUAGES CXX)
 find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(nanobind CONFIG REQUIRED)
 
-nanobind_add_module(_core NB_STATIC cdprkit/cpp/bindings.cpp)
+nanobind_add_module(_core NB_STATIC cdprkit/cpp/bindings.cpp cdprkit/cpp/src/solver.cpp)
 target_compile_features(_core PRIVATE cxx_std_17)
 target_include_directories(_core PRIVATE cdprkit/cpp/include)
+# Interval arithmetic needs IEEE semantics: no fast-math, no contraction of a*b+c into an FMA.
+target_compile_options(_core PRIVATE -fno-fast-math -ffp-contract=off)
 install(TARGETS _core LIBRARY DESTINATION cdprkit)

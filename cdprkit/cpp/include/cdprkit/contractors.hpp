@@ -1,0 +1,324 @@
+// Contractors (IBEX style): each has one job, contract(box), and may only remove points that are
+// not solutions. An empty box (every component empty) is a normal result: no solution in it.
+//
+//   HC4Revise / HC4      hull (2B) consistency, forward-backward on the tree of each equation
+//   OrientationFilter    the handedness condition (f = 4): rejects mirror-image tetrahedra
+//   NewtonGaussSeidel    preconditioned interval Gauss-Seidel on a square subsystem
+//   KrawczykContractor   X := X n K(X) on a square subsystem
+//   Compose, FixPoint    combinators
+//
+// Free functions (krawczyk, choose_square_rows, ...) do the work and are testable alone.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "cdprkit/fk_model.hpp"
+#include "cdprkit/interval.hpp"
+#include "cdprkit/linalg.hpp"
+
+namespace cdprkit {
+
+// A model plus the targets of one solve: g_e(x) must lie in targets[e] for every equation e.
+struct Problem {
+    const FKModel* model = nullptr;
+    std::vector<Interval> targets;  // what the solve certifies (lengths within the tolerance)
+    std::vector<Interval> nominal;  // narrow targets around the measured lengths (existence test)
+    std::vector<int> forced_rows;   // rows every square subsystem must contain (the pair equations)
+
+    Problem() = default;
+    Problem(const FKModel& md, std::vector<Interval> t, std::vector<Interval> nom)
+        : model(&md), targets(std::move(t)), nominal(std::move(nom)) {
+        for (int j = 0; j < md.npairs; ++j) forced_rows.push_back(md.m + j);
+    }
+};
+
+class Contractor {
+  public:
+    virtual ~Contractor() = default;
+    virtual void contract(Box& x) = 0;
+};
+
+// ---- HC4 -----------------------------------------------------------------------------------------
+
+// Forward-backward propagation of g_e(x) in target over the box; returns false (box set empty)
+// when the equation has no solution in it.
+inline bool hc4_revise(const FKModel& md, int e, const Interval& target, Box& x) {
+    Interval u[3], s[3];
+    if (e < md.m) {
+        for (int d = 0; d < 3; ++d) {
+            u[d] = cable_offset(md, e, d, x.data());
+            s[d] = sqr(u[d]);
+        }
+    } else {
+        const auto& pq = md.pairs[e - md.m];
+        for (int d = 0; d < 3; ++d) {
+            u[d] = x[3 * pq[0] + d] - x[3 * pq[1] + d];
+            s[d] = sqr(u[d]);
+        }
+    }
+    Interval S = intersect(s[0] + s[1] + s[2], target);
+    if (S.is_empty()) {
+        set_empty(x);
+        return false;
+    }
+    for (int d = 0; d < 3; ++d) {
+        s[d] = intersect(s[d], S - s[(d + 1) % 3] - s[(d + 2) % 3]);
+        if (s[d].is_empty()) {
+            set_empty(x);
+            return false;
+        }
+        u[d] = intersect(u[d], sqr_backward(s[d], u[d]));
+        if (u[d].is_empty()) {
+            set_empty(x);
+            return false;
+        }
+        if (e < md.m) {
+            // u_d + a_d = sum_k C_ik x_k,d : project onto each term.
+            const auto& terms = md.terms[e];
+            Interval total = u[d] + Interval(md.anchors[3 * e + d]);
+            for (std::size_t t = 0; t < terms.size(); ++t) {
+                Interval rest = total;
+                for (std::size_t o = 0; o < terms.size(); ++o)
+                    if (o != t) rest -= terms[o].second * x[3 * terms[o].first + d];
+                Interval& v = x[3 * terms[t].first + d];
+                v = intersect(v, rest / terms[t].second);
+                if (v.is_empty()) {
+                    set_empty(x);
+                    return false;
+                }
+            }
+        } else {
+            const auto& pq = md.pairs[e - md.m];
+            Interval& p = x[3 * pq[0] + d];
+            Interval& q = x[3 * pq[1] + d];
+            p = intersect(p, u[d] + q);
+            q = intersect(q, p - u[d]);
+            if (p.is_empty() || q.is_empty()) {
+                set_empty(x);
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
+// One HC4 pass over every equation of the problem.
+class HC4 : public Contractor {
+  public:
+    explicit HC4(const Problem& pb) : pb_(pb) {}
+    void contract(Box& x) override {
+        if (is_empty(x)) return;
+        for (int e = 0; e < pb_.model->M; ++e)
+            if (!hc4_revise(*pb_.model, e, pb_.targets[e], x)) return;
+    }
+
+  private:
+    const Problem& pb_;
+};
+
+// Handedness (f = 4): for a solution of the pair equations the oriented volume h*det equals the
+// platform's |det|, so a box whose orientation enclosure misses it (with a wide relative margin)
+// holds no proper solution. Does nothing for f = 3.
+class OrientationFilter : public Contractor {
+  public:
+    explicit OrientationFilter(const Problem& pb, double margin = 1e-6) : pb_(pb) {
+        const FKModel& md = *pb.model;
+        if (md.f == 4) target_ = Interval(md.det_body.lo * (1 - margin), md.det_body.hi * (1 + margin));
+    }
+    void contract(Box& x) override {
+        if (pb_.model->f != 4 || is_empty(x)) return;
+        if (orientation(*pb_.model, x.data()).disjoint(target_)) set_empty(x);
+    }
+    const Interval& target() const { return target_; }
+
+  private:
+    const Problem& pb_;
+    Interval target_;
+};
+
+// ---- square subsystems and interval Newton ------------------------------------------------------
+
+// Rows of a well-conditioned square subsystem at point xt: every pair equation, then the cable
+// equations chosen by Gram-Schmidt with row pivoting on the normalised Jacobian.
+inline bool choose_square_rows(const Problem& pb, const double* xt, std::vector<int>& rows) {
+    const FKModel& md = *pb.model;
+    std::vector<double> J(md.M * md.n);
+    for (int e = 0; e < md.M; ++e) equation_gradient(md, e, xt, J.data() + e * md.n);
+    return linalg::select_rows(md.M, md.n, J.data(), pb.forced_rows, rows);
+}
+
+// Preconditioner Y = J_rows(xt)^-1 (a plain double matrix).
+inline bool preconditioner(const Problem& pb, const std::vector<int>& rows, const double* xt, double* Y) {
+    const FKModel& md = *pb.model;
+    const int n = md.n;
+    std::vector<double> A(n * n);
+    for (int r = 0; r < n; ++r) equation_gradient(md, rows[r], xt, A.data() + r * n);
+    return linalg::inverse(n, A.data(), Y);
+}
+
+// Preconditioned linearisation of the subsystem on box X around xt in X:
+//   A = Y J_rows(X) (interval n x n), b = -Y (g_rows(xt) - T_rows) (interval n).
+// Every zero x in X of g_rows - t (t in T) satisfies A (x - xt) contains b.
+inline void linearise(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
+                      const Box& X, const double* xt, const double* Y, std::vector<Interval>& A,
+                      std::vector<Interval>& b) {
+    const FKModel& md = *pb.model;
+    const int n = md.n;
+    std::vector<Interval> J(n * n), F(n), xp(n);
+    for (int j = 0; j < n; ++j) xp[j] = Interval(xt[j]);
+    for (int r = 0; r < n; ++r) {
+        equation_gradient(md, rows[r], X.data(), J.data() + r * n);
+        F[r] = equation_value(md, rows[r], xp.data()) - targets[rows[r]];
+    }
+    A.assign(n * n, Interval(0.0));
+    b.assign(n, Interval(0.0));
+    for (int i = 0; i < n; ++i) {
+        Interval bi(0.0);
+        for (int r = 0; r < n; ++r) {
+            double y = Y[i * n + r];
+            if (y == 0.0) continue;
+            bi -= y * F[r];
+            for (int j = 0; j < n; ++j)
+                if (!(J[r * n + j].lo == 0.0 && J[r * n + j].hi == 0.0)) A[i * n + j] += y * J[r * n + j];
+        }
+        b[i] = bi;
+    }
+}
+
+// Krawczyk operator K(X) = xt + b + (I - A)(X - xt), with A, b from linearise.
+// If K(X) lies in the interior of X, the subsystem has exactly one zero in X for every value of
+// the targets (parametric Krawczyk); in any case every zero in X lies in K(X).
+inline Box krawczyk(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
+                    const Box& X, const double* xt, const double* Y) {
+    const int n = pb.model->n;
+    std::vector<Interval> A, b;
+    linearise(pb, rows, targets, X, xt, Y, A, b);
+    Box K(n);
+    for (int i = 0; i < n; ++i) {
+        Interval k = Interval(xt[i]) + b[i];
+        for (int j = 0; j < n; ++j) {
+            Interval c = (i == j ? Interval(1.0) : Interval(0.0)) - A[i * n + j];
+            k += c * (X[j] - Interval(xt[j]));
+        }
+        K[i] = k;
+    }
+    return K;
+}
+
+// Preconditioned interval Gauss-Seidel on X (in place). Returns true when every new component lay
+// strictly inside the old one (then the subsystem has exactly one zero in X: Hansen-Sengupta).
+inline bool gauss_seidel(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
+                         Box& X, const double* xt, const double* Y) {
+    const int n = pb.model->n;
+    std::vector<Interval> A, b;
+    linearise(pb, rows, targets, X, xt, Y, A, b);
+    bool strict = true;
+    for (int i = 0; i < n; ++i) {
+        const Interval& aii = A[i * n + i];
+        if (aii.contains_zero()) {
+            strict = false;
+            continue;
+        }
+        Interval s = b[i];
+        for (int j = 0; j < n; ++j)
+            if (j != i) s -= A[i * n + j] * (X[j] - Interval(xt[j]));
+        Interval xi = Interval(xt[i]) + s / aii;
+        if (!xi.interior_of(X[i])) strict = false;
+        X[i] = intersect(X[i], xi);
+        if (X[i].is_empty()) {
+            set_empty(X);
+            return false;
+        }
+    }
+    return strict;
+}
+
+// Interval Newton (Gauss-Seidel form) on a square subsystem chosen at the box midpoint; the other
+// equations are left to the filters (HC4). Only applied to boxes narrower than max_width.
+class NewtonGaussSeidel : public Contractor {
+  public:
+    explicit NewtonGaussSeidel(const Problem& pb, double max_width = 1e300) : pb_(pb), max_width_(max_width) {}
+    void contract(Box& x) override {
+        if (is_empty(x) || max_width(x) > max_width_) return;
+        const int n = pb_.model->n;
+        std::vector<double> xt(n), Y(n * n);
+        for (int i = 0; i < n; ++i) xt[i] = x[i].mid();
+        if (!choose_square_rows(pb_, xt.data(), rows_)) return;
+        if (!preconditioner(pb_, rows_, xt.data(), Y.data())) return;
+        gauss_seidel(pb_, rows_, pb_.targets, x, xt.data(), Y.data());
+    }
+
+  private:
+    const Problem& pb_;
+    double max_width_;
+    std::vector<int> rows_;
+};
+
+class KrawczykContractor : public Contractor {
+  public:
+    explicit KrawczykContractor(const Problem& pb, double max_width = 1e300) : pb_(pb), max_width_(max_width) {}
+    void contract(Box& x) override {
+        if (is_empty(x) || max_width(x) > max_width_) return;
+        const int n = pb_.model->n;
+        std::vector<double> xt(n), Y(n * n);
+        for (int i = 0; i < n; ++i) xt[i] = x[i].mid();
+        if (!choose_square_rows(pb_, xt.data(), rows_)) return;
+        if (!preconditioner(pb_, rows_, xt.data(), Y.data())) return;
+        Box K = krawczyk(pb_, rows_, pb_.targets, x, xt.data(), Y.data());
+        x = intersect(x, K);
+        if (is_empty(x)) set_empty(x);
+    }
+
+  private:
+    const Problem& pb_;
+    double max_width_;
+    std::vector<int> rows_;
+};
+
+// ---- combinators ----------------------------------------------------------------------------------
+
+class Compose : public Contractor {
+  public:
+    Compose() = default;
+    explicit Compose(std::vector<Contractor*> parts) : parts_(std::move(parts)) {}
+    void add(Contractor* c) { parts_.push_back(c); }
+    void contract(Box& x) override {
+        for (Contractor* c : parts_) {
+            if (is_empty(x)) return;
+            c->contract(x);
+        }
+    }
+
+  private:
+    std::vector<Contractor*> parts_;
+};
+
+// Applies the inner contractor again while it removes more than `ratio` of the width of some
+// component (ratio 0.25: stop once no variable shrinks by 25 %, as in the paper), at most
+// max_iter times.
+class FixPoint : public Contractor {
+  public:
+    FixPoint(Contractor& inner, double ratio, int max_iter = 50) : inner_(inner), ratio_(ratio), max_iter_(max_iter) {}
+    void contract(Box& x) override {
+        for (int it = 0; it < max_iter_; ++it) {
+            if (is_empty(x)) return;
+            Box before = x;
+            inner_.contract(x);
+            if (is_empty(x)) return;
+            bool again = false;
+            for (std::size_t i = 0; i < x.size() && !again; ++i) {
+                double w0 = before[i].width(), w1 = x[i].width();
+                if (w0 > 0.0 && w1 < (1.0 - ratio_) * w0) again = true;
+            }
+            if (!again) return;
+        }
+    }
+
+  private:
+    Contractor& inner_;
+    double ratio_;
+    int max_iter_;
+};
+
+}  // namespace cdprkit

@@ -1,0 +1,301 @@
+// The distance-equation model of the forward kinematics (paper, equations 4-6) over the 3f
+// world coordinates x = (P_1, ..., P_f) of the reference points, P_k = x[3k .. 3k+2].
+//
+//   cable i (i < m):          g_i(x) = || sum_k C_ik P_k - a_i ||^2          in T_i = [l_i - e_i, l_i + e_i]^2
+//   pair  (p, q) (index m+j): g_{m+j}(x) = || P_p - P_q ||^2                 in T_{m+j} = ||b_p - b_q||^2
+//   handedness (f = 4):       h * det[P2 - P1, P3 - P1, P4 - P1] = |det[b2 - b1, b3 - b1, b4 - b1]|
+//
+// Equations (4) are the cable rows whose C row is a unit vector. The model is immutable after
+// construction (Pinocchio style); everything that depends on one solve (the targets) is separate.
+// The residual code is written once, templated on the scalar (double or Interval).
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "cdprkit/interval.hpp"
+
+namespace cdprkit {
+
+inline double square(double v) { return v * v; }
+inline Interval square(const Interval& v) { return sqr(v); }
+
+struct FKModel {
+    int m = 0;       // cables
+    int f = 0;       // reference points (3 planar, 4 spatial)
+    int n = 0;       // unknowns, 3 f
+    int npairs = 0;  // f (f - 1) / 2
+    int M = 0;       // equations, m + npairs
+    std::vector<double> anchors;  // m x 3
+    std::vector<double> C;        // m x f
+    std::vector<double> body;     // f x 3, reference points in the platform frame
+    std::vector<std::array<int, 2>> pairs;
+    std::vector<std::vector<std::pair<int, double>>> terms;  // per cable: (k, C_ik) with C_ik != 0
+    std::vector<Interval> pair_targets;  // ||b_p - b_q||^2, enclosed
+    std::vector<double> model_error;     // per cable: bound of the body-frame error of C (metres)
+    std::vector<double> affine_defect;   // per cable: bound of |1 - sum_k C_ik|
+    int handedness = 0;                  // sign of det[b2-b1, b3-b1, b4-b1] (f = 4), 0 for f = 3
+    Interval det_body;                   // |det[b2-b1, b3-b1, b4-b1]| enclosed (f = 4)
+    // platform origin o = b1 + alpha (b2 - b1) + beta (b3 - b1) + gamma (b2-b1)x(b3-b1) + defect
+    double origin[3] = {0, 0, 0};
+    double origin_defect = 0.0;  // upper bound of |defect| (metres)
+
+    // anchors, platform: m x 3; C: m x f; body: f x 3 (the reference points b_k).
+    static FKModel build(int m, int f, const double* anchors, const double* platform, const double* C,
+                         const double* body, int handedness);
+};
+
+namespace detail {
+inline void cross(const Interval* a, const Interval* b, Interval* out) {
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+inline Interval det3(const Interval* c0, const Interval* c1, const Interval* c2) {
+    Interval x[3];
+    cross(c1, c2, x);
+    return c0[0] * x[0] + c0[1] * x[1] + c0[2] * x[2];
+}
+}  // namespace detail
+
+inline FKModel FKModel::build(int m, int f, const double* anchors, const double* platform,
+                              const double* C, const double* body, int handedness) {
+    if (f != 3 && f != 4) throw std::invalid_argument("need 3 (planar) or 4 (spatial) reference points");
+    if (m < f) throw std::invalid_argument("need at least as many cables as reference points");
+    FKModel md;
+    md.m = m;
+    md.f = f;
+    md.n = 3 * f;
+    md.npairs = f * (f - 1) / 2;
+    md.M = m + md.npairs;
+    md.anchors.assign(anchors, anchors + 3 * m);
+    md.C.assign(C, C + m * f);
+    md.body.assign(body, body + 3 * f);
+    for (double v : md.anchors)
+        if (!std::isfinite(v)) throw std::invalid_argument("anchors must be finite");
+    for (double v : md.C)
+        if (!std::isfinite(v)) throw std::invalid_argument("conversion matrix must be finite");
+    for (double v : md.body)
+        if (!std::isfinite(v)) throw std::invalid_argument("reference points must be finite");
+    for (int i = 0; i < 3 * m; ++i)
+        if (!std::isfinite(platform[i])) throw std::invalid_argument("platform points must be finite");
+    for (int p = 0; p < f; ++p)
+        for (int q = p + 1; q < f; ++q) md.pairs.push_back({p, q});
+    md.terms.resize(m);
+    md.model_error.resize(m);
+    md.affine_defect.resize(m);
+    for (int i = 0; i < m; ++i) {
+        Interval sum(0.0);
+        for (int k = 0; k < f; ++k) {
+            double c = C[i * f + k];
+            if (c != 0.0) md.terms[i].push_back({k, c});
+            sum += Interval(c);
+        }
+        if (md.terms[i].empty()) throw std::invalid_argument("a row of the conversion matrix is zero");
+        md.affine_defect[i] = (Interval(1.0) - sum).mag();
+        // | sum_k C_ik b_k - b_i |: how far the double C misses the platform point in the body frame.
+        Interval err2(0.0);
+        for (int d = 0; d < 3; ++d) {
+            Interval v = Interval(-platform[3 * i + d]);
+            for (int k = 0; k < f; ++k) v += Interval(C[i * f + k]) * Interval(body[3 * k + d]);
+            err2 += sqr(v);
+        }
+        md.model_error[i] = sqrt(err2).hi;
+    }
+    for (const auto& pq : md.pairs) {
+        Interval s(0.0);
+        for (int d = 0; d < 3; ++d) s += sqr(Interval(body[3 * pq[0] + d]) - Interval(body[3 * pq[1] + d]));
+        md.pair_targets.push_back(s);
+    }
+    md.handedness = (f == 4) ? (handedness >= 0 ? 1 : -1) : 0;
+    Interval d1[3], d2[3], d3[3], nb[3];
+    for (int d = 0; d < 3; ++d) {
+        d1[d] = Interval(body[3 + d]) - Interval(body[d]);
+        d2[d] = Interval(body[6 + d]) - Interval(body[d]);
+    }
+    if (f == 4) {
+        for (int d = 0; d < 3; ++d) d3[d] = Interval(body[9 + d]) - Interval(body[d]);
+        Interval det = detail::det3(d1, d2, d3);
+        md.det_body = det.lo > 0 ? det : -det;
+        if (md.det_body.contains_zero()) throw std::invalid_argument("reference points are coplanar");
+    }
+    // Platform origin in the frame (b1; b2 - b1, b3 - b1, n) with n = (b2 - b1) x (b3 - b1).
+    detail::cross(d1, d2, nb);
+    double Mx[9], rhs[3];
+    for (int d = 0; d < 3; ++d) {
+        Mx[3 * d + 0] = d1[d].mid();
+        Mx[3 * d + 1] = d2[d].mid();
+        Mx[3 * d + 2] = nb[d].mid();
+        rhs[d] = -body[d];
+    }
+    // Cramer's rule in double (any coefficients are fine: the defect below is bounded rigorously).
+    auto det9 = [](const double* a) {
+        return a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6]) +
+               a[2] * (a[3] * a[7] - a[4] * a[6]);
+    };
+    double D = det9(Mx);
+    if (!(std::fabs(D) > 0.0)) throw std::invalid_argument("reference points are collinear");
+    for (int c = 0; c < 3; ++c) {
+        double tmp[9];
+        std::copy(Mx, Mx + 9, tmp);
+        for (int r = 0; r < 3; ++r) tmp[3 * r + c] = rhs[r];
+        md.origin[c] = det9(tmp) / D;
+    }
+    Interval defect2(0.0);
+    for (int d = 0; d < 3; ++d) {
+        Interval o = Interval(body[d]) + md.origin[0] * d1[d] + md.origin[1] * d2[d] + md.origin[2] * nb[d];
+        defect2 += sqr(o);
+    }
+    md.origin_defect = sqrt(defect2).hi;
+    return md;
+}
+
+// ---- equations, written once for double and Interval -------------------------------------------
+
+// u_d = sum_k C_ik P_k,d - a_i,d : world position of cable i's platform point minus its anchor.
+template <class T>
+T cable_offset(const FKModel& md, int i, int d, const T* x) {
+    T u = T(-md.anchors[3 * i + d]);
+    for (const auto& t : md.terms[i]) u = u + t.second * x[3 * t.first + d];
+    return u;
+}
+
+template <class T>
+T equation_value(const FKModel& md, int e, const T* x) {
+    T s = T(0.0);
+    if (e < md.m) {
+        for (int d = 0; d < 3; ++d) s = s + square(cable_offset(md, e, d, x));
+    } else {
+        const auto& pq = md.pairs[e - md.m];
+        for (int d = 0; d < 3; ++d) s = s + square(x[3 * pq[0] + d] - x[3 * pq[1] + d]);
+    }
+    return s;
+}
+
+// Row e of the Jacobian (n entries, zeros included).
+template <class T>
+void equation_gradient(const FKModel& md, int e, const T* x, T* grad) {
+    for (int j = 0; j < md.n; ++j) grad[j] = T(0.0);
+    if (e < md.m) {
+        for (int d = 0; d < 3; ++d) {
+            T u = cable_offset(md, e, d, x);
+            for (const auto& t : md.terms[e]) grad[3 * t.first + d] = (2.0 * t.second) * u;
+        }
+    } else {
+        const auto& pq = md.pairs[e - md.m];
+        for (int d = 0; d < 3; ++d) {
+            T u = x[3 * pq[0] + d] - x[3 * pq[1] + d];
+            grad[3 * pq[0] + d] = 2.0 * u;
+            grad[3 * pq[1] + d] = -2.0 * u;
+        }
+    }
+}
+
+// h * det[P2 - P1, P3 - P1, P4 - P1] over a box (f = 4).
+inline Interval orientation(const FKModel& md, const Interval* x) {
+    Interval c[3][3];
+    for (int k = 1; k < 4; ++k)
+        for (int d = 0; d < 3; ++d) c[k - 1][d] = x[3 * k + d] - x[d];
+    Interval det = detail::det3(c[0], c[1], c[2]);
+    return md.handedness > 0 ? det : -det;
+}
+
+// ---- targets of one solve ----------------------------------------------------------------------
+
+// Targets T_e of every equation: cable i must have a length in [l_i - e_i, l_i + e_i] with
+// e_i = tolerance + model_error_i + affine_defect_i * position_bound (the last two make the
+// double-precision C exact for the real platform; they are of the order of 1e-15 m), and the
+// distance of each pair must lie within pair_slack of the platform's ||b_p - b_q|| (pair_slack = 0:
+// exactly the platform's distance, enclosed).
+inline std::vector<Interval> make_targets(const FKModel& md, const double* lengths, double tolerance,
+                                          double pair_slack, double position_bound) {
+    const Interval positive(0.0, std::numeric_limits<double>::infinity());
+    std::vector<Interval> T(md.M);
+    for (int i = 0; i < md.m; ++i) {
+        Interval eps = Interval(tolerance) + Interval(md.model_error[i]) +
+                       Interval(md.affine_defect[i]) * Interval(position_bound);
+        Interval L(lengths[i]);
+        Interval range = hull(L - Interval(eps.hi), L + Interval(eps.hi));
+        T[i] = sqr(intersect(range, positive));
+    }
+    for (int j = 0; j < md.npairs; ++j) {
+        if (pair_slack > 0.0) {
+            Interval d = sqrt(md.pair_targets[j]);
+            T[md.m + j] = sqr(intersect(hull(d - Interval(pair_slack), d + Interval(pair_slack)), positive));
+        } else {
+            T[md.m + j] = md.pair_targets[j];
+        }
+    }
+    return T;
+}
+
+// ---- region of poses -> box of reference points --------------------------------------------------
+
+// Interval rotation Rx(a) Ry(b) Rz(c) (row-major) over an angle box.
+inline void rotation_xyz(const Interval* ang, Interval* R) {
+    Interval ca = cos(ang[0]), cb = cos(ang[1]), cc = cos(ang[2]);
+    Interval sa = sin(ang[0]), sb = sin(ang[1]), sc = sin(ang[2]);
+    R[0] = cb * cc;
+    R[1] = -(cb * sc);
+    R[2] = sb;
+    R[3] = ca * sc + sa * sb * cc;
+    R[4] = ca * cc - sa * sb * sc;
+    R[5] = -(sa * cb);
+    R[6] = sa * sc - ca * sb * cc;
+    R[7] = sa * cc + ca * sb * sc;
+    R[8] = ca * cb;
+}
+
+// Enclosure of P_k = r + R(angles) b_k over a position box and an XYZ angle box (radians). The
+// angle box is split into `split`^3 parts to reduce the overestimation of the rotation.
+inline Box region_box(const FKModel& md, const double* pos_lo, const double* pos_hi, const double* ang_lo,
+                      const double* ang_hi, int split = 4) {
+    Box out(md.n, Interval::empty());
+    split = std::max(1, split);
+    Interval r[3];
+    for (int d = 0; d < 3; ++d) r[d] = Interval(pos_lo[d], pos_hi[d]);
+    for (int ia = 0; ia < split; ++ia)
+        for (int ib = 0; ib < split; ++ib)
+            for (int ic = 0; ic < split; ++ic) {
+                int idx[3] = {ia, ib, ic};
+                Interval ang[3];
+                for (int d = 0; d < 3; ++d) {
+                    double w = (ang_hi[d] - ang_lo[d]) / split;
+                    double lo = idx[d] == 0 ? ang_lo[d] : ang_lo[d] + idx[d] * w;
+                    double hi = idx[d] == split - 1 ? ang_hi[d] : ang_lo[d] + (idx[d] + 1) * w;
+                    ang[d] = Interval(lo, hi);  // overlapping or not, the parts cover the box
+                    if (idx[d] > 0) ang[d].lo = rounding::next_down(ang[d].lo);
+                }
+                Interval R[9];
+                rotation_xyz(ang, R);
+                for (int k = 0; k < md.f; ++k)
+                    for (int d = 0; d < 3; ++d) {
+                        Interval v = r[d];
+                        for (int j = 0; j < 3; ++j) v += R[3 * d + j] * Interval(md.body[3 * k + j]);
+                        out[3 * k + d] = hull(out[3 * k + d], v);
+                    }
+            }
+    return out;
+}
+
+// Enclosure of the platform position r over a box of reference points (the map from reference
+// points to the origin uses the cross product, so it holds for any proper rigid placement).
+inline void position_enclosure(const FKModel& md, const Box& x, Interval* r) {
+    Interval d1[3], d2[3], nw[3];
+    for (int d = 0; d < 3; ++d) {
+        d1[d] = x[3 + d] - x[d];
+        d2[d] = x[6 + d] - x[d];
+    }
+    detail::cross(d1, d2, nw);
+    for (int d = 0; d < 3; ++d) {
+        r[d] = x[d] + md.origin[0] * d1[d] + md.origin[1] * d2[d] + md.origin[2] * nw[d];
+        r[d] = r[d] + Interval(-md.origin_defect, md.origin_defect);
+    }
+}
+
+}  // namespace cdprkit

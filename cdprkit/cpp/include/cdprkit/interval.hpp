@@ -1,0 +1,262 @@
+// Interval arithmetic with outward rounding. THE ONLY PLACE IN cdprkit WHERE ROUNDING IS HANDLED.
+//
+// Scheme: every operation is computed in the default IEEE round-to-nearest mode and the result is
+// then widened by one ulp in each direction (next_down / next_up). IEEE 754 requires +, -, *, /
+// and sqrt to be correctly rounded, so the exact real result lies strictly between the two
+// neighbours of the rounded one: the widened interval always contains it. Nothing here depends on
+// the FPU rounding mode, and the code must never be compiled with -ffast-math (which would let the
+// compiler re-associate or contract operations); CMakeLists.txt adds -fno-fast-math and
+// -ffp-contract=off for that reason.
+//
+// sin and cos (used only to enclose a pose region, never in the equations) rely on the C library
+// being accurate to within one ulp (glibc documents <= 1 ulp for sin/cos on x86-64); the result is
+// widened by two ulps and clamped to [-1, 1], and the extrema are added whenever a multiple of
+// pi/2 might lie in the argument interval (a conservative test, so at worst the result is wider).
+//
+// Representation: [lo, hi] with lo <= hi; lo may be -inf and hi +inf. The empty set is any
+// interval with !(lo <= hi) (canonically [+inf, -inf]); every operation maps empty to empty. An
+// empty box is a normal result of a contractor and means "no solution here".
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <vector>
+
+namespace cdprkit {
+
+namespace rounding {
+
+inline double next_up(double x) {
+    if (!(x < std::numeric_limits<double>::infinity())) return x;  // +inf or NaN
+    if (x == 0.0) return std::numeric_limits<double>::denorm_min();
+    std::uint64_t bits;
+    std::memcpy(&bits, &x, sizeof bits);
+    bits += (x > 0.0) ? 1 : std::uint64_t(-1);  // away from zero if positive, towards if negative
+    std::memcpy(&x, &bits, sizeof bits);
+    return x;
+}
+
+inline double next_down(double x) { return -next_up(-x); }
+
+}  // namespace rounding
+
+struct Interval {
+    double lo, hi;
+
+    Interval() : lo(0.0), hi(0.0) {}
+    Interval(double v) : lo(v), hi(v) {}  // NOLINT: a double is the point interval [v, v]
+    Interval(double l, double h) : lo(l), hi(h) {}
+
+    static Interval empty() {
+        return {std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+    }
+    static Interval entire() {
+        return {-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+    }
+    // [lo, hi] widened by one ulp each way: encloses any real number whose rounded value is in [lo, hi].
+    static Interval outward(double l, double h) { return {rounding::next_down(l), rounding::next_up(h)}; }
+
+    bool is_empty() const { return !(lo <= hi); }
+    double mid() const {
+        if (lo == -hi) return 0.0;
+        if (std::isinf(lo) || std::isinf(hi)) return std::isinf(lo) ? (std::isinf(hi) ? 0.0 : hi) : lo;
+        double m = 0.5 * lo + 0.5 * hi;  // no overflow; may be off by an ulp, clamped into [lo, hi]
+        return std::min(std::max(m, lo), hi);
+    }
+    // Width rounded upwards (an upper bound of hi - lo), used for decisions, never for enclosures.
+    double width() const { return is_empty() ? 0.0 : rounding::next_up(hi - lo); }
+    double rad() const { return 0.5 * width(); }
+    double mag() const { return std::max(std::fabs(lo), std::fabs(hi)); }
+    double mig() const { return (lo <= 0.0 && hi >= 0.0) ? 0.0 : std::min(std::fabs(lo), std::fabs(hi)); }
+    bool contains(double v) const { return lo <= v && v <= hi; }
+    bool contains_zero() const { return lo <= 0.0 && 0.0 <= hi; }
+    bool subset_of(const Interval& o) const { return is_empty() || (o.lo <= lo && hi <= o.hi); }
+    // Strict inclusion in the interior of o (for the existence and uniqueness tests).
+    bool interior_of(const Interval& o) const { return is_empty() || (o.lo < lo && hi < o.hi); }
+    bool disjoint(const Interval& o) const { return is_empty() || o.is_empty() || hi < o.lo || o.hi < lo; }
+};
+
+inline Interval intersect(const Interval& a, const Interval& b) {
+    Interval r(std::max(a.lo, b.lo), std::min(a.hi, b.hi));
+    return r.is_empty() ? Interval::empty() : r;
+}
+inline Interval hull(const Interval& a, const Interval& b) {
+    if (a.is_empty()) return b;
+    if (b.is_empty()) return a;
+    return {std::min(a.lo, b.lo), std::max(a.hi, b.hi)};
+}
+
+inline Interval operator-(const Interval& a) {
+    if (a.is_empty()) return a;
+    return {-a.hi, -a.lo};  // exact
+}
+
+inline Interval operator+(const Interval& a, const Interval& b) {
+    if (a.is_empty() || b.is_empty()) return Interval::empty();
+    return Interval::outward(a.lo + b.lo, a.hi + b.hi);
+}
+
+inline Interval operator-(const Interval& a, const Interval& b) {
+    if (a.is_empty() || b.is_empty()) return Interval::empty();
+    return Interval::outward(a.lo - b.hi, a.hi - b.lo);
+}
+
+namespace detail {
+// Product of two bounds with 0 * inf = 0 (the bound of a product of sets, IEEE 1788 convention).
+inline double mul_bound(double x, double y) { return (x == 0.0 || y == 0.0) ? 0.0 : x * y; }
+}  // namespace detail
+
+inline Interval operator*(const Interval& a, const Interval& b) {
+    if (a.is_empty() || b.is_empty()) return Interval::empty();
+    double p1 = detail::mul_bound(a.lo, b.lo), p2 = detail::mul_bound(a.lo, b.hi);
+    double p3 = detail::mul_bound(a.hi, b.lo), p4 = detail::mul_bound(a.hi, b.hi);
+    double l = std::min(std::min(p1, p2), std::min(p3, p4));
+    double h = std::max(std::max(p1, p2), std::max(p3, p4));
+    if ((a.lo == 0.0 && a.hi == 0.0) || (b.lo == 0.0 && b.hi == 0.0))
+        return Interval(0.0);  // an exact zero factor gives an exact zero
+    return Interval::outward(l, h);
+}
+
+// Scalar times interval (a double is exact, so only the two products are rounded).
+inline Interval operator*(double s, const Interval& a) {
+    if (a.is_empty()) return a;
+    if (s == 0.0) return Interval(0.0);
+    double l = detail::mul_bound(s, a.lo), h = detail::mul_bound(s, a.hi);
+    return s > 0.0 ? Interval::outward(l, h) : Interval::outward(h, l);
+}
+inline Interval operator*(const Interval& a, double s) { return s * a; }
+
+// Division. When the divisor contains 0 the result is the whole real line (sound, and the callers
+// only divide by intervals that exclude 0 when they want a contraction).
+inline Interval operator/(const Interval& a, const Interval& b) {
+    if (a.is_empty() || b.is_empty()) return Interval::empty();
+    if (b.contains_zero()) return Interval::entire();
+    if (!(std::isfinite(a.lo) && std::isfinite(a.hi) && std::isfinite(b.lo) && std::isfinite(b.hi))) {
+        // Unbounded operands only arise from entire() intermediate results; stay sound and simple.
+        return Interval::entire();
+    }
+    double q1 = a.lo / b.lo, q2 = a.lo / b.hi, q3 = a.hi / b.lo, q4 = a.hi / b.hi;
+    return Interval::outward(std::min(std::min(q1, q2), std::min(q3, q4)),
+                             std::max(std::max(q1, q2), std::max(q3, q4)));
+}
+inline Interval operator/(const Interval& a, double s) { return a / Interval(s); }
+
+inline Interval& operator+=(Interval& a, const Interval& b) { return a = a + b; }
+inline Interval& operator-=(Interval& a, const Interval& b) { return a = a - b; }
+inline Interval& operator*=(Interval& a, const Interval& b) { return a = a * b; }
+
+inline Interval sqr(const Interval& a) {
+    if (a.is_empty()) return a;
+    double m = a.mig(), M = a.mag();
+    double l = m * m, h = M * M;
+    return {m == 0.0 ? 0.0 : std::max(0.0, rounding::next_down(l)), rounding::next_up(h)};
+}
+
+// Square root of the non-negative part (empty if a < 0 entirely).
+inline Interval sqrt(const Interval& a) {
+    Interval p = intersect(a, Interval(0.0, std::numeric_limits<double>::infinity()));
+    if (p.is_empty()) return p;
+    double l = std::sqrt(p.lo), h = std::sqrt(p.hi);
+    return {l == 0.0 ? 0.0 : std::max(0.0, rounding::next_down(l)), rounding::next_up(h)};
+}
+
+// Backward projection of z = x^2: the part of x compatible with z (both square-root branches).
+inline Interval sqr_backward(const Interval& z, const Interval& x) {
+    Interval r = sqrt(z);
+    if (r.is_empty()) return r;
+    Interval pos = intersect(x, r), neg = intersect(x, -r);
+    return hull(pos, neg);
+}
+
+namespace detail {
+// Widen a libm sin/cos value by two ulps each way and clamp to [-1, 1].
+inline Interval trig_point(double v) {
+    double l = rounding::next_down(rounding::next_down(v)), h = rounding::next_up(rounding::next_up(v));
+    return {std::max(-1.0, l), std::min(1.0, h)};
+}
+// Whether an integer k with k*pi/2 (k = 4j + phase) could lie in [a, b]. Conservative: the
+// quotient a/(pi/2) is computed in double and the range is widened, so a "maybe" answers true.
+inline bool may_contain_quarter_turn(double a, double b, int phase) {
+    const double half_pi = 1.5707963267948966;
+    double qa = a / half_pi, qb = b / half_pi;
+    double slack = 1e-9 * (1.0 + std::max(std::fabs(qa), std::fabs(qb)));
+    double k = std::ceil((qa - slack - phase) / 4.0);
+    return 4.0 * k + phase <= qb + slack;
+}
+}  // namespace detail
+
+inline Interval cos(const Interval& a) {
+    if (a.is_empty()) return a;
+    if (!(std::isfinite(a.lo) && std::isfinite(a.hi)) || a.hi - a.lo >= 6.0) return {-1.0, 1.0};
+    Interval r = hull(detail::trig_point(std::cos(a.lo)), detail::trig_point(std::cos(a.hi)));
+    if (detail::may_contain_quarter_turn(a.lo, a.hi, 0)) r.hi = 1.0;   // cos(2 pi j) = 1
+    if (detail::may_contain_quarter_turn(a.lo, a.hi, 2)) r.lo = -1.0;  // cos(pi + 2 pi j) = -1
+    return r;
+}
+
+inline Interval sin(const Interval& a) {
+    if (a.is_empty()) return a;
+    if (!(std::isfinite(a.lo) && std::isfinite(a.hi)) || a.hi - a.lo >= 6.0) return {-1.0, 1.0};
+    Interval r = hull(detail::trig_point(std::sin(a.lo)), detail::trig_point(std::sin(a.hi)));
+    if (detail::may_contain_quarter_turn(a.lo, a.hi, 1)) r.hi = 1.0;   // sin(pi/2 + 2 pi j) = 1
+    if (detail::may_contain_quarter_turn(a.lo, a.hi, 3)) r.lo = -1.0;  // sin(3 pi/2 + 2 pi j) = -1
+    return r;
+}
+
+// ---- boxes ------------------------------------------------------------------------------------
+
+using Box = std::vector<Interval>;
+
+inline bool is_empty(const Box& x) {
+    for (const Interval& v : x)
+        if (v.is_empty()) return true;
+    return false;
+}
+inline void set_empty(Box& x) {
+    for (Interval& v : x) v = Interval::empty();
+}
+inline double max_width(const Box& x) {
+    double w = 0.0;
+    for (const Interval& v : x) w = std::max(w, v.width());
+    return w;
+}
+inline double sum_width(const Box& x) {
+    double w = 0.0;
+    for (const Interval& v : x) w += v.width();
+    return w;
+}
+inline bool subset_of(const Box& a, const Box& b) {
+    for (std::size_t i = 0; i < a.size(); ++i)
+        if (!a[i].subset_of(b[i])) return false;
+    return true;
+}
+inline bool interior_of(const Box& a, const Box& b) {
+    for (std::size_t i = 0; i < a.size(); ++i)
+        if (!a[i].interior_of(b[i])) return false;
+    return true;
+}
+inline bool disjoint(const Box& a, const Box& b) {
+    for (std::size_t i = 0; i < a.size(); ++i)
+        if (a[i].disjoint(b[i])) return true;
+    return false;
+}
+inline bool contains(const Box& a, const double* x) {
+    for (std::size_t i = 0; i < a.size(); ++i)
+        if (!a[i].contains(x[i])) return false;
+    return true;
+}
+inline Box intersect(const Box& a, const Box& b) {
+    Box r(a.size());
+    for (std::size_t i = 0; i < a.size(); ++i) r[i] = intersect(a[i], b[i]);
+    return r;
+}
+inline Box hull(const Box& a, const Box& b) {
+    Box r(a.size());
+    for (std::size_t i = 0; i < a.size(); ++i) r[i] = hull(a[i], b[i]);
+    return r;
+}
+
+}  // namespace cdprkit

@@ -1,0 +1,148 @@
+// Branch-and-bound forward kinematics over the reference-point box (paper, section 3.2).
+//
+// The loop only sees strategy objects: a Contractor (HC4 fix point + orientation filter + interval
+// Newton), a Bisector, a Prover (existence and uniqueness by Krawczyk with epsilon inflation) and a
+// Buffer (LIFO by default). See docs/interval.md for what each status certifies.
+#pragma once
+
+#include <chrono>
+#include <deque>
+#include <string>
+#include <vector>
+
+#include "cdprkit/contractors.hpp"
+#include "cdprkit/fk_model.hpp"
+#include "cdprkit/interval.hpp"
+
+namespace cdprkit {
+
+enum class Status { unique, multiple, none, undecided, invalid_input };
+const char* status_name(Status s);
+
+struct SolverParams {
+    double accuracy = 1e-5;          // stop bisecting boxes narrower than this (metres, max width)
+    double tolerance = 0.0;          // cable length tolerance (metres)
+    double min_tolerance = 1e-10;    // tolerance actually used is max(tolerance, min_tolerance)
+    double hc4_ratio = 0.25;         // HC4 is iterated while some variable shrinks by more than this
+    int hc4_max_iter = 30;
+    double newton_width = 1e300;     // interval Newton (Gauss-Seidel) only on boxes narrower than this
+    bool newton = true;
+    bool prove = true;               // try the existence/uniqueness proof on every box
+    double prove_width = 1e300;      // ... narrower than this
+    int newton_iterations = 12;      // point Newton iterations before a proof
+    std::string bisector = "widest"; // "widest" or "smear"
+    std::string buffer = "lifo";     // "lifo" (depth first) or "fifo" (breadth first)
+    long max_boxes = 2000000;        // processed boxes before giving up (status undecided)
+    double max_time_s = 60.0;        // wall time before giving up (status undecided)
+    int region_split = 4;            // angle subdivisions per axis when enclosing a pose region
+};
+
+struct SolutionBox {
+    Box box;              // enclosure of every solution in `domain` (reference-point coordinates)
+    Box domain;           // proven: the box in which the solution is unique; undecided: = box
+    bool proven = false;  // existence and uniqueness proven
+    Interval position[3]; // enclosure of the platform position
+};
+
+struct SolveResult {
+    Status status = Status::undecided;
+    std::string reason;   // why a status is undecided / invalid_input, empty otherwise
+    std::vector<SolutionBox> solutions;  // proven first
+    long boxes = 0;       // boxes taken from the buffer
+    long proofs = 0;      // successful Krawczyk proofs (including rejected mirror/filtered ones)
+    double time_s = 0.0;  // measured inside the solver (steady_clock)
+};
+
+// ---- strategies ------------------------------------------------------------------------------------
+
+class Bisector {
+  public:
+    virtual ~Bisector() = default;
+    virtual int choose(const Box& x) = 0;  // variable to split
+};
+
+class WidestBisector : public Bisector {
+  public:
+    int choose(const Box& x) override;
+};
+
+// Smear-sum-relative (IBEX): the variable with the largest sum over equations of the relative
+// impact |dg_e/dx_j| w(x_j) / sum_k |dg_e/dx_k| w(x_k).
+class SmearBisector : public Bisector {
+  public:
+    explicit SmearBisector(const Problem& pb) : pb_(pb) {}
+    int choose(const Box& x) override;
+
+  private:
+    const Problem& pb_;
+};
+
+class Buffer {
+  public:
+    explicit Buffer(bool lifo) : lifo_(lifo) {}
+    void push(Box b) { items_.push_back(std::move(b)); }
+    Box pop() {
+        Box b;
+        if (lifo_) {
+            b = std::move(items_.back());
+            items_.pop_back();
+        } else {
+            b = std::move(items_.front());
+            items_.pop_front();
+        }
+        return b;
+    }
+    bool empty() const { return items_.empty(); }
+    std::size_t size() const { return items_.size(); }
+    std::deque<Box>& items() { return items_; }
+
+  private:
+    bool lifo_;
+    std::deque<Box> items_;
+};
+
+// Outcome of one proof attempt.
+struct Proof {
+    enum Kind { failed, solution, empty, unknown } kind = failed;
+    Box domain;   // Y: the subsystem has exactly one zero in Y for every target value
+    Box box;      // E: encloses every solution of the full system in Y
+    Box nominal;  // E0: encloses the subsystem zero for the nominal lengths
+};
+
+// Existence and uniqueness by Krawczyk with epsilon inflation around a point Newton iterate
+// started at the middle of x. `region` is the search region (the Newton point must lie in it).
+class Prover {
+  public:
+    Prover(const Problem& pb, const SolverParams& params);
+    Proof prove(const Box& x, const Box& region);
+    // Proof around a given point (no Newton step); exposed for tests.
+    Proof prove_at(const double* xt, double radius, const Box& region);
+
+  private:
+    bool newton(std::vector<double>& x);
+    Proof finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
+                 const Box& domain, const Box& region);
+    const Problem& pb_;
+    const SolverParams& params_;
+    HC4 hc4_;
+    FixPoint hc4_fix_;
+    OrientationFilter orient_;
+};
+
+// ---- entry points ------------------------------------------------------------------------------------
+
+// Box of reference points enclosing every pose of a position box and XYZ angle box (radians).
+Box pose_region_box(const FKModel& md, const double* pos_lo, const double* pos_hi, const double* ang_lo,
+                    const double* ang_hi, int split);
+
+// Solve for lengths (m values) in the reference-point box `region` (3f intervals). Never throws on
+// bad lengths or boxes: it returns status invalid_input with a reason.
+SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params);
+
+// Many solves: lengths (count x m), regions (count boxes, or one box shared by all); results in
+// input order. threads <= 0 uses the hardware concurrency.
+std::vector<SolveResult> solve_interval_batch(const FKModel& md, const double* lengths, std::size_t count,
+                                              const std::vector<Box>& regions, const SolverParams& params,
+                                              int threads);
+
+}  // namespace cdprkit

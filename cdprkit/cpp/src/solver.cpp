@@ -1,0 +1,390 @@
+// Branch-and-bound interval forward kinematics: implementation of cdprkit/solver.hpp.
+#include "cdprkit/solver.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+namespace cdprkit {
+
+const char* status_name(Status s) {
+    switch (s) {
+        case Status::unique: return "unique";
+        case Status::multiple: return "multiple";
+        case Status::none: return "none";
+        case Status::undecided: return "undecided";
+        case Status::invalid_input: return "invalid_input";
+    }
+    return "undecided";
+}
+
+// ---- bisectors ------------------------------------------------------------------------------------
+
+int WidestBisector::choose(const Box& x) {
+    int best = 0;
+    double w = -1.0;
+    for (std::size_t i = 0; i < x.size(); ++i)
+        if (x[i].width() > w) {
+            w = x[i].width();
+            best = static_cast<int>(i);
+        }
+    return best;
+}
+
+int SmearBisector::choose(const Box& x) {
+    const FKModel& md = *pb_.model;
+    const int n = md.n;
+    std::vector<Interval> g(n);
+    std::vector<double> score(n, 0.0), row(n);
+    for (int e = 0; e < md.M; ++e) {
+        equation_gradient(md, e, x.data(), g.data());
+        double total = 0.0;
+        for (int j = 0; j < n; ++j) total += row[j] = g[j].mag() * x[j].width();
+        if (total > 0.0)
+            for (int j = 0; j < n; ++j) score[j] += row[j] / total;
+    }
+    int best = 0;
+    for (int j = 1; j < n; ++j)
+        if (score[j] > score[best]) best = j;
+    if (!(x[best].width() > 0.0)) return WidestBisector().choose(x);
+    return best;
+}
+
+// ---- prover -----------------------------------------------------------------------------------------
+
+Prover::Prover(const Problem& pb, const SolverParams& params)
+    : pb_(pb), params_(params), hc4_(pb), hc4_fix_(hc4_, params.hc4_ratio, params.hc4_max_iter), orient_(pb) {}
+
+bool Prover::newton(std::vector<double>& x) {
+    const FKModel& md = *pb_.model;
+    const int n = md.n;
+    std::vector<int> rows;
+    if (!choose_square_rows(pb_, x.data(), rows)) return false;
+    std::vector<double> J(n * n), Jinv(n * n), F(n), step(n);
+    double scale = 1.0 + linalg::norm_inf(n, x.data());
+    for (int it = 0; it < params_.newton_iterations; ++it) {
+        for (int r = 0; r < n; ++r) {
+            equation_gradient(md, rows[r], x.data(), J.data() + r * n);
+            F[r] = equation_value(md, rows[r], x.data()) - pb_.nominal[rows[r]].mid();
+        }
+        if (!linalg::inverse(n, J.data(), Jinv.data())) return false;
+        linalg::matvec(n, Jinv.data(), F.data(), step.data());
+        for (int j = 0; j < n; ++j) x[j] -= step[j];
+        double s = linalg::norm_inf(n, step.data());
+        if (!std::isfinite(s)) return false;
+        if (s <= 1e-14 * scale) return true;
+    }
+    return linalg::norm_inf(n, step.data()) <= 1e-9 * scale;
+}
+
+Proof Prover::prove(const Box& x, const Box& region) {
+    const int n = pb_.model->n;
+    std::vector<double> xt(n);
+    for (int i = 0; i < n; ++i) xt[i] = x[i].mid();
+    if (!newton(xt)) return {};
+    if (!contains(region, xt.data())) return {};
+    double radius = 0.0;
+    for (int i = 0; i < n; ++i) radius = std::max(radius, std::max(xt[i] - x[i].lo, x[i].hi - xt[i]));
+    return prove_at(xt.data(), radius, region);
+}
+
+Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
+    const FKModel& md = *pb_.model;
+    const int n = md.n;
+    std::vector<double> xt(xt_in, xt_in + n), Y(n * n);
+    std::vector<int> rows;
+    if (!choose_square_rows(pb_, xt.data(), rows)) return {};
+    if (!preconditioner(pb_, rows, xt.data(), Y.data())) return {};
+    // The inflated box must at least hold the Newton correction -Y F(xt) for every target value.
+    std::vector<Interval> A, b;
+    Box point(n);
+    for (int i = 0; i < n; ++i) point[i] = Interval(xt[i]);
+    linearise(pb_, rows, pb_.targets, point, xt.data(), Y.data(), A, b);
+    double correction = 0.0;
+    for (int i = 0; i < n; ++i) correction = std::max(correction, b[i].mag());
+    double scale = 1.0 + linalg::norm_inf(n, xt.data());
+    double rho_min = 2.0 * correction + 1e-13 * scale;
+    double rho = std::max(radius, 4.0 * rho_min);
+    for (int attempt = 0; attempt < 6 && rho >= rho_min; ++attempt, rho /= 16.0) {
+        Box Yb(n);
+        for (int i = 0; i < n; ++i) Yb[i] = Interval(xt[i]) + Interval(-rho, rho);
+        Box K = krawczyk(pb_, rows, pb_.targets, Yb, xt.data(), Y.data());
+        if (interior_of(K, Yb)) return finish(rows, Y, xt, Yb, region);
+    }
+    return {};
+}
+
+namespace {
+// E := E n K(E) a few times (every zero in E stays), each time around the new midpoint.
+Box refine(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets, Box E,
+           const std::vector<double>& Y, int iterations) {
+    const int n = pb.model->n;
+    std::vector<double> xm(n);
+    for (int it = 0; it < iterations; ++it) {
+        double before = sum_width(E);
+        for (int i = 0; i < n; ++i) xm[i] = E[i].mid();
+        E = intersect(E, krawczyk(pb, rows, targets, E, xm.data(), Y.data()));
+        if (is_empty(E)) return E;
+        if (!(sum_width(E) < 0.5 * before)) break;
+    }
+    return E;
+}
+}  // namespace
+
+Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
+                     const Box& domain, const Box& region) {
+    (void)region;
+    const FKModel& md = *pb_.model;
+    Proof out;
+    out.domain = domain;
+    // Every solution of the full system in the domain is a zero of the subsystem: enclose them all.
+    Box E = intersect(domain, krawczyk(pb_, rows, pb_.targets, domain, xt.data(), Y.data()));
+    E = refine(pb_, rows, pb_.targets, E, Y, 6);
+    // Existence for the nominal lengths: the same Krawczyk test with the narrow targets.
+    Box K0 = krawczyk(pb_, rows, pb_.nominal, domain, xt.data(), Y.data());
+    bool nominal_exists = interior_of(K0, domain);
+    Box E0 = refine(pb_, rows, pb_.nominal, intersect(domain, K0), Y, 8);
+    // Filters: the equations outside the subsystem and the handedness condition.
+    Box Ef = E;
+    hc4_fix_.contract(Ef);
+    orient_.contract(Ef);
+    if (is_empty(Ef) || is_empty(E)) {
+        out.kind = Proof::empty;
+        out.box = Box(md.n, Interval::empty());
+        return out;
+    }
+    out.box = Ef;
+    out.nominal = E0;
+    bool exists = nominal_exists && !is_empty(E0);
+    if (exists) {
+        std::vector<char> in_rows(md.M, 0);
+        for (int r : rows) in_rows[r] = 1;
+        for (int e = 0; e < md.M && exists; ++e)
+            if (!in_rows[e] && !equation_value(md, e, E0.data()).subset_of(pb_.targets[e])) exists = false;
+        if (exists && md.f == 4 && !(orientation(md, E0.data()).lo > 0.0)) exists = false;
+    }
+    out.kind = exists ? Proof::solution : Proof::unknown;
+    return out;
+}
+
+// ---- entry points ------------------------------------------------------------------------------------
+
+Box pose_region_box(const FKModel& md, const double* pos_lo, const double* pos_hi, const double* ang_lo,
+                    const double* ang_hi, int split) {
+    return region_box(md, pos_lo, pos_hi, ang_lo, ang_hi, split);
+}
+
+namespace {
+
+struct Record {
+    SolutionBox sol;
+    Box nominal;
+};
+
+// Merge boxes that touch (hull of each connected group).
+std::vector<Box> cluster(std::vector<Box> boxes) {
+    std::vector<Box> groups;
+    for (Box& b : boxes) {
+        bool merged = false;
+        for (Box& g : groups)
+            if (!disjoint(g, b)) {
+                g = hull(g, b);
+                merged = true;
+                break;
+            }
+        if (!merged) groups.push_back(std::move(b));
+    }
+    for (bool again = true; again;) {  // hulls may now overlap each other
+        again = false;
+        for (std::size_t i = 0; i < groups.size() && !again; ++i)
+            for (std::size_t j = i + 1; j < groups.size() && !again; ++j)
+                if (!disjoint(groups[i], groups[j])) {
+                    groups[i] = hull(groups[i], groups[j]);
+                    groups.erase(groups.begin() + static_cast<long>(j));
+                    again = true;
+                }
+    }
+    return groups;
+}
+
+SolveResult invalid(const std::string& why) {
+    SolveResult r;
+    r.status = Status::invalid_input;
+    r.reason = why;
+    return r;
+}
+
+}  // namespace
+
+SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params) {
+    using clock = std::chrono::steady_clock;
+    const auto start = clock::now();
+    auto elapsed = [&] { return std::chrono::duration<double>(clock::now() - start).count(); };
+    const int n = md.n;
+    for (int i = 0; i < md.m; ++i) {
+        if (!std::isfinite(lengths[i])) return invalid("cable length " + std::to_string(i) + " is not finite");
+        if (lengths[i] < 0.0) return invalid("cable length " + std::to_string(i) + " is negative");
+    }
+    if (static_cast<int>(region.size()) != n) return invalid("region must have 3f = " + std::to_string(n) + " intervals");
+    for (const Interval& v : region)
+        if (!(std::isfinite(v.lo) && std::isfinite(v.hi) && v.lo <= v.hi))
+            return invalid("region bounds must be finite with lower <= upper");
+    if (!(params.accuracy > 0.0) || !(params.tolerance >= 0.0) || !(params.min_tolerance >= 0.0) ||
+        !std::isfinite(params.tolerance))
+        return invalid("accuracy must be > 0 and tolerances finite and >= 0");
+
+    // Bound of |r| over the region (for the affine defect of C): r = P_1 - R b_1.
+    double pos_bound = 0.0;
+    {
+        Interval s(0.0), sb(0.0);
+        for (int d = 0; d < 3; ++d) {
+            s += sqr(Interval(region[d].mag()));
+            sb += sqr(Interval(md.body[d]));
+        }
+        pos_bound = (sqrt(s) + sqrt(sb)).hi;
+    }
+    const double eps = std::max(params.tolerance, params.min_tolerance);
+    Problem pb(md, make_targets(md, lengths, eps, params.min_tolerance, pos_bound),
+               make_targets(md, lengths, 0.0, 0.0, pos_bound));
+
+    HC4 hc4(pb);
+    OrientationFilter orient(pb);
+    Compose consistency({&hc4, &orient});
+    FixPoint hc4_fix(consistency, params.hc4_ratio, params.hc4_max_iter);
+    NewtonGaussSeidel gs(pb, params.newton ? params.newton_width : -1.0);
+    Compose step({&hc4_fix, &gs});
+    Contractor& contractor = step;
+    WidestBisector widest;
+    SmearBisector smear(pb);
+    Bisector& bisector = params.bisector == "smear" ? static_cast<Bisector&>(smear) : widest;
+    Buffer buffer(params.buffer != "fifo");
+    Prover prover(pb, params);
+
+    SolveResult result;
+    std::vector<Box> done;  // domains whose solutions are all accounted for
+    std::vector<Record> records;
+    std::vector<Box> leaves;  // boxes at the accuracy, neither excluded nor proven
+    bool ambiguous = false, limit = false;
+
+    auto covered = [&](const Box& x) {
+        for (const Box& d : done)
+            if (subset_of(x, d)) return true;
+        return false;
+    };
+    auto accept = [&](Proof& p) {
+        ++result.proofs;
+        done.push_back(p.domain);
+        if (p.kind == Proof::empty || disjoint(p.box, region)) return;
+        for (Record& r : records) {
+            if (subset_of(p.box, r.sol.domain) || subset_of(r.sol.box, p.domain)) {  // same solution
+                r.sol.box = intersect(r.sol.box, p.box);
+                return;
+            }
+        }
+        for (Record& r : records)
+            if (!disjoint(p.box, r.sol.box)) ambiguous = true;
+        Record rec;
+        rec.sol.box = p.box;
+        rec.sol.domain = p.domain;
+        rec.sol.proven = p.kind == Proof::solution && subset_of(p.nominal, region);
+        rec.nominal = p.nominal;
+        records.push_back(std::move(rec));
+    };
+
+    Box x0 = region;
+    contractor.contract(x0);
+    if (!is_empty(x0)) buffer.push(x0);
+    while (!buffer.empty()) {
+        if (result.boxes >= params.max_boxes) {
+            limit = true;
+            result.reason = "box limit reached (" + std::to_string(params.max_boxes) + " boxes)";
+            break;
+        }
+        if ((result.boxes & 31) == 0 && elapsed() > params.max_time_s) {
+            limit = true;
+            result.reason = "time limit reached (" + std::to_string(params.max_time_s) + " s)";
+            break;
+        }
+        Box x = buffer.pop();
+        ++result.boxes;
+        if (covered(x)) continue;
+        contractor.contract(x);
+        if (is_empty(x) || covered(x)) continue;
+        if (params.prove && max_width(x) <= params.prove_width) {
+            Proof p = prover.prove(x, region);
+            if (p.kind != Proof::failed) {
+                accept(p);
+                if (subset_of(x, p.domain)) continue;
+            }
+        }
+        if (max_width(x) < params.accuracy) {
+            leaves.push_back(x);
+            continue;
+        }
+        int j = bisector.choose(x);
+        double mid = x[j].mid();
+        Box left = x, right = std::move(x);
+        left[j].hi = mid;
+        right[j].lo = mid;
+        buffer.push(std::move(right));
+        buffer.push(std::move(left));
+    }
+
+    // Leaves inside a domain found after them are accounted for.
+    std::vector<Box> open;
+    for (Box& b : leaves)
+        if (!covered(b)) open.push_back(std::move(b));
+    std::vector<SolutionBox> proven, undecided;
+    for (Record& r : records) (r.sol.proven ? proven : undecided).push_back(r.sol);
+    for (Box& b : cluster(std::move(open))) {
+        SolutionBox s;
+        s.box = b;
+        s.domain = std::move(b);
+        undecided.push_back(std::move(s));
+    }
+    for (SolutionBox& s : proven) result.solutions.push_back(std::move(s));
+    for (SolutionBox& s : undecided) result.solutions.push_back(std::move(s));
+    for (SolutionBox& s : result.solutions) position_enclosure(md, s.box, s.position);
+
+    if (limit) {
+        result.status = Status::undecided;
+    } else if (!undecided.empty() || ambiguous) {
+        result.status = Status::undecided;
+        result.reason = ambiguous ? "two proven solution boxes overlap"
+                                  : std::to_string(undecided.size()) + " box(es) could not be decided";
+    } else if (proven.empty()) {
+        result.status = Status::none;
+    } else {
+        result.status = proven.size() == 1 ? Status::unique : Status::multiple;
+    }
+    result.time_s = elapsed();
+    return result;
+}
+
+std::vector<SolveResult> solve_interval_batch(const FKModel& md, const double* lengths, std::size_t count,
+                                              const std::vector<Box>& regions, const SolverParams& params,
+                                              int threads) {
+    std::vector<SolveResult> out(count);
+    if (regions.size() != 1 && regions.size() != count) {
+        for (auto& r : out) r = invalid("need one region or one region per length vector");
+        return out;
+    }
+    std::atomic<std::size_t> next{0};
+    auto work = [&] {
+        for (std::size_t i; (i = next.fetch_add(1)) < count;)
+            out[i] = solve_interval(md, lengths + i * md.m, regions.size() == 1 ? regions[0] : regions[i], params);
+    };
+    int t = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    t = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(t), std::max<std::size_t>(count, 1)));
+    if (t <= 1) {
+        work();
+    } else {
+        std::vector<std::thread> pool;
+        for (int k = 0; k < t; ++k) pool.emplace_back(work);
+        for (auto& th : pool) th.join();
+    }
+    return out;
+}
+
+}  // namespace cdprkit
