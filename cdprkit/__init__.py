@@ -15,6 +15,7 @@ from .reference_points import (
 )
 from .rotations import angles_xyz, rotation_xyz
 from .sampling import sample_poses
+from .solve import Solution, SolveResult, search_box, solve, solve_batch
 
 try:
     __version__ = _version("cdprkit")
@@ -40,4 +41,9 @@ __all__ = [
     "pose_to_points",
     "rotation_xyz",
     "sample_poses",
+    "search_box",
+    "solve",
+    "solve_batch",
+    "Solution",
+    "SolveResult",
 ]

@@ -1,0 +1,253 @@
+"""Forward kinematics: `solve(geometry, lengths)` -> poses with a certificate.
+
+method="interval" runs the branch-and-bound interval solver of the compiled core (paper,
+section 3.2) over the 3f world coordinates of the reference points. It finds every solution in
+the search region and says what it proved (see docs/interval.md):
+
+  unique         exactly one solution in the region, proven (existence and uniqueness)
+  multiple       two or more distinct solutions, each proven, and nothing else in the region
+  none           proven: no pose in the region has these cable lengths (within the tolerance)
+  undecided      limits reached, or boxes at the accuracy that could be neither proven nor excluded
+  invalid_input  NaN, infinite, negative or wrong-length lengths, or a malformed region
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _core
+from .geometry import Geometry, Workspace
+from .reference_points import ReferencePoints, choose_reference_points, points_to_pose
+
+STATUSES = ("unique", "multiple", "none", "undecided", "invalid_input")
+METHODS = ("interval",)
+DEFAULT_ACCURACY = 1e-5  # metres, as in the paper
+
+# Solver options that the tuning in docs/interval.md found best for the whole-workspace search.
+DEFAULT_OPTIONS = {"bisector": "smear", "newton_width": 0.1, "prove_width": 0.05}
+
+
+@dataclass(frozen=True)
+class Solution:
+    """One solution box: an enclosure in reference-point coordinates and the pose it stands for."""
+
+    status: str                # "proven" (exists and is unique in `domain`) or "undecided"
+    position: np.ndarray       # (3,) platform position at the middle of the box
+    rotation: np.ndarray       # (3, 3) platform rotation at the middle of the box
+    box: np.ndarray            # (3f, 2) enclosure of the reference points P_1..P_f (rows x, y, z of each)
+    position_box: np.ndarray   # (3, 2) enclosure of the platform position
+    domain: np.ndarray         # (3f, 2) box in which this is the only solution (proven) / = box (undecided)
+
+    @property
+    def proven(self) -> bool:
+        return self.status == "proven"
+
+    @property
+    def points(self) -> np.ndarray:
+        """(f, 3) reference points at the middle of the box."""
+        return self.box.mean(axis=1).reshape(-1, 3)
+
+    @property
+    def width(self) -> float:
+        """Largest width of the box (metres)."""
+        return float(np.max(self.box[:, 1] - self.box[:, 0]))
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    status: str
+    solutions: tuple[Solution, ...] = ()
+    boxes: int = 0
+    time_s: float = 0.0
+    reason: str = ""
+    proofs: int = 0
+    method: str = "interval"
+    region: np.ndarray | None = field(default=None, repr=False)  # the searched box (3f, 2)
+
+    @property
+    def best(self) -> Solution | None:
+        """The first proven solution, else the first undecided one, else None."""
+        return self.solutions[0] if self.solutions else None
+
+    @property
+    def position(self) -> np.ndarray | None:
+        return None if self.best is None else self.best.position
+
+    @property
+    def rotation(self) -> np.ndarray | None:
+        return None if self.best is None else self.best.rotation
+
+    @property
+    def certified(self) -> bool:
+        return self.status in ("unique", "multiple", "none")
+
+
+_MODELS: dict[str, tuple[ReferencePoints, object]] = {}
+_LOCK = threading.Lock()
+
+
+def interval_model(geometry: Geometry) -> tuple[ReferencePoints, "_core.IntervalModel"]:
+    """Reference points and the compiled distance-equation model of a geometry (cached by content)."""
+    key = geometry.sha256
+    with _LOCK:
+        cached = _MODELS.get(key)
+    if cached is None:
+        reference = choose_reference_points(geometry)
+        model = _core.IntervalModel(
+            np.ascontiguousarray(geometry.anchors),
+            np.ascontiguousarray(geometry.platform_points),
+            np.ascontiguousarray(reference.conversion),
+            np.ascontiguousarray(reference.points),
+            reference.handedness,
+        )
+        cached = (reference, model)
+        with _LOCK:
+            _MODELS[key] = cached
+    return cached
+
+
+def search_box(geometry: Geometry, region=None, split: int = 4) -> np.ndarray:
+    """The (3f, 2) box of reference points that the interval solver searches.
+
+    region: None (the geometry's workspace), a pose `Workspace` (enclosed by interval arithmetic:
+    every pose of the region has its reference points in the box), or a (3f, 2) array of bounds in
+    reference-point coordinates (rows x, y, z of P_1, then of P_2, ...), returned as is.
+    """
+    reference, model = interval_model(geometry)
+    if region is None:
+        region = geometry.workspace
+    if isinstance(region, Workspace):
+        return model.pose_region_box(
+            region.position_min, region.position_max, region.rotation_min, region.rotation_max, split
+        )
+    box = np.array(region, dtype=float)
+    n = 3 * reference.count
+    if box.shape != (n, 2):
+        raise ValueError(f"region must be a Workspace or a ({n}, 2) array of reference-point bounds, got {box.shape}")
+    if not np.all(np.isfinite(box)) or np.any(box[:, 0] > box[:, 1]):
+        raise ValueError("region bounds must be finite with lower <= upper")
+    return box
+
+
+def _check_lengths(geometry: Geometry, lengths) -> tuple[np.ndarray | None, str]:
+    try:
+        values = np.asarray(lengths, dtype=float)
+    except (TypeError, ValueError):
+        return None, "cable lengths must be numbers"
+    if values.shape != (geometry.num_cables,):
+        return None, f"expected {geometry.num_cables} cable lengths, got shape {values.shape}"
+    if not np.all(np.isfinite(values)):
+        return None, "cable lengths must be finite (no NaN or infinity)"
+    if np.any(values < 0):
+        return None, "cable lengths must be >= 0"
+    return np.ascontiguousarray(values), ""
+
+
+def _options(geometry: Geometry, accuracy: float, tolerance, options: dict) -> dict:
+    merged = dict(DEFAULT_OPTIONS)
+    merged.update(options)
+    merged["accuracy"] = float(accuracy)
+    merged["tolerance"] = float(geometry.cable_length_tolerance if tolerance is None else tolerance)
+    if not merged["accuracy"] > 0 or not np.isfinite(merged["accuracy"]):
+        raise ValueError(f"accuracy must be a positive number of metres, got {accuracy!r}")
+    if not (np.isfinite(merged["tolerance"]) and merged["tolerance"] >= 0):
+        raise ValueError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
+    return merged
+
+
+def _result(raw: dict, reference: ReferencePoints, region: np.ndarray) -> SolveResult:
+    solutions = []
+    for s in raw["solutions"]:
+        box = np.asarray(s["box"])
+        position, rotation = points_to_pose(reference, box.mean(axis=1).reshape(-1, 3))
+        solutions.append(
+            Solution(
+                status="proven" if s["proven"] else "undecided",
+                position=position,
+                rotation=rotation,
+                box=box,
+                position_box=np.asarray(s["position"]),
+                domain=np.asarray(s["domain"]),
+            )
+        )
+    return SolveResult(
+        status=raw["status"],
+        solutions=tuple(solutions),
+        boxes=int(raw["boxes"]),
+        time_s=float(raw["time_s"]),
+        reason=raw["reason"],
+        proofs=int(raw["proofs"]),
+        region=region,
+    )
+
+
+def solve(
+    geometry: Geometry,
+    lengths,
+    method: str = "interval",
+    region=None,
+    accuracy: float = DEFAULT_ACCURACY,
+    tolerance: float | None = None,
+    **options,
+) -> SolveResult:
+    """Every platform pose in `region` whose cable lengths are `lengths` (within the tolerance).
+
+    region: None (the whole workspace of the geometry), a pose `Workspace`, or a (3f, 2) box of
+    reference-point coordinates (see `search_box`). tolerance: half-width of the length intervals
+    in metres (default: the geometry's cable_length_tolerance; 0 is treated as the solver's
+    min_tolerance, 1e-10 m). Further options go to the compiled solver (max_boxes, max_time_s,
+    hc4_ratio, bisector, buffer, newton_width, prove_width, ...; see docs/interval.md).
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r} (available: {', '.join(METHODS)})")
+    reference, model = interval_model(geometry)
+    box = search_box(geometry, region)
+    values, problem = _check_lengths(geometry, lengths)
+    if values is None:
+        return SolveResult(status="invalid_input", reason=problem, region=box)
+    raw = model.solve(values, np.ascontiguousarray(box), _options(geometry, accuracy, tolerance, options))
+    return _result(raw, reference, box)
+
+
+def solve_batch(
+    geometry: Geometry,
+    lengths,
+    region=None,
+    accuracy: float = DEFAULT_ACCURACY,
+    tolerance: float | None = None,
+    threads: int = 1,
+    **options,
+) -> list[SolveResult]:
+    """`solve` for many length vectors (N, m), in the compiled core with the GIL released.
+
+    region: as for `solve` (shared by all), or an (N, 3f, 2) array with one box per length vector
+    (the network path: a box around each guess). Results are in input order. Rows with invalid
+    lengths give invalid_input results without stopping the others.
+    """
+    reference, model = interval_model(geometry)
+    values = np.asarray(lengths, dtype=float)
+    if values.ndim != 2 or values.shape[1] != geometry.num_cables:
+        raise ValueError(f"lengths must be (N, {geometry.num_cables}), got {values.shape}")
+    n = 3 * reference.count
+    array = None if region is None or isinstance(region, Workspace) else np.asarray(region, dtype=float)
+    if array is not None and array.ndim == 3:
+        if array.shape != (len(values), n, 2):
+            raise ValueError(f"per-sample regions must be ({len(values)}, {n}, 2), got {array.shape}")
+        boxes = np.ascontiguousarray(array)
+        per_sample = list(boxes)
+    else:
+        boxes = np.ascontiguousarray(search_box(geometry, region))
+        per_sample = [boxes] * len(values)
+    checks = [_check_lengths(geometry, row) for row in values]
+    safe = np.ascontiguousarray(np.where(np.isfinite(values) & (values >= 0), values, 0.0))
+    raws = model.solve_batch(safe, boxes, _options(geometry, accuracy, tolerance, options), int(threads))
+    out = []
+    for raw, (ok, problem), box in zip(raws, checks, per_sample):
+        if ok is None:
+            out.append(SolveResult(status="invalid_input", reason=problem, region=box))
+        else:
+            out.append(_result(raw, reference, box))
+    return out
