@@ -7,6 +7,7 @@ find_package(nanobind CONFIG REQUIRED)
 nanobind_add_module(_core NB_STATIC cdprkit/cpp/bindings.cpp cdprkit/cpp/src/solver.cpp)
 target_compile_features(_core PRIVATE cxx_std_17)
 target_include_directories(_core PRIVATE cdprkit/cpp/include)
-# Interval arithmetic needs IEEE semantics: no fast-math, no contraction of a*b+c into an FMA.
-target_compile_options(_core PRIVATE -fno-fast-math -ffp-contract=off)
+# Interval arithmetic needs IEEE semantics: no fast-math, no contraction of a*b+c into an FMA
+# (-fno-math-errno only lets sqrt compile to the correctly rounded instruction).
+target_compile_options(_core PRIVATE -fno-fast-math -ffp-contract=off -fno-math-errno)
 install(TARGETS _core LIBRARY DESTINATION cdprkit)

@@ -15,7 +15,7 @@ from .reference_points import (
 )
 from .rotations import angles_xyz, rotation_xyz
 from .sampling import sample_poses
-from .solve import Solution, SolveResult, search_box, solve, solve_batch
+from .solvers import Solution, SolveResult, search_box, solve, solve_batch
 
 try:
     __version__ = _version("cdprkit")

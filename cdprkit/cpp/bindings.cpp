@@ -94,9 +94,9 @@ cdprkit::SolverParams params_from(const nb::dict& options) {
         else if (k == "hc4_ratio") p.hc4_ratio = nb::cast<double>(value);
         else if (k == "hc4_max_iter") p.hc4_max_iter = nb::cast<int>(value);
         else if (k == "newton") p.newton = nb::cast<bool>(value);
-        else if (k == "newton_width") p.newton_width = nb::cast<double>(value);
+        else if (k == "newton_size") p.newton_size = nb::cast<double>(value);
         else if (k == "prove") p.prove = nb::cast<bool>(value);
-        else if (k == "prove_width") p.prove_width = nb::cast<double>(value);
+        else if (k == "prove_size") p.prove_size = nb::cast<double>(value);
         else if (k == "newton_iterations") p.newton_iterations = nb::cast<int>(value);
         else if (k == "bisector") p.bisector = nb::cast<std::string>(value);
         else if (k == "buffer") p.buffer = nb::cast<std::string>(value);

@@ -4,7 +4,11 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <thread>
+#ifdef CDPRKIT_TRACE
+#include <cstdio>
+#endif
 
 namespace cdprkit {
 
@@ -78,12 +82,14 @@ bool Prover::newton(std::vector<double>& x) {
     return linalg::norm_inf(n, step.data()) <= 1e-9 * scale;
 }
 
-Proof Prover::prove(const Box& x, const Box& region) {
+Proof Prover::prove(const Box& x, const Box& region, const std::vector<Box>& known) {
     const int n = pb_.model->n;
     std::vector<double> xt(n);
     for (int i = 0; i < n; ++i) xt[i] = x[i].mid();
     if (!newton(xt)) return {};
     if (!contains(region, xt.data())) return {};
+    for (const Box& k : known)  // converged to a zero that is already accounted for
+        if (contains(k, xt.data())) return {};
     double radius = 0.0;
     for (int i = 0; i < n; ++i) radius = std::max(radius, std::max(xt[i] - x[i].lo, x[i].hi - xt[i]));
     return prove_at(xt.data(), radius, region);
@@ -106,11 +112,18 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
     double scale = 1.0 + linalg::norm_inf(n, xt.data());
     double rho_min = 2.0 * correction + 1e-13 * scale;
     double rho = std::max(radius, 4.0 * rho_min);
+    auto around = [&](double r) {
+        Box b(n);
+        for (int i = 0; i < n; ++i) b[i] = Interval(xt[i]) + Interval(-r, r);
+        return b;
+    };
+    auto proves = [&](const Box& b) { return interior_of(krawczyk(pb_, rows, pb_.targets, b, xt.data(), Y.data()), b); };
     for (int attempt = 0; attempt < 6 && rho >= rho_min; ++attempt, rho /= 16.0) {
-        Box Yb(n);
-        for (int i = 0; i < n; ++i) Yb[i] = Interval(xt[i]) + Interval(-rho, rho);
-        Box K = krawczyk(pb_, rows, pb_.targets, Yb, xt.data(), Y.data());
-        if (interior_of(K, Yb)) return finish(rows, Y, xt, Yb, region);
+        if (!proves(around(rho))) continue;
+        // Grow the domain while the proof still holds: a large uniqueness domain swallows the
+        // neighbouring boxes (no cluster of undecided boxes around the solution).
+        for (int grow = 0; grow < 12 && proves(around(4.0 * rho)); ++grow) rho *= 4.0;
+        return finish(rows, Y, xt, around(rho), region);
     }
     return {};
 }
@@ -126,7 +139,7 @@ Box refine(const Problem& pb, const std::vector<int>& rows, const std::vector<In
         for (int i = 0; i < n; ++i) xm[i] = E[i].mid();
         E = intersect(E, krawczyk(pb, rows, targets, E, xm.data(), Y.data()));
         if (is_empty(E)) return E;
-        if (!(sum_width(E) < 0.5 * before)) break;
+        if (!(sum_width(E) < 0.9 * before)) break;
     }
     return E;
 }
@@ -140,11 +153,11 @@ Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y,
     out.domain = domain;
     // Every solution of the full system in the domain is a zero of the subsystem: enclose them all.
     Box E = intersect(domain, krawczyk(pb_, rows, pb_.targets, domain, xt.data(), Y.data()));
-    E = refine(pb_, rows, pb_.targets, E, Y, 6);
+    E = refine(pb_, rows, pb_.targets, E, Y, 40);
     // Existence for the nominal lengths: the same Krawczyk test with the narrow targets.
     Box K0 = krawczyk(pb_, rows, pb_.nominal, domain, xt.data(), Y.data());
     bool nominal_exists = interior_of(K0, domain);
-    Box E0 = refine(pb_, rows, pb_.nominal, intersect(domain, K0), Y, 8);
+    Box E0 = refine(pb_, rows, pb_.nominal, intersect(domain, K0), Y, 40);
     // Filters: the equations outside the subsystem and the handedness condition.
     Box Ef = E;
     hc4_fix_.contract(Ef);
@@ -252,7 +265,10 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
     OrientationFilter orient(pb);
     Compose consistency({&hc4, &orient});
     FixPoint hc4_fix(consistency, params.hc4_ratio, params.hc4_max_iter);
-    NewtonGaussSeidel gs(pb, params.newton ? params.newton_width : -1.0);
+    double size = std::numeric_limits<double>::infinity();
+    for (const Interval& t : md.pair_targets) size = std::min(size, std::sqrt(t.lo));
+    NewtonGaussSeidel gs(pb, params.newton ? params.newton_size * size : -1.0);
+    const double prove_width = params.prove_size * size;
     Compose step({&hc4_fix, &gs});
     Contractor& contractor = step;
     WidestBisector widest;
@@ -311,8 +327,12 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
         if (covered(x)) continue;
         contractor.contract(x);
         if (is_empty(x) || covered(x)) continue;
-        if (params.prove && max_width(x) <= params.prove_width) {
-            Proof p = prover.prove(x, region);
+        if (params.prove && max_width(x) <= prove_width) {
+            Proof p = prover.prove(x, region, done);
+#ifdef CDPRKIT_TRACE
+            std::fprintf(stderr, "box %ld width %.3g proof %d domain %.3g\n", result.boxes, max_width(x), int(p.kind),
+                         p.kind == Proof::failed ? 0.0 : max_width(p.domain));
+#endif
             if (p.kind != Proof::failed) {
                 accept(p);
                 if (subset_of(x, p.domain)) continue;

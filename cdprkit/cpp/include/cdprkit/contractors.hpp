@@ -74,15 +74,30 @@ inline bool hc4_revise(const FKModel& md, int e, const Interval& target, Box& x)
             return false;
         }
         if (e < md.m) {
-            // u_d + a_d = sum_k C_ik x_k,d : project onto each term.
+            // u_d + a_d = sum_k C_ik x_k,d : project onto each term. The sibling terms are the
+            // forward values (supersets of the current ones), summed by prefix and suffix.
             const auto& terms = md.terms[e];
+            const int nt = static_cast<int>(terms.size());
             Interval total = u[d] + Interval(md.anchors[3 * e + d]);
-            for (std::size_t t = 0; t < terms.size(); ++t) {
-                Interval rest = total;
-                for (std::size_t o = 0; o < terms.size(); ++o)
-                    if (o != t) rest -= terms[o].second * x[3 * terms[o].first + d];
-                Interval& v = x[3 * terms[t].first + d];
-                v = intersect(v, rest / terms[t].second);
+            if (nt == 1) {
+                Interval& v = x[3 * terms[0].first + d];
+                v = intersect(v, div(total, terms[0].second));
+                if (v.is_empty()) {
+                    set_empty(x);
+                    return false;
+                }
+                continue;
+            }
+            Interval t[4], pre[5], suf[5];
+            for (int k = 0; k < nt; ++k) t[k] = terms[k].second * x[3 * terms[k].first + d];
+            pre[0] = Interval(0.0);
+            for (int k = 0; k < nt; ++k) pre[k + 1] = k == 0 ? t[0] : pre[k] + t[k];
+            suf[nt] = Interval(0.0);
+            for (int k = nt - 1; k >= 0; --k) suf[k] = k == nt - 1 ? t[k] : suf[k + 1] + t[k];
+            for (int k = 0; k < nt; ++k) {
+                Interval others = k == 0 ? suf[1] : (k == nt - 1 ? pre[k] : pre[k] + suf[k + 1]);
+                Interval& v = x[3 * terms[k].first + d];
+                v = intersect(v, div(total - others, terms[k].second));
                 if (v.is_empty()) {
                     set_empty(x);
                     return false;
@@ -179,8 +194,7 @@ inline void linearise(const Problem& pb, const std::vector<int>& rows, const std
             double y = Y[i * n + r];
             if (y == 0.0) continue;
             bi -= y * F[r];
-            for (int j = 0; j < n; ++j)
-                if (!(J[r * n + j].lo == 0.0 && J[r * n + j].hi == 0.0)) A[i * n + j] += y * J[r * n + j];
+            for (int j : md.columns[rows[r]]) A[i * n + j] += y * J[r * n + j];
         }
         b[i] = bi;
     }

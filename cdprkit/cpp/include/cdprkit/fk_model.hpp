@@ -36,6 +36,7 @@ struct FKModel {
     std::vector<double> body;     // f x 3, reference points in the platform frame
     std::vector<std::array<int, 2>> pairs;
     std::vector<std::vector<std::pair<int, double>>> terms;  // per cable: (k, C_ik) with C_ik != 0
+    std::vector<std::vector<int>> columns;  // per equation: the unknowns it depends on (Jacobian sparsity)
     std::vector<Interval> pair_targets;  // ||b_p - b_q||^2, enclosed
     std::vector<double> model_error;     // per cable: bound of the body-frame error of C (metres)
     std::vector<double> affine_defect;   // per cable: bound of |1 - sum_k C_ik|
@@ -107,7 +108,13 @@ inline FKModel FKModel::build(int m, int f, const double* anchors, const double*
         }
         md.model_error[i] = sqrt(err2).hi;
     }
+    for (int i = 0; i < m; ++i) {
+        md.columns.emplace_back();
+        for (const auto& t : md.terms[i])
+            for (int d = 0; d < 3; ++d) md.columns.back().push_back(3 * t.first + d);
+    }
     for (const auto& pq : md.pairs) {
+        md.columns.push_back({3 * pq[0], 3 * pq[0] + 1, 3 * pq[0] + 2, 3 * pq[1], 3 * pq[1] + 1, 3 * pq[1] + 2});
         Interval s(0.0);
         for (int d = 0; d < 3; ++d) s += sqr(Interval(body[3 * pq[0] + d]) - Interval(body[3 * pq[1] + d]));
         md.pair_targets.push_back(s);

@@ -27,9 +27,17 @@
 
 namespace cdprkit {
 
+#if defined(__GNUC__) || defined(__clang__)
+#define CDPRKIT_INLINE inline __attribute__((always_inline))
+#else
+#define CDPRKIT_INLINE inline
+#endif
+
 namespace rounding {
 
-inline double next_up(double x) {
+// The next double above x (x itself for +inf and NaN); bit arithmetic, same result as
+// std::nextafter(x, +inf) but always inlined (it is on the hot path of every operation).
+CDPRKIT_INLINE double next_up(double x) {
     if (!(x < std::numeric_limits<double>::infinity())) return x;  // +inf or NaN
     if (x == 0.0) return std::numeric_limits<double>::denorm_min();
     std::uint64_t bits;
@@ -39,7 +47,7 @@ inline double next_up(double x) {
     return x;
 }
 
-inline double next_down(double x) { return -next_up(-x); }
+CDPRKIT_INLINE double next_down(double x) { return -next_up(-x); }
 
 }  // namespace rounding
 
@@ -57,7 +65,7 @@ struct Interval {
         return {-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
     }
     // [lo, hi] widened by one ulp each way: encloses any real number whose rounded value is in [lo, hi].
-    static Interval outward(double l, double h) { return {rounding::next_down(l), rounding::next_up(h)}; }
+    CDPRKIT_INLINE static Interval outward(double l, double h) { return {rounding::next_down(l), rounding::next_up(h)}; }
 
     bool is_empty() const { return !(lo <= hi); }
     double mid() const {
@@ -79,37 +87,37 @@ struct Interval {
     bool disjoint(const Interval& o) const { return is_empty() || o.is_empty() || hi < o.lo || o.hi < lo; }
 };
 
-inline Interval intersect(const Interval& a, const Interval& b) {
+CDPRKIT_INLINE Interval intersect(const Interval& a, const Interval& b) {
     Interval r(std::max(a.lo, b.lo), std::min(a.hi, b.hi));
     return r.is_empty() ? Interval::empty() : r;
 }
-inline Interval hull(const Interval& a, const Interval& b) {
+CDPRKIT_INLINE Interval hull(const Interval& a, const Interval& b) {
     if (a.is_empty()) return b;
     if (b.is_empty()) return a;
     return {std::min(a.lo, b.lo), std::max(a.hi, b.hi)};
 }
 
-inline Interval operator-(const Interval& a) {
+CDPRKIT_INLINE Interval operator-(const Interval& a) {
     if (a.is_empty()) return a;
     return {-a.hi, -a.lo};  // exact
 }
 
-inline Interval operator+(const Interval& a, const Interval& b) {
+CDPRKIT_INLINE Interval operator+(const Interval& a, const Interval& b) {
     if (a.is_empty() || b.is_empty()) return Interval::empty();
     return Interval::outward(a.lo + b.lo, a.hi + b.hi);
 }
 
-inline Interval operator-(const Interval& a, const Interval& b) {
+CDPRKIT_INLINE Interval operator-(const Interval& a, const Interval& b) {
     if (a.is_empty() || b.is_empty()) return Interval::empty();
     return Interval::outward(a.lo - b.hi, a.hi - b.lo);
 }
 
 namespace detail {
 // Product of two bounds with 0 * inf = 0 (the bound of a product of sets, IEEE 1788 convention).
-inline double mul_bound(double x, double y) { return (x == 0.0 || y == 0.0) ? 0.0 : x * y; }
+CDPRKIT_INLINE double mul_bound(double x, double y) { return (x == 0.0 || y == 0.0) ? 0.0 : x * y; }
 }  // namespace detail
 
-inline Interval operator*(const Interval& a, const Interval& b) {
+CDPRKIT_INLINE Interval operator*(const Interval& a, const Interval& b) {
     if (a.is_empty() || b.is_empty()) return Interval::empty();
     double p1 = detail::mul_bound(a.lo, b.lo), p2 = detail::mul_bound(a.lo, b.hi);
     double p3 = detail::mul_bound(a.hi, b.lo), p4 = detail::mul_bound(a.hi, b.hi);
@@ -121,7 +129,7 @@ inline Interval operator*(const Interval& a, const Interval& b) {
 }
 
 // Scalar times interval (a double is exact, so only the two products are rounded).
-inline Interval operator*(double s, const Interval& a) {
+CDPRKIT_INLINE Interval operator*(double s, const Interval& a) {
     if (a.is_empty()) return a;
     if (s == 0.0) return Interval(0.0);
     double l = detail::mul_bound(s, a.lo), h = detail::mul_bound(s, a.hi);
@@ -142,13 +150,20 @@ inline Interval operator/(const Interval& a, const Interval& b) {
     return Interval::outward(std::min(std::min(q1, q2), std::min(q3, q4)),
                              std::max(std::max(q1, q2), std::max(q3, q4)));
 }
-inline Interval operator/(const Interval& a, double s) { return a / Interval(s); }
+// Interval divided by a nonzero double (the whole line when s is 0 or a is unbounded).
+CDPRKIT_INLINE Interval div(const Interval& a, double s) {
+    if (a.is_empty()) return a;
+    if (s == 0.0 || !(std::isfinite(a.lo) && std::isfinite(a.hi))) return Interval::entire();
+    double l = a.lo / s, h = a.hi / s;
+    return s > 0.0 ? Interval::outward(l, h) : Interval::outward(h, l);
+}
+inline Interval operator/(const Interval& a, double s) { return div(a, s); }
 
 inline Interval& operator+=(Interval& a, const Interval& b) { return a = a + b; }
 inline Interval& operator-=(Interval& a, const Interval& b) { return a = a - b; }
 inline Interval& operator*=(Interval& a, const Interval& b) { return a = a * b; }
 
-inline Interval sqr(const Interval& a) {
+CDPRKIT_INLINE Interval sqr(const Interval& a) {
     if (a.is_empty()) return a;
     double m = a.mig(), M = a.mag();
     double l = m * m, h = M * M;
@@ -156,7 +171,7 @@ inline Interval sqr(const Interval& a) {
 }
 
 // Square root of the non-negative part (empty if a < 0 entirely).
-inline Interval sqrt(const Interval& a) {
+CDPRKIT_INLINE Interval sqrt(const Interval& a) {
     Interval p = intersect(a, Interval(0.0, std::numeric_limits<double>::infinity()));
     if (p.is_empty()) return p;
     double l = std::sqrt(p.lo), h = std::sqrt(p.hi);

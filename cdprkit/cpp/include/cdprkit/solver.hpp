@@ -25,12 +25,15 @@ struct SolverParams {
     double min_tolerance = 1e-10;    // tolerance actually used is max(tolerance, min_tolerance)
     double hc4_ratio = 0.25;         // HC4 is iterated while some variable shrinks by more than this
     int hc4_max_iter = 30;
-    double newton_width = 1e300;     // interval Newton (Gauss-Seidel) only on boxes narrower than this
+    // Box widths below which interval Newton and the existence proof are tried, in units of the
+    // platform size (the smallest distance between two reference points): the linearisation of
+    // the pair equations is only good on boxes small compared with the platform.
     bool newton = true;
-    bool prove = true;               // try the existence/uniqueness proof on every box
-    double prove_width = 1e300;      // ... narrower than this
+    double newton_size = 0.2;
+    bool prove = true;
+    double prove_size = 0.1;
     int newton_iterations = 12;      // point Newton iterations before a proof
-    std::string bisector = "widest"; // "widest" or "smear"
+    std::string bisector = "smear";  // "smear" (smear-sum-relative) or "widest"
     std::string buffer = "lifo";     // "lifo" (depth first) or "fifo" (breadth first)
     long max_boxes = 2000000;        // processed boxes before giving up (status undecided)
     double max_time_s = 60.0;        // wall time before giving up (status undecided)
@@ -110,11 +113,12 @@ struct Proof {
 };
 
 // Existence and uniqueness by Krawczyk with epsilon inflation around a point Newton iterate
-// started at the middle of x. `region` is the search region (the Newton point must lie in it).
+// started at the middle of x. `region` is the search region (the Newton point must lie in it);
+// no proof is attempted when the Newton point lies in one of the `known` domains.
 class Prover {
   public:
     Prover(const Problem& pb, const SolverParams& params);
-    Proof prove(const Box& x, const Box& region);
+    Proof prove(const Box& x, const Box& region, const std::vector<Box>& known = {});
     // Proof around a given point (no Newton step); exposed for tests.
     Proof prove_at(const double* xt, double radius, const Box& region);
 

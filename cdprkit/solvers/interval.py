@@ -1,89 +1,16 @@
-"""Forward kinematics: `solve(geometry, lengths)` -> poses with a certificate.
-
-method="interval" runs the branch-and-bound interval solver of the compiled core (paper,
-section 3.2) over the 3f world coordinates of the reference points. It finds every solution in
-the search region and says what it proved (see docs/interval.md):
-
-  unique         exactly one solution in the region, proven (existence and uniqueness)
-  multiple       two or more distinct solutions, each proven, and nothing else in the region
-  none           proven: no pose in the region has these cable lengths (within the tolerance)
-  undecided      limits reached, or boxes at the accuracy that could be neither proven nor excluded
-  invalid_input  NaN, infinite, negative or wrong-length lengths, or a malformed region
-"""
+"""The interval solver (paper, section 3.2): branch and bound in the compiled core over the 3f
+world coordinates of the reference points. See docs/interval.md for what each status certifies."""
 
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _core
-from .geometry import Geometry, Workspace
-from .reference_points import ReferencePoints, choose_reference_points, points_to_pose
-
-STATUSES = ("unique", "multiple", "none", "undecided", "invalid_input")
-METHODS = ("interval",)
-DEFAULT_ACCURACY = 1e-5  # metres, as in the paper
-
-# Solver options that the tuning in docs/interval.md found best for the whole-workspace search.
-DEFAULT_OPTIONS = {"bisector": "smear", "newton_width": 0.1, "prove_width": 0.05}
-
-
-@dataclass(frozen=True)
-class Solution:
-    """One solution box: an enclosure in reference-point coordinates and the pose it stands for."""
-
-    status: str                # "proven" (exists and is unique in `domain`) or "undecided"
-    position: np.ndarray       # (3,) platform position at the middle of the box
-    rotation: np.ndarray       # (3, 3) platform rotation at the middle of the box
-    box: np.ndarray            # (3f, 2) enclosure of the reference points P_1..P_f (rows x, y, z of each)
-    position_box: np.ndarray   # (3, 2) enclosure of the platform position
-    domain: np.ndarray         # (3f, 2) box in which this is the only solution (proven) / = box (undecided)
-
-    @property
-    def proven(self) -> bool:
-        return self.status == "proven"
-
-    @property
-    def points(self) -> np.ndarray:
-        """(f, 3) reference points at the middle of the box."""
-        return self.box.mean(axis=1).reshape(-1, 3)
-
-    @property
-    def width(self) -> float:
-        """Largest width of the box (metres)."""
-        return float(np.max(self.box[:, 1] - self.box[:, 0]))
-
-
-@dataclass(frozen=True)
-class SolveResult:
-    status: str
-    solutions: tuple[Solution, ...] = ()
-    boxes: int = 0
-    time_s: float = 0.0
-    reason: str = ""
-    proofs: int = 0
-    method: str = "interval"
-    region: np.ndarray | None = field(default=None, repr=False)  # the searched box (3f, 2)
-
-    @property
-    def best(self) -> Solution | None:
-        """The first proven solution, else the first undecided one, else None."""
-        return self.solutions[0] if self.solutions else None
-
-    @property
-    def position(self) -> np.ndarray | None:
-        return None if self.best is None else self.best.position
-
-    @property
-    def rotation(self) -> np.ndarray | None:
-        return None if self.best is None else self.best.rotation
-
-    @property
-    def certified(self) -> bool:
-        return self.status in ("unique", "multiple", "none")
-
+from .. import _core
+from ..geometry import Geometry, Workspace
+from ..reference_points import ReferencePoints, choose_reference_points, points_to_pose
+from .results import DEFAULT_ACCURACY, Solution, SolveResult
 
 _MODELS: dict[str, tuple[ReferencePoints, object]] = {}
 _LOCK = threading.Lock()
@@ -147,8 +74,7 @@ def _check_lengths(geometry: Geometry, lengths) -> tuple[np.ndarray | None, str]
 
 
 def _options(geometry: Geometry, accuracy: float, tolerance, options: dict) -> dict:
-    merged = dict(DEFAULT_OPTIONS)
-    merged.update(options)
+    merged = dict(options)
     merged["accuracy"] = float(accuracy)
     merged["tolerance"] = float(geometry.cable_length_tolerance if tolerance is None else tolerance)
     if not merged["accuracy"] > 0 or not np.isfinite(merged["accuracy"]):
@@ -184,10 +110,9 @@ def _result(raw: dict, reference: ReferencePoints, region: np.ndarray) -> SolveR
     )
 
 
-def solve(
+def solve_interval(
     geometry: Geometry,
     lengths,
-    method: str = "interval",
     region=None,
     accuracy: float = DEFAULT_ACCURACY,
     tolerance: float | None = None,
@@ -199,10 +124,8 @@ def solve(
     reference-point coordinates (see `search_box`). tolerance: half-width of the length intervals
     in metres (default: the geometry's cable_length_tolerance; 0 is treated as the solver's
     min_tolerance, 1e-10 m). Further options go to the compiled solver (max_boxes, max_time_s,
-    hc4_ratio, bisector, buffer, newton_width, prove_width, ...; see docs/interval.md).
+    hc4_ratio, bisector, buffer, newton_size, prove_size, ...; see docs/interval.md).
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r} (available: {', '.join(METHODS)})")
     reference, model = interval_model(geometry)
     box = search_box(geometry, region)
     values, problem = _check_lengths(geometry, lengths)
@@ -212,7 +135,7 @@ def solve(
     return _result(raw, reference, box)
 
 
-def solve_batch(
+def solve_interval_batch(
     geometry: Geometry,
     lengths,
     region=None,
@@ -221,9 +144,9 @@ def solve_batch(
     threads: int = 1,
     **options,
 ) -> list[SolveResult]:
-    """`solve` for many length vectors (N, m), in the compiled core with the GIL released.
+    """`solve_interval` for many length vectors (N, m), in the compiled core with the GIL released.
 
-    region: as for `solve` (shared by all), or an (N, 3f, 2) array with one box per length vector
+    region: as for `solve_interval` (shared by all), or an (N, 3f, 2) array with one box per length vector
     (the network path: a box around each guess). Results are in input order. Rows with invalid
     lengths give invalid_input results without stopping the others.
     """
