@@ -13,7 +13,8 @@ Two implementations share one weight layout:
   neither torch nor pickle.
 
 Weights are named ``layers.{j}.weight`` (G, in, out) and ``layers.{j}.bias`` (G, 1, out),
-``skip.weight`` (G, M, out) for the M monomials of the polynomial skip term; normalisation arrays are
+``skip.weight`` (G, M, out) for the M monomials of the polynomial skip term and
+``residual.scale`` (G, 1, out), the factor on the MLP's output when there is one; normalisation arrays are
 ``input.low``/``input.high`` (features) and ``output.mean``/``output.std`` (f*3 coordinates).
 """
 
@@ -160,7 +161,7 @@ class NumpyNetwork:
             if j < last:
                 h = _activation_np(self.spec.activation, h)
         if self.spec.skip_degree:
-            h = h + np.matmul(monomial_matrix(x, self.spec.skip_degree), self.arrays["skip.weight"])
+            h = h * self.arrays["residual.scale"] + np.matmul(monomial_matrix(x, self.spec.skip_degree), self.arrays["skip.weight"])
         y = np.concatenate(list(h), axis=-1)  # (N, f*3), group g owns columns [g*k, (g+1)*k)
         y = y * self.arrays["output.std"] + self.arrays["output.mean"]
         points = y.reshape(len(x), self.spec.points, 3)
@@ -170,7 +171,7 @@ class NumpyNetwork:
 def weight_names(spec: NetworkSpec) -> list[str]:
     names = [f"layers.{j}.{kind}" for j in range(len(spec.hidden) + 1) for kind in ("weight", "bias")]
     if spec.skip_degree:
-        names += ["skip.weight"]
+        names += ["skip.weight", "residual.scale"]
     return names + ["input.low", "input.high", "output.mean", "output.std"]
 
 
@@ -183,7 +184,8 @@ def save_network(path, spec: NetworkSpec, arrays: dict[str, np.ndarray]) -> None
     tensors = {}
     for name in weight_names(spec):
         value = np.ascontiguousarray(arrays[name])
-        dtype = np.float64 if name.startswith(("input.", "output.")) else np.float32
+        # Trained weights are float32; the least-squares polynomial and normalisation keep float64.
+        dtype = np.float64 if name.startswith(("input.", "output.", "skip.", "residual.")) else np.float32
         tensors[name] = value.astype(dtype)
     save_file(tensors, str(path), metadata={"cdprkit.network": json.dumps(spec.to_dict(), sort_keys=True)})
 
@@ -232,7 +234,12 @@ def torch_model(spec: NetworkSpec):
                 index = torch.tensor(monomials(spec.inputs, spec.skip_degree), dtype=torch.long)
                 self.register_buffer("monomial_index", index, persistent=False)
                 self.skip = torch.nn.Module()
-                self.skip.weight = torch.nn.Parameter(torch.zeros(spec.groups, len(index), spec.outputs_per_group))
+                # The polynomial is fitted by least squares and then frozen; the MLP's output is
+                # scaled by the polynomial's residual spread, so the MLP learns O(1) values.
+                self.skip.weight = torch.nn.Parameter(
+                    torch.zeros(spec.groups, len(index), spec.outputs_per_group), requires_grad=False
+                )
+                self.register_buffer("residual_scale", torch.ones(spec.groups, 1, spec.outputs_per_group))
 
         def forward(self, x):  # x (N, m) -> (N, f*3)
             h = x.unsqueeze(0).expand(spec.groups, *x.shape)
@@ -243,7 +250,7 @@ def torch_model(spec: NetworkSpec):
                     h = self.act(h)
             if spec.skip_degree:
                 extended = torch.cat([torch.ones_like(x[:, :1]), x], dim=1)
-                h = h + torch.matmul(extended[:, self.monomial_index].prod(dim=-1), self.skip.weight)
+                h = h * self.residual_scale + torch.matmul(extended[:, self.monomial_index].prod(dim=-1), self.skip.weight)
             return torch.cat(list(h.unbind(0)), dim=-1)
 
     return GroupedMLP()
@@ -251,4 +258,7 @@ def torch_model(spec: NetworkSpec):
 
 def torch_state_arrays(model) -> dict[str, np.ndarray]:
     """The module's parameters as numpy arrays under the saved names."""
-    return {name: p.detach().cpu().numpy().copy() for name, p in model.named_parameters()}
+    arrays = {name: p.detach().cpu().numpy().copy() for name, p in model.named_parameters()}
+    if getattr(model, "spec", None) is not None and model.spec.skip_degree:
+        arrays["residual.scale"] = model.residual_scale.detach().cpu().numpy().copy()
+    return arrays

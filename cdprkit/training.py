@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -42,12 +42,19 @@ def _lr_factor(schedule: str, epoch_float: float, epochs: int, warmup: float, fi
     raise ValueError(f"unknown schedule {schedule!r}")
 
 
-def _loss(predicted, target, power: float, std):
+def _loss(predicted, target, power: float):
+    """Mean |error|^power over the (normalised) outputs; higher powers weigh the worst samples more."""
     diff = predicted - target
     if power == 2:
         return diff.square().mean()
-    # Higher powers weigh the worst samples more (towards the maximum error), in metre-scaled units.
-    return (diff * std).abs().pow(power).mean()
+    return diff.abs().pow(power).mean()
+
+
+def _chunked_polynomial(x: np.ndarray, coeffs: np.ndarray, degree: int, chunk: int = 20_000) -> np.ndarray:
+    out = np.empty((len(x), coeffs.shape[1]))
+    for start in range(0, len(x), chunk):
+        out[start:start + chunk] = monomial_matrix(x[start:start + chunk], degree) @ coeffs
+    return out
 
 
 def least_squares_polynomial(x: np.ndarray, y: np.ndarray, degree: int, chunk: int = 20_000) -> np.ndarray:
@@ -100,30 +107,39 @@ def train_network(
     x_all = 2.0 * (feats - low) / span - 1.0
     y_all = (targets - mean) / std
 
-    model = torch_model(spec)
-    if spec.skip_degree:  # start the polynomial at the least-squares fit; the MLP learns the rest
+    # With a polynomial skip term, the polynomial is fitted first by least squares (float64, then
+    # frozen) and the MLP learns its residual, divided by the residual's spread per output so its
+    # targets are O(1) (float32 training cannot resolve a 1e-4 residual on top of O(1) outputs,
+    # and Adam's epsilon would swallow the tiny gradients). Epoch 0 is the polynomial alone.
+    base_fit, base_val = np.zeros((len(fit_idx), spec.outputs)), np.zeros((len(val_idx), spec.outputs))
+    scale = np.ones(spec.outputs)
+    k = spec.outputs_per_group
+    if spec.skip_degree:
         coeffs = least_squares_polynomial(x_all[fit_idx], y_all[fit_idx], spec.skip_degree)
-        k = spec.outputs_per_group
+        base_fit = _chunked_polynomial(x_all[fit_idx], coeffs, spec.skip_degree)
+        base_val = _chunked_polynomial(x_all[val_idx], coeffs, spec.skip_degree)
+        scale = np.maximum((y_all[fit_idx] - base_fit).std(axis=0), 1e-12)
+    mlp_spec = replace(spec, skip_degree=0)
+    model = torch_model(mlp_spec)
+    if spec.skip_degree:
         with torch.no_grad():
-            for g in range(spec.groups):
-                model.skip.weight[g] = torch.from_numpy(coeffs[:, g * k:(g + 1) * k].astype(np.float32))
-            last = model.layers[-1]
-            last.weight.mul_(params["residual_init_scale"])
-            last.bias.mul_(params["residual_init_scale"])
+            model.layers[-1].weight.mul_(params["residual_init_scale"])
+            model.layers[-1].bias.mul_(params["residual_init_scale"])
 
     x_fit = torch.from_numpy(x_all[fit_idx].astype(np.float32))
-    y_fit = torch.from_numpy(y_all[fit_idx].astype(np.float32))
+    y_fit = torch.from_numpy(((y_all[fit_idx] - base_fit) / scale).astype(np.float32))
     x_val = torch.from_numpy(x_all[val_idx].astype(np.float32))
     y_val_m = targets[val_idx]  # metres, for the monitored errors
 
     lr = params["learning_rate"]
     name = params["optimizer"]
+    trainable = [p for p in model.parameters() if p.requires_grad]
     if name == "adam":
-        optimizer = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=params["weight_decay"])
+        optimizer = torch.optim.Adam(trainable, lr=lr, weight_decay=params["weight_decay"])
     elif name == "adamw":
-        optimizer = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=params["weight_decay"])
+        optimizer = torch.optim.AdamW(trainable, lr=lr, weight_decay=params["weight_decay"])
     elif name == "sgd":
-        optimizer = torch.optim.SGD(model.parameters(), lr=lr, momentum=params["momentum"], weight_decay=params["weight_decay"])
+        optimizer = torch.optim.SGD(trainable, lr=lr, momentum=params["momentum"], weight_decay=params["weight_decay"])
     else:  # validated earlier; kept for direct callers
         raise ValueError(f"unknown optimizer {name!r}")
 
@@ -133,13 +149,12 @@ def train_network(
     loss_power = params["loss_power"]
     monitor = params["monitor"]
     patience = params["early_stopping_patience"]
-    std_t = torch.from_numpy(std.astype(np.float32))
 
     def evaluate() -> tuple[float, float]:
         if n_val == 0:
             return float("nan"), float("nan")
         with torch.no_grad():
-            pred = model(x_val).double().numpy() * std + mean
+            pred = (base_val + scale * model(x_val).double().numpy()) * std + mean
         err = np.abs(pred - y_val_m)
         return float(np.sqrt(np.mean(err**2))), float(err.max())
 
@@ -171,7 +186,7 @@ def train_network(
 
     model.eval()
     with torch.no_grad():
-        initial = _loss(model(x_fit), y_fit, loss_power, std_t)
+        initial = _loss(model(x_fit), y_fit, loss_power)
     record(0, float(initial))  # epoch 0: the initial weights (the least-squares polynomial, if any)
     try:
         for epoch in range(epochs):
@@ -183,7 +198,7 @@ def train_network(
                 for group in optimizer.param_groups:
                     group["lr"] = lr * factor
                 idx = perm[b * batch:(b + 1) * batch]
-                loss = _loss(model(x_fit[idx]), y_fit[idx], loss_power, std_t)
+                loss = _loss(model(x_fit[idx]), y_fit[idx], loss_power)
                 optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 optimizer.step()
@@ -206,5 +221,8 @@ def train_network(
     if best_state is not None:
         model.load_state_dict(best_state)
     arrays = torch_state_arrays(model)
+    if spec.skip_degree:
+        arrays["skip.weight"] = np.stack([coeffs[:, g * k:(g + 1) * k] for g in range(spec.groups)])
+        arrays["residual.scale"] = np.stack([scale[None, g * k:(g + 1) * k] for g in range(spec.groups)])
     arrays.update({"input.low": low, "input.high": high, "output.mean": mean, "output.std": std})
     return TrainingResult(spec, arrays, history, best_epoch, time.perf_counter() - start, stopped_early)

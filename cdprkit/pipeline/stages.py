@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import PipelineError
 from ..geometry import Geometry, Workspace
 from ..nn import NetworkSpec, load_network, save_network
 from ..reference_points import ReferencePoints, choose_reference_points, points_to_pose, pose_to_points
@@ -37,6 +38,7 @@ NETWORK_FILE = "network.safetensors"
 HISTORY_FILE = "history.json"
 REPORT_JSON = "report.json"
 REPORT_PNG = "report.png"
+MAX_MONOMIALS = 6000  # polynomial skip terms beyond this cost more memory and time than they buy
 
 
 @dataclass(frozen=True)
@@ -54,7 +56,7 @@ def _ik_numbers(g: Geometry) -> dict:
 STAGES = (
     Stage("sample", 1, (), _ik_numbers),
     Stage("conversion", 1, (), lambda g: {"platform": g.platform_points.tolist()}),
-    Stage("train", 1, ("sample", "conversion"), lambda g: None),
+    Stage("train", 2, ("sample", "conversion"), lambda g: None),
     Stage("calibrate", 1, ("sample", "conversion", "train"), lambda g: None),
     Stage("bundle", 1, ("conversion", "train", "calibrate"), None),  # reads the geometry file itself
 )
@@ -155,6 +157,15 @@ def train(samples: dict, reference: ReferencePoints, params: dict, progress: boo
         torch.set_num_threads(threads)
     lengths = samples["train_lengths"]
     spec = network_spec(lengths.shape[1], reference, params)
+    if spec.skip_degree:
+        from math import comb
+
+        count = comb(spec.inputs + spec.skip_degree, spec.skip_degree)
+        if count > MAX_MONOMIALS:
+            raise PipelineError(
+                f"train.skip_degree: degree {spec.skip_degree} in {spec.inputs} cable lengths has {count} monomials "
+                f"(at most {MAX_MONOMIALS}); lower skip_degree"
+            )
     return train_network(spec, lengths, targets(reference, samples, "train"), params, progress=progress)
 
 
