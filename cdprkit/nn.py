@@ -20,6 +20,7 @@ Weights are named ``layers.{j}.weight`` (G, in, out) and ``layers.{j}.bias`` (G,
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 from dataclasses import dataclass
@@ -101,11 +102,28 @@ def monomials(inputs: int, degree: int) -> list[tuple[int, ...]]:
     return list(itertools.combinations_with_replacement(range(inputs + 1), degree))
 
 
+@functools.lru_cache(maxsize=None)
+def _monomial_steps(inputs: int, degree: int) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """For each level L = 2..degree: (parent column at level L-1, last factor) of every tuple."""
+    steps = []
+    previous = {t: i for i, t in enumerate(itertools.combinations_with_replacement(range(inputs + 1), 1))}
+    for level in range(2, degree + 1):
+        tuples = list(itertools.combinations_with_replacement(range(inputs + 1), level))
+        steps.append((np.array([previous[t[:-1]] for t in tuples]), np.array([t[-1] for t in tuples])))
+        previous = {t: i for i, t in enumerate(tuples)}
+    return tuple(steps)
+
+
 def monomial_matrix(x: np.ndarray, degree: int) -> np.ndarray:
-    """(N, m) -> (N, M) values of all monomials up to `degree` (column order of `monomials`)."""
+    """(N, m) -> (N, M) values of all monomials up to `degree` (column order of `monomials`).
+
+    Built level by level (each monomial = a lower one times one factor): one multiply per column.
+    """
     extended = np.hstack([np.ones((len(x), 1)), x])
-    index = np.array(monomials(x.shape[1], degree))
-    return np.prod(extended[:, index], axis=-1)
+    values = extended
+    for parent, last in _monomial_steps(x.shape[1], degree):
+        values = values[:, parent] * extended[:, last]
+    return values
 
 
 def features(spec: NetworkSpec, lengths) -> np.ndarray:

@@ -120,6 +120,8 @@ def _existing_bundle_key(output: Path) -> tuple[str | None, str]:
     """(bundle key of a valid bundle at output, or None; why not)."""
     if not output.exists():
         return None, "no bundle yet"
+    if not output.is_dir():
+        raise PipelineError(f"{output}: exists and is not a folder; refusing to replace it (choose another -o)")
     try:
         bundle = load_bundle(output)
     except BundleError as exc:
