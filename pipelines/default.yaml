@@ -4,7 +4,8 @@
 # What differs from the paper (pipelines/paper.yaml) and why:
 # - inputs are the squared cable lengths, which are nearly linear in the reference-point positions,
 #   and the model is a degree-5 polynomial in them (1287 monomials), fitted by least squares in
-#   float64 and frozen, plus a small MLP trained on what the polynomial misses. The polynomial is
+#   float64 with 2 Lawson reweightings towards the smallest maximum error (the bound is set by the
+#   maximum), and frozen, plus a small MLP trained on what the polynomial misses. The polynomial is
 #   where the accuracy comes from: on IPAnema 3 it alone reaches a test maximum of ~1.6 mm in
 #   ~15 s, while an MLP of the paper's kind needs minutes to get to several cm (docs/pipeline.md).
 #   The MLP residual stage is kept (for robots where the polynomial is not enough) but stops early
@@ -29,6 +30,7 @@ train:
   activation: tanh
   features: squared
   skip_degree: 5
+  skip_reweightings: 2
   residual_init_scale: 0.0
   optimizer: adam
   learning_rate: 0.001

@@ -58,6 +58,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "features": Field("choice", "squared", choices=("lengths", "squared"),
                           help="network inputs: cable lengths, or their squares (nearly linear in the positions)"),
         "skip_degree": Field("int", 5, 0, 6, help="add a polynomial of the inputs up to this degree, fitted by least squares and frozen (0: none)"),
+        "skip_reweightings": Field("int", 2, 0, 20,
+                                   help="Lawson reweighting steps of the polynomial fit towards a smaller maximum error (0: plain least squares)"),
         "residual_init_scale": Field("float", 0.0, 0.0, 1.0, help="with skip_degree > 0: scale of the MLP's initial output layer (0: start at the polynomial)"),
         "optimizer": Field("choice", "adam", choices=("adam", "adamw", "sgd")),
         "learning_rate": Field("float", 1e-3, 0.0),

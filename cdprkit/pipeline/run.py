@@ -283,7 +283,7 @@ def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline:
 
 def _relative(path, output: Path) -> str | None:
     """A source file's path relative to the bundle folder (so a moved checkout still resolves)."""
-    if path is None:
+    if path is None or not Path(path).is_file():  # built in code, not read from a file
         return None
     return os.path.relpath(Path(path).resolve(), output.resolve())
 

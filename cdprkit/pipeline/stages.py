@@ -56,7 +56,7 @@ def _ik_numbers(g: Geometry) -> dict:
 STAGES = (
     Stage("sample", 1, (), _ik_numbers),
     Stage("conversion", 1, (), lambda g: {"platform": g.platform_points.tolist()}),
-    Stage("train", 2, ("sample", "conversion"), lambda g: None),
+    Stage("train", 3, ("sample", "conversion"), lambda g: None),
     Stage("calibrate", 1, ("sample", "conversion", "train"), lambda g: None),
     Stage("bundle", 1, ("conversion", "train", "calibrate"), None),  # reads the geometry file itself
 )
