@@ -118,11 +118,17 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         return b;
     };
     auto proves = [&](const Box& b) { return interior_of(krawczyk(pb_, rows, pb_.targets, b, xt.data(), Y.data()), b); };
-    for (int attempt = 0; attempt < 6 && rho >= rho_min; ++attempt, rho /= 16.0) {
+    // Radii from the box's down to just above the Newton correction, by factors of 4.
+    for (int attempt = 0; attempt < 10; ++attempt, rho /= 4.0) {
+        if (rho < 1.5 * rho_min) {
+            if (attempt == 0 || rho * 4.0 <= 1.5 * rho_min) break;
+            rho = 1.5 * rho_min;  // last try just above the correction
+        }
         if (!proves(around(rho))) continue;
         // Grow the domain while the proof still holds: a large uniqueness domain swallows the
         // neighbouring boxes (no cluster of undecided boxes around the solution).
         for (int grow = 0; grow < 12 && proves(around(4.0 * rho)); ++grow) rho *= 4.0;
+        if (proves(around(2.0 * rho))) rho *= 2.0;
         return finish(rows, Y, xt, around(rho), region);
     }
     return {};
@@ -145,6 +151,39 @@ Box refine(const Problem& pb, const std::vector<int>& rows, const std::vector<In
 }
 }  // namespace
 
+bool Prover::least_squares_targets(const std::vector<int>& rows, const std::vector<double>& start,
+                                   std::vector<Interval>& narrow) {
+    const FKModel& md = *pb_.model;
+    const int n = md.n, M = md.M;
+    std::vector<double> x(start), w(M), g(n), H(n * n), Hinv(n * n), rhs(n), step(n);
+    for (int e = 0; e < M; ++e) w[e] = 1.0 / std::max(pb_.targets[e].rad(), 1e-300);
+    for (int it = 0; it < 8; ++it) {
+        std::fill(H.begin(), H.end(), 0.0);
+        std::fill(rhs.begin(), rhs.end(), 0.0);
+        for (int e = 0; e < M; ++e) {
+            equation_gradient(md, e, x.data(), g.data());
+            double r = w[e] * (equation_value(md, e, x.data()) - pb_.targets[e].mid());
+            for (int i = 0; i < n; ++i) {
+                double gi = w[e] * g[i];
+                rhs[i] += gi * r;
+                for (int j = 0; j < n; ++j) H[i * n + j] += gi * w[e] * g[j];
+            }
+        }
+        if (!linalg::inverse(n, H.data(), Hinv.data(), 1e-300)) break;
+        linalg::matvec(n, Hinv.data(), rhs.data(), step.data());
+        for (int i = 0; i < n; ++i) x[i] -= step[i];
+        if (linalg::norm_inf(n, step.data()) <= 1e-15 * (1.0 + linalg::norm_inf(n, x.data()))) break;
+    }
+    Box point(n);
+    for (int i = 0; i < n; ++i) point[i] = Interval(x[i]);
+    for (int r : rows) {
+        Interval v = equation_value(md, r, point.data());
+        if (!v.subset_of(pb_.targets[r])) return false;  // even the best fit misses a target
+        narrow[r] = v;
+    }
+    return true;
+}
+
 Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
                      const Box& domain, const Box& region) {
     (void)region;
@@ -154,10 +193,15 @@ Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y,
     // Every solution of the full system in the domain is a zero of the subsystem: enclose them all.
     Box E = intersect(domain, krawczyk(pb_, rows, pb_.targets, domain, xt.data(), Y.data()));
     E = refine(pb_, rows, pb_.targets, E, Y, 40);
-    // Existence for the nominal lengths: the same Krawczyk test with the narrow targets.
-    Box K0 = krawczyk(pb_, rows, pb_.nominal, domain, xt.data(), Y.data());
-    bool nominal_exists = interior_of(K0, domain);
-    Box E0 = refine(pb_, rows, pb_.nominal, intersect(domain, K0), Y, 40);
+    // Existence: a point x_ls that fits every equation as well as possible (weighted least squares,
+    // weights 1 / radius of each target); the subsystem with targets narrowed to its values
+    // g_rows(x_ls) has a zero near it (Krawczyk again), and the other equations are then checked
+    // there. With exact lengths this is the nominal zero; with a tolerance it copes with noise.
+    std::vector<Interval> narrow = pb_.nominal;
+    bool nominal_exists = least_squares_targets(rows, xt, narrow);
+    Box K0 = krawczyk(pb_, rows, narrow, domain, xt.data(), Y.data());
+    nominal_exists = nominal_exists && interior_of(K0, domain);
+    Box E0 = refine(pb_, rows, narrow, intersect(domain, K0), Y, 40);
     // Filters: the equations outside the subsystem and the handedness condition.
     Box Ef = E;
     hc4_fix_.contract(Ef);
@@ -351,10 +395,18 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
         buffer.push(std::move(left));
     }
 
-    // Leaves inside a domain found after them are accounted for.
+    // Leaves inside a domain found after them are accounted for. When a limit stopped the search,
+    // the unexplored boxes join them: every solution in the region stays inside a returned box.
     std::vector<Box> open;
     for (Box& b : leaves)
         if (!covered(b)) open.push_back(std::move(b));
+    for (Box& b : buffer.items())
+        if (!covered(b)) open.push_back(std::move(b));
+    if (open.size() > 4000) {  // too many to cluster: one hull encloses them all
+        Box all = open[0];
+        for (const Box& b : open) all = hull(all, b);
+        open.assign(1, all);
+    }
     std::vector<SolutionBox> proven, undecided;
     for (Record& r : records) (r.sol.proven ? proven : undecided).push_back(r.sol);
     for (Box& b : cluster(std::move(open))) {

@@ -50,7 +50,9 @@ struct SolutionBox {
 struct SolveResult {
     Status status = Status::undecided;
     std::string reason;   // why a status is undecided / invalid_input, empty otherwise
-    std::vector<SolutionBox> solutions;  // proven first
+    // Proven first. Every solution in the region lies in one of these boxes, whatever the status
+    // (on limits, the unexplored part of the region is returned as undecided boxes).
+    std::vector<SolutionBox> solutions;
     long boxes = 0;       // boxes taken from the buffer
     long proofs = 0;      // successful Krawczyk proofs (including rejected mirror/filtered ones)
     double time_s = 0.0;  // measured inside the solver (steady_clock)
@@ -124,6 +126,8 @@ class Prover {
 
   private:
     bool newton(std::vector<double>& x);
+    bool least_squares_targets(const std::vector<int>& rows, const std::vector<double>& start,
+                               std::vector<Interval>& narrow);
     Proof finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
                  const Box& domain, const Box& region);
     const Problem& pb_;
