@@ -207,7 +207,7 @@ def describe_manifest(manifest: dict) -> str:
         f"pose guess  position max {_mm(e['position_max'])}, orientation max {e['orientation_max_deg']:.4f} deg",
         f"bound       ±{_mm(b['max'])} (largest coordinate; max error "
         + (f"x {1 + b['margin']:g}" if b["margin_mode"] == "relative" else f"+ {b['margin']:g} m")
-        + ")",
+        + f", {b.get('shape', 'per_coordinate').replace('_', ' ')})",
     ]
     per = np.array(b["per_coordinate"]) * 1e3
     for k, row in enumerate(per):

@@ -35,6 +35,7 @@ train:
 calibrate:
   margin: 0.25
   margin_mode: relative
+  bound: uniform
   histogram_bins: 60
 bundle:
   lm_iterations: 20

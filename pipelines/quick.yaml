@@ -26,6 +26,7 @@ train:
 calibrate:
   margin: 0.25
   margin_mode: relative
+  bound: uniform
   histogram_bins: 40
 bundle:
   lm_iterations: 20

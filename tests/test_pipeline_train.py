@@ -68,6 +68,7 @@ def test_bundle_for_a_new_robot_is_built_and_loads(built):
     # The calibrated bound covers every test pose of the calibration, by construction (with margin).
     errors = bundle.manifest["errors"]
     assert errors["max"] < bundle.manifest["bounds"]["max"] and errors["mean"] <= errors["p99"] <= errors["max"]
+    assert bundle.bound.min() == bundle.bound.max() == bundle.manifest["bounds"]["max"]  # bound: uniform
     # Predict on fresh poses: shapes, and the box around the guess holds the true points.
     geometry = bundle.geometry
     positions, angles = cdprkit.sample_poses(geometry.workspace, 200, seed=99)

@@ -175,3 +175,29 @@ def test_lm_functions_solve_from_a_nearby_guess_and_reload(ipanema3, tmp_path):
         assert float(norm) < 1e-9
     c_file, h_file = generate_c(functions, tmp_path / "c")
     assert "lm_solve" in c_file.read_text() and h_file.is_file()
+
+
+def test_bound_shapes_and_margins(ipanema3):
+    sample = load_pipeline(PIPELINES / "quick.yaml").section("sample")
+    sample.update(train=10, test=500)
+    samples = st.sample(ipanema3, sample)
+    reference = st.conversion(ipanema3)
+    truth = st.targets(reference, samples, "test")
+    rng = np.random.default_rng(0)
+    offsets = rng.normal(scale=[[0.001, 0.002, 0.003]] * 4, size=truth.shape)
+
+    def network(lengths):  # a stand-in "network": the truth plus known errors
+        return truth + offsets
+
+    history = {"training_seconds": 0.0, "network": "test", "parameters": 0, "best_epoch": 0, "epochs_run": 0,
+               "stopped_early": False, "threads": 1, "epoch": [0], "train_loss": [1.0], "val_rms": [0.0],
+               "val_max": [0.0], "learning_rate": [0.0], "seconds": [0.0]}
+    base = {"margin": 0.5, "margin_mode": "relative", "histogram_bins": 10}
+    per_max = np.abs(offsets).max(axis=0)
+    coordinate = st.calibrate(samples, reference, network, history, dict(base, bound="per_coordinate"))
+    np.testing.assert_allclose(coordinate["bound"], per_max * 1.5)
+    point = st.calibrate(samples, reference, network, history, dict(base, bound="per_point"))
+    np.testing.assert_allclose(point["bound"], np.repeat(per_max.max(axis=1, keepdims=True), 3, axis=1) * 1.5)
+    uniform = st.calibrate(samples, reference, network, history, dict(base, bound="uniform", margin=0.001, margin_mode="absolute"))
+    np.testing.assert_allclose(uniform["bound"], np.full((4, 3), per_max.max() + 0.001))
+    assert uniform["error"]["max"] == pytest.approx(per_max.max(), rel=1e-12) and sum(uniform["histogram"]["counts"]) == offsets.size

@@ -79,6 +79,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "margin": Field("float", 0.25, 0.0, help="safety margin on the test-set maximum error"),
         "margin_mode": Field("choice", "relative", choices=("relative", "absolute"),
                              help="relative: bound = max * (1 + margin); absolute: bound = max + margin (metres)"),
+        "bound": Field("choice", "uniform", choices=("uniform", "per_point", "per_coordinate"),
+                       help="uniform: one half-width from the overall maximum (robust, as the paper); "
+                            "per_point / per_coordinate: from each point's / coordinate's maximum (tighter, "
+                            "exceeded more often by poses outside the test set)"),
         "histogram_bins": Field("int", 60, 2),
     },
     "bundle": {

@@ -256,6 +256,7 @@ def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline:
                 "max": report["bound_max"],
                 "margin": report["margin"],
                 "margin_mode": report["margin_mode"],
+                "shape": report["bound_shape"],
                 "meaning": "interval solver starting box: network guess ± bound, per reference point and coordinate",
             },
             "errors": {

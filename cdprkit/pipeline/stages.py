@@ -57,7 +57,7 @@ STAGES = (
     Stage("sample", 1, (), _ik_numbers),
     Stage("conversion", 1, (), lambda g: {"platform": g.platform_points.tolist()}),
     Stage("train", 3, ("sample", "conversion"), lambda g: None),
-    Stage("calibrate", 1, ("sample", "conversion", "train"), lambda g: None),
+    Stage("calibrate", 2, ("sample", "conversion", "train"), lambda g: None),
     Stage("bundle", 1, ("conversion", "train", "calibrate"), None),  # reads the geometry file itself
 )
 STAGE_BY_NAME = {s.name: s for s in STAGES}
@@ -202,10 +202,16 @@ def calibrate(samples: dict, reference: ReferencePoints, network, history: dict,
     predicted = network(samples["test_lengths"])
     error = np.abs(predicted - truth)                     # (N, f, 3), metres
     per_max = error.max(axis=0)
+    if params["bound"] == "uniform":        # one half-width for every coordinate (as the paper's ±0.02 m)
+        base = np.full_like(per_max, per_max.max())
+    elif params["bound"] == "per_point":    # one half-width per reference point
+        base = np.repeat(per_max.max(axis=1, keepdims=True), 3, axis=1)
+    else:                                    # per coordinate: tightest, least robust
+        base = per_max
     if params["margin_mode"] == "relative":
-        bound = per_max * (1.0 + params["margin"])
+        bound = base * (1.0 + params["margin"])
     else:
-        bound = per_max + params["margin"]
+        bound = base + params["margin"]
     position, rotation = points_to_pose(reference, predicted)
     position_error = np.linalg.norm(position - samples["test_positions"], axis=-1)
     true_rotation = rotation_xyz(samples["test_angles"])
@@ -220,6 +226,7 @@ def calibrate(samples: dict, reference: ReferencePoints, network, history: dict,
         "bound_max": float(bound.max()),
         "margin": params["margin"],
         "margin_mode": params["margin_mode"],
+        "bound_shape": params["bound"],
         "error": {
             "max": float(flat.max()),
             "mean": float(flat.mean()),
