@@ -6,9 +6,6 @@
 #include <cmath>
 #include <limits>
 #include <thread>
-#ifdef CDPRKIT_TRACE
-#include <cstdio>
-#endif
 
 namespace cdprkit {
 
@@ -373,10 +370,6 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
         if (is_empty(x) || covered(x)) continue;
         if (params.prove && max_width(x) <= prove_width) {
             Proof p = prover.prove(x, region, done);
-#ifdef CDPRKIT_TRACE
-            std::fprintf(stderr, "box %ld width %.3g proof %d domain %.3g\n", result.boxes, max_width(x), int(p.kind),
-                         p.kind == Proof::failed ? 0.0 : max_width(p.domain));
-#endif
             if (p.kind != Proof::failed) {
                 accept(p);
                 if (subset_of(x, p.domain)) continue;
