@@ -103,6 +103,7 @@ cdprkit::SolverParams params_from(const nb::dict& options) {
         else if (k == "max_boxes") p.max_boxes = nb::cast<long>(value);
         else if (k == "max_time_s") p.max_time_s = nb::cast<double>(value);
         else if (k == "region_split") p.region_split = nb::cast<int>(value);
+        else if (k == "fast_proof") p.fast_proof = nb::cast<bool>(value);
         else throw std::invalid_argument("unknown solver option '" + k + "'");
     }
     if (p.bisector != "widest" && p.bisector != "smear")

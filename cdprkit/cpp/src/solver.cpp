@@ -114,7 +114,11 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         for (int i = 0; i < n; ++i) b[i] = Interval(xt[i]) + Interval(-r, r);
         return b;
     };
-    auto proves = [&](const Box& b) { return interior_of(krawczyk(pb_, rows, pb_.targets, b, xt.data(), Y.data()), b); };
+    Box K;  // Krawczyk image of the last domain tried
+    auto proves = [&](const Box& b) {
+        K = krawczyk(pb_, rows, pb_.targets, b, xt.data(), Y.data());
+        return interior_of(K, b);
+    };
     // Radii from the box's down to just above the Newton correction, by factors of 4.
     for (int attempt = 0; attempt < 10; ++attempt, rho /= 4.0) {
         if (rho < 1.5 * rho_min) {
@@ -126,9 +130,22 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         // neighbouring boxes (no cluster of undecided boxes around the solution).
         for (int grow = 0; grow < 12 && proves(around(4.0 * rho)); ++grow) rho *= 4.0;
         if (proves(around(2.0 * rho))) rho *= 2.0;
-        return finish(rows, Y, xt, around(rho), region);
+        Box domain = around(rho);
+        proves(domain);  // K of the chosen domain (the last try may have failed)
+        return finish(rows, Y, xt, domain, K);
     }
     return {};
+}
+
+Proof Prover::prove_domain(const double* xt_in, const Box& x) {
+    const int n = pb_.model->n;
+    std::vector<double> xt(xt_in, xt_in + n), Y(n * n);
+    std::vector<int> rows;
+    if (!contains(x, xt.data())) return {};
+    if (!choose_square_rows(pb_, xt.data(), rows) || !preconditioner(pb_, rows, xt.data(), Y.data())) return {};
+    Box K = krawczyk(pb_, rows, pb_.targets, x, xt.data(), Y.data());
+    if (!interior_of(K, x)) return {};
+    return finish(rows, Y, xt, x, K);
 }
 
 namespace {
@@ -182,13 +199,12 @@ bool Prover::least_squares_targets(const std::vector<int>& rows, const std::vect
 }
 
 Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
-                     const Box& domain, const Box& region) {
-    (void)region;
+                     const Box& domain, const Box& K) {
     const FKModel& md = *pb_.model;
     Proof out;
     out.domain = domain;
     // Every solution of the full system in the domain is a zero of the subsystem: enclose them all.
-    Box E = intersect(domain, krawczyk(pb_, rows, pb_.targets, domain, xt.data(), Y.data()));
+    Box E = intersect(domain, K);
     E = refine(pb_, rows, pb_.targets, E, Y, 40);
     // Existence: a point x_ls that fits every equation as well as possible (weighted least squares,
     // weights 1 / radius of each target); the subsystem with targets narrowed to its values
@@ -349,9 +365,22 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
         records.push_back(std::move(rec));
     };
 
+    bool decided = false;
+    if (params.fast_proof) {
+        std::vector<double> xt(n);
+        for (int i = 0; i < n; ++i) xt[i] = region[i].mid();
+        if (prover.newton(xt) && contains(region, xt.data())) {
+            Proof p = prover.prove_domain(xt.data(), region);
+            if (p.kind != Proof::failed) {
+                accept(p);  // the domain is the whole region: nothing is left to search
+                decided = true;
+                result.boxes = 1;
+            }
+        }
+    }
     Box x0 = region;
-    contractor.contract(x0);
-    if (!is_empty(x0)) buffer.push(x0);
+    if (!decided) contractor.contract(x0);
+    if (!decided && !is_empty(x0)) buffer.push(x0);
     while (!buffer.empty()) {
         if (result.boxes >= params.max_boxes) {
             limit = true;

@@ -38,6 +38,9 @@ struct SolverParams {
     long max_boxes = 2000000;        // processed boxes before giving up (status undecided)
     double max_time_s = 60.0;        // wall time before giving up (status undecided)
     int region_split = 4;            // angle subdivisions per axis when enclosing a pose region
+    // Before branching: Newton from the region's middle (a network guess), then one Krawczyk test
+    // on the whole region. When it proves, the region is decided in one box (the certified method).
+    bool fast_proof = false;
 };
 
 struct SolutionBox {
@@ -123,13 +126,18 @@ class Prover {
     Proof prove(const Box& x, const Box& region, const std::vector<Box>& known = {});
     // Proof around a given point (no Newton step); exposed for tests.
     Proof prove_at(const double* xt, double radius, const Box& region);
+    // Proof on exactly the domain x (xt in x, no inflation): failed unless Krawczyk maps x into its
+    // interior, i.e. unless the whole of x is a uniqueness domain.
+    Proof prove_domain(const double* xt, const Box& x);
+    // Point Newton iterations on a square subsystem; false when they do not converge.
+    bool newton(std::vector<double>& x);
 
   private:
-    bool newton(std::vector<double>& x);
     bool least_squares_targets(const std::vector<int>& rows, const std::vector<double>& start,
                                std::vector<Interval>& narrow);
+    // Enclosures and the existence test on a proven uniqueness domain; K = Krawczyk image of it.
     Proof finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
-                 const Box& domain, const Box& region);
+                 const Box& domain, const Box& K);
     const Problem& pb_;
     const SolverParams& params_;
     HC4 hc4_;
