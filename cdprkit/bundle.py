@@ -102,6 +102,19 @@ class Bundle:
     def summary(self) -> str:
         return describe_manifest(self.manifest)
 
+    def solve_many(self, lengths, method: str = "certified", **options):
+        """Solve lengths (N, m) with one method; a BatchResult in input order (cdprkit.solvers.methods)."""
+        from .solvers.methods import solve_many
+
+        return solve_many(self, lengths, method=method, **options)
+
+    def solve(self, lengths, method: str = "certified", **options):
+        """Solve one set of lengths (m,); a PoseResult with status, pose, time and certificate figures."""
+        lengths = np.asarray(lengths, dtype=float)
+        if lengths.shape != (self.geometry.num_cables,):
+            raise ValueError(f"expected {self.geometry.num_cables} cable lengths, got shape {lengths.shape}")
+        return self.solve_many(lengths[None], method=method, threads=1, **options)[0]
+
 
 def _fail(path: Path, message: str) -> BundleError:
     return BundleError(f"{path}: {message}")
