@@ -11,6 +11,7 @@ from .info import info
 from .retrain import retrain
 from .train import train
 from .simulate import simulate
+from .solve import solve
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -25,6 +26,7 @@ cli.add_command(train)
 cli.add_command(retrain)
 cli.add_command(info)
 cli.add_command(simulate)
+cli.add_command(solve)
 
 
 def main() -> None:

@@ -1,0 +1,57 @@
+"""`cdprkit solve`: solve every joint-state sample of an MCAP log and write the poses."""
+
+from __future__ import annotations
+
+import click
+
+from .options import domain_errors
+from .simulate import progress_bar
+
+METHOD_CHOICES = ["certified", "nn-interval", "interval", "lm", "nn"]  # cdprkit.solvers.methods.METHODS
+
+
+@click.command()
+@click.argument("bundle", type=click.Path(file_okay=False, path_type=str))
+@click.argument("input", type=click.Path(dir_okay=False, path_type=str))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False, path_type=str), help="The MCAP log to write.")
+@click.option("--method", default="certified", show_default=True, type=click.Choice(METHOD_CHOICES), help="Solver (docs/solvers.md).")
+@click.option("--topic", default=None, help="Joint-state topic to read (default: the log's only JointState channel).")
+@click.option(
+    "--format", "fmt", default=None, type=click.Choice(["ros2", "foxglove"]),
+    help="Output messages: ros2 (CDR) or foxglove (JSON, with a 3D scene). Default: ros2 for a CDR input, foxglove for JSON.",
+)  # fmt: skip
+@click.option("--tolerance", default=None, type=click.FloatRange(min=0, min_open=True), help="Cable-length tolerance in metres (default: the solver's).")
+@click.option("--threads", default=2, show_default=True, type=click.IntRange(min=1), help="Solver threads.")
+@click.option("--chunk", default=2000, show_default=True, type=click.IntRange(min=1), help="Samples solved per batch.")
+@click.option("--tracking/--no-tracking", default=True, show_default=True, help="Start samples from their neighbours' certified poses (certified, nn-interval).")
+@click.option("--force", is_flag=True, help="Replace OUTPUT if it exists.")
+@click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar (samples/s) on stderr.")
+@domain_errors
+def solve(bundle, input, output, method, topic, fmt, tolerance, threads, chunk, tracking, force, progress) -> None:
+    """Solve the forward kinematics of every sample of INPUT (an MCAP log of
+    sensor_msgs/msg/JointState) with BUNDLE and write OUTPUT.
+
+    OUTPUT holds, at each sample's log time, the pose (/cdpr/platform_pose, /tf, and /cdpr/scene
+    in foxglove format) and its status (/cdpr/fk_status: status, boxes or iterations, solve time,
+    largest cable residual, enclosure width). A sample that cannot be solved gets a status and no
+    pose. OUTPUT appears only when complete. A truncated input: everything readable is solved and
+    written, then the exit code is 1. Formats: docs/logs.md.
+    """
+    from ..bundle import load_bundle
+    from ..logs import solve_log
+
+    loaded = load_bundle(bundle)
+    bar = progress_bar(None) if progress else None
+    try:
+        summary = solve_log(
+            loaded, input, output, method=method, topic=topic, format=fmt, tolerance=tolerance, force=force,
+            progress=bar.update if bar else None, threads=threads, chunk=chunk, tracking=tracking,
+        )  # fmt: skip
+    finally:
+        if bar:
+            bar.close()
+    click.echo(summary.describe())
+    if summary.input_error:
+        raise click.ClickException(
+            f"{summary.input_error}\nthe {summary.samples} samples read were solved and written to {summary.output}"
+        )

@@ -1,0 +1,250 @@
+"""Solve a whole joint-state log: read, solve in chunks, write poses and one status per sample.
+
+`solve_log(bundle, input, output, ...)` streams the input (`CableLengthLog`), solves it `chunk`
+samples at a time with `solve_many`, and writes through `PoseLogWriter` (atomic: the output name
+appears only when everything readable has been written). Memory stays flat: one chunk of samples
+and results at a time.
+
+Tracking (methods `certified` and `nn-interval`): within a chunk the even samples are solved
+first, starting from the network's guess; each odd sample then starts from the midpoint of its
+two neighbours' certified poses (status `unique`), or from the one neighbour that has one, or from
+the network when neither has. Along a smooth trajectory the midpoint is far closer to the true
+pose than the network's guess (the error of linear interpolation, acceleration x dt^2 / 8), and it
+costs no network evaluation. The guarantee is unchanged: the certificate is about the calibrated
+box around whatever start, and a box that holds no pose is widened step by step up to the whole
+workspace (`solve_many`), so a poor start costs time, never a silent failure. See
+docs/user-guide.md for the measured effect.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..errors import LogError
+from ..reference_points import pose_to_points
+from ..rotations import quaternion_from_rotation
+from .reader import CableLengthLog
+from .writer import FORMATS, PoseLogWriter
+
+TRACKING_METHODS = ("certified", "nn-interval")
+DEFAULT_CHUNK = 2000
+
+
+@dataclass
+class SolveLogSummary:
+    """What `solve_log` did. `input_error` is set when the input broke (truncated or corrupt):
+    every message read before the break was solved and written, and the output was committed."""
+
+    input: str
+    output: str
+    method: str
+    format: str
+    topic: str
+    samples: int = 0
+    poses: int = 0
+    counts: dict[str, int] = field(default_factory=dict)
+    seconds: float = 0.0
+    solve_seconds: float = 0.0
+    tracked: int = 0
+    input_error: str | None = None
+
+    @property
+    def rate(self) -> float:
+        return self.samples / self.seconds if self.seconds > 0 else float("inf")
+
+    def describe(self) -> str:
+        statuses = ", ".join(f"{n} {c}" for n, c in sorted(self.counts.items(), key=lambda kv: (-kv[1], kv[0]))) or "none"
+        lines = [
+            f"solved {self.samples} samples from {self.input} ({self.topic}) with {self.method}: {statuses}",
+            f"{self.poses} poses written ({self.format}) to {self.output}",
+            f"{self.seconds:.2f} s, {self.rate:,.0f} samples/s (solver {self.solve_seconds:.2f} s; "
+            f"{self.tracked} samples started from their neighbours' certified poses)",
+        ]
+        return "\n".join(lines)
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def solve_log(
+    bundle,
+    input,
+    output,
+    method: str = "certified",
+    topic: str | None = None,
+    format: str | None = None,
+    tolerance: float | None = None,
+    force: bool = False,
+    progress: Callable[[int], None] | None = None,
+    threads: int = 2,
+    chunk: int = DEFAULT_CHUNK,
+    tracking: bool = True,
+) -> SolveLogSummary:
+    """Solve every joint-state sample of `input` and write the poses to `output` (MCAP).
+
+    format: 'ros2' or 'foxglove'; None picks ros2 for a CDR input, foxglove for a JSON one.
+    progress(n) is called after each chunk with the number of samples it held. A truncated or
+    corrupt input does not raise: the summary's `input_error` says where it broke (the output
+    holds everything read before). Any other error removes the partial output and raises.
+    """
+    from ..solvers.methods import METHODS
+
+    if method not in METHODS:
+        raise LogError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    if format is not None and format not in FORMATS:
+        raise LogError(f"unknown output format {format!r}; choose one of {', '.join(FORMATS)}")
+    if chunk < 1:
+        raise ValueError("chunk must be >= 1")
+    input, output = os.fspath(input), os.fspath(output)
+    if os.path.exists(output) and _same_file(input, output):
+        raise LogError(f"{output}: the output is the input log; choose another output name")
+    log = CableLengthLog(input, bundle.geometry, topic)
+    if format is None:
+        format = "ros2" if log.kind == "ros2" else "foxglove"
+    summary = SolveLogSummary(input, output, method, format, log.topic)
+    start = time.perf_counter()
+    solver = _ChunkSolver(bundle, method, tolerance, threads, tracking and method in TRACKING_METHODS)
+    with PoseLogWriter(output, bundle.geometry, format=format, force=force) as writer:
+        pending = []
+        try:
+            for sample in log:
+                pending.append(sample)
+                if len(pending) >= chunk:
+                    _flush(pending, solver, writer, summary, progress)
+                    pending = []
+        except LogError as exc:
+            if log.broken is None:  # not a damaged file (e.g. cable names): nothing is committed
+                raise
+            summary.input_error = str(exc)
+        _flush(pending, solver, writer, summary, progress)
+        summary.output = writer.path
+    summary.seconds = time.perf_counter() - start
+    summary.solve_seconds = solver.seconds
+    summary.tracked = solver.tracked
+    return summary
+
+
+class _ChunkSolver:
+    def __init__(self, bundle, method, tolerance, threads, tracking):
+        self.bundle, self.method, self.tolerance, self.threads, self.tracking = bundle, method, tolerance, threads, tracking
+        self.seconds = 0.0
+        self.tracked = 0
+
+    def solve(self, lengths: np.ndarray):
+        """BatchResult-like arrays for lengths (n, m) and the start used per row ('network' or
+        'neighbours')."""
+        t0 = time.perf_counter()
+        options = {"method": self.method, "tolerance": self.tolerance, "threads": self.threads}
+        n = len(lengths)
+        if not self.tracking or n < 2:
+            result = self.bundle.solve_many(lengths, **options)
+            self.seconds += time.perf_counter() - t0
+            return _arrays(result), np.zeros(n, dtype=bool)
+        even, odd = np.arange(0, n, 2), np.arange(1, n, 2)
+        first = _arrays(self.bundle.solve_many(lengths[even], **options))
+        f = self.bundle.reference.count
+        certified = first["status"] == "unique"
+        points = np.full((len(even), f, 3), np.nan)
+        if certified.any():
+            points[certified] = pose_to_points(self.bundle.reference, first["position"][certified], first["rotation"][certified])
+        # odd sample 2j+1 sits between even samples j and j+1 (the latter may be past the chunk)
+        before = points[: len(odd)]
+        after = np.full_like(before, np.nan)
+        after[: len(even) - 1] = points[1 : len(odd) + 1]
+        both = np.isfinite(before[:, 0, 0]) & np.isfinite(after[:, 0, 0])
+        start = np.where(np.isfinite(before[:, :1, :1]), before, after)  # one neighbour, or NaN (network)
+        start[both] = 0.5 * (before[both] + after[both])
+        second = _arrays(self.bundle.solve_many(lengths[odd], start_points=start, **options))
+        tracked = np.zeros(n, dtype=bool)
+        tracked[odd] = np.isfinite(start[:, 0, 0])
+        self.tracked += int(tracked.sum())
+        out = {}
+        for key, a in first.items():
+            if a is None:
+                out[key] = None
+                continue
+            merged = np.empty((n,) + a.shape[1:], dtype=a.dtype)
+            merged[even], merged[odd] = a, second[key]
+            out[key] = merged
+        self.seconds += time.perf_counter() - t0
+        return out, tracked
+
+
+def _arrays(result) -> dict:
+    return {
+        "status": np.asarray(result.status, dtype=object),
+        "position": result.position,
+        "rotation": result.rotation,
+        "boxes": result.boxes,
+        "iterations": result.iterations,
+        "time_s": result.time_s,
+        "max_residual": result.max_residual,
+        "enclosure_width": result.enclosure_width,
+        "reason": np.asarray(result.reason, dtype=object),
+    }
+
+
+def _number(value) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _flush(samples, solver: _ChunkSolver, writer: PoseLogWriter, summary: SolveLogSummary, progress) -> None:
+    if not samples:
+        return
+    n = len(samples)
+    m = solver.bundle.geometry.num_cables
+    lengths = np.empty((n, m))
+    readable = np.ones(n, dtype=bool)
+    for k, s in enumerate(samples):
+        lengths[k] = s.lengths
+        readable[k] = s.problem is None
+    index = np.flatnonzero(readable)
+    result, tracked = solver.solve(lengths[index]) if len(index) else (None, None)
+    row = np.full(n, -1)
+    row[index] = np.arange(len(index))
+    quaternions = None
+    if result is not None:
+        has_pose = np.all(np.isfinite(result["position"]), axis=1)
+        quaternions = np.full((len(index), 4), np.nan)
+        if has_pose.any():
+            quaternions[has_pose] = quaternion_from_rotation(result["rotation"][has_pose])
+    method = solver.method
+    counts = summary.counts
+    for k, s in enumerate(samples):
+        stamp = {"sec": int(s.stamp[0]), "nanosec": int(s.stamp[1])}
+        j = row[k]
+        if j < 0:
+            status = {"stamp": stamp, "status": "invalid_input", "message": s.problem, "method": method}
+        else:
+            name = str(result["status"][j])
+            status = {"stamp": stamp, "status": name, "message": str(result["reason"][j]), "method": method}
+            if result["boxes"] is not None:
+                status["boxes"] = int(result["boxes"][j])
+            if result["iterations"] is not None:
+                status["iterations"] = int(result["iterations"][j])
+            status["solve_time_us"] = _number(result["time_s"][j] * 1e6)
+            status["max_cable_residual"] = _number(result["max_residual"][j])
+            if result["enclosure_width"] is not None:
+                status["enclosure_width"] = _number(result["enclosure_width"][j])
+            status["start"] = "neighbours" if tracked[j] else "network"
+            if has_pose[j]:
+                writer.write_pose(s.log_time, s.stamp, result["position"][j], result["rotation"][j], quaternions[j])
+                summary.poses += 1
+            elif not status["message"]:
+                status["message"] = f"no pose ({name})"
+        counts[status["status"]] = counts.get(status["status"], 0) + 1
+        writer.write_status(s.log_time, status)
+    summary.samples += n
+    if progress is not None:
+        progress(n)
