@@ -50,7 +50,9 @@ class SolveLogSummary:
     poses: int = 0
     counts: dict[str, int] = field(default_factory=dict)
     seconds: float = 0.0
+    read_seconds: float = 0.0
     solve_seconds: float = 0.0
+    write_seconds: float = 0.0
     tracked: int = 0
     input_error: str | None = None
 
@@ -63,8 +65,9 @@ class SolveLogSummary:
         lines = [
             f"solved {self.samples} samples from {self.input} ({self.topic}) with {self.method}: {statuses}",
             f"{self.poses} poses written ({self.format}) to {self.output}",
-            f"{self.seconds:.2f} s, {self.rate:,.0f} samples/s (solver {self.solve_seconds:.2f} s; "
-            f"{self.tracked} samples started from their neighbours' certified poses)",
+            f"{self.seconds:.2f} s, {self.rate:,.0f} samples/s (read {self.read_seconds:.2f} s, solve "
+            f"{self.solve_seconds:.2f} s, write {self.write_seconds:.2f} s; {self.tracked} samples started "
+            f"from their neighbours' certified poses)",
         ]
         return "\n".join(lines)
 
@@ -114,22 +117,34 @@ def solve_log(
     summary = SolveLogSummary(input, output, method, format, log.topic)
     start = time.perf_counter()
     solver = _ChunkSolver(bundle, method, tolerance, threads, tracking and method in TRACKING_METHODS)
+    flushing = 0.0  # time in _flush: solving and writing; the rest of the loop is reading
+
+    def flush(samples):
+        nonlocal flushing
+        t0 = time.perf_counter()
+        _flush(samples, solver, writer, summary, progress)
+        flushing += time.perf_counter() - t0
+
     with PoseLogWriter(output, bundle.geometry, format=format, force=force) as writer:
         pending = []
+        loop = time.perf_counter()
         try:
             for sample in log:
                 pending.append(sample)
                 if len(pending) >= chunk:
-                    _flush(pending, solver, writer, summary, progress)
+                    flush(pending)
                     pending = []
         except LogError as exc:
             if log.broken is None:  # not a damaged file (e.g. cable names): nothing is committed
                 raise
             summary.input_error = str(exc)
-        _flush(pending, solver, writer, summary, progress)
-        summary.output = writer.path
+        summary.read_seconds = time.perf_counter() - loop - flushing
+        flush(pending)
+        closing = time.perf_counter()
+    summary.output = writer.path
     summary.seconds = time.perf_counter() - start
     summary.solve_seconds = solver.seconds
+    summary.write_seconds = flushing - solver.seconds + (time.perf_counter() - closing)
     summary.tracked = solver.tracked
     return summary
 
