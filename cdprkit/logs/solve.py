@@ -53,6 +53,7 @@ class SolveLogSummary:
     read_seconds: float = 0.0
     solve_seconds: float = 0.0
     write_seconds: float = 0.0
+    pose_seconds: float = 0.0  # sum of the per-pose solve times (solve_many's time_s), all threads
     tracked: int = 0
     input_error: str | None = None
 
@@ -146,6 +147,7 @@ def solve_log(
     summary.solve_seconds = solver.seconds
     summary.write_seconds = flushing - solver.seconds + (time.perf_counter() - closing)
     summary.tracked = solver.tracked
+    summary.pose_seconds = solver.pose_seconds
     return summary
 
 
@@ -153,6 +155,7 @@ class _ChunkSolver:
     def __init__(self, bundle, method, tolerance, threads, tracking):
         self.bundle, self.method, self.tolerance, self.threads, self.tracking = bundle, method, tolerance, threads, tracking
         self.seconds = 0.0
+        self.pose_seconds = 0.0
         self.tracked = 0
 
     def solve(self, lengths: np.ndarray):
@@ -162,9 +165,10 @@ class _ChunkSolver:
         options = {"method": self.method, "tolerance": self.tolerance, "threads": self.threads}
         n = len(lengths)
         if not self.tracking or n < 2:
-            result = self.bundle.solve_many(lengths, **options)
+            result = _arrays(self.bundle.solve_many(lengths, **options))
             self.seconds += time.perf_counter() - t0
-            return _arrays(result), np.zeros(n, dtype=bool)
+            self.pose_seconds += float(np.sum(result["time_s"]))
+            return result, np.zeros(n, dtype=bool)
         even, odd = np.arange(0, n, 2), np.arange(1, n, 2)
         first = _arrays(self.bundle.solve_many(lengths[even], **options))
         f = self.bundle.reference.count
@@ -192,6 +196,7 @@ class _ChunkSolver:
             merged[even], merged[odd] = a, second[key]
             out[key] = merged
         self.seconds += time.perf_counter() - t0
+        self.pose_seconds += float(np.sum(out["time_s"]))
         return out, tracked
 
 

@@ -72,6 +72,8 @@ def main() -> None:
     solve_us = summary.solve_seconds / max(summary.samples, 1) * 1e6
     print(f"per sample: solve {solve_us:.0f} us wall ({args.threads} threads), of which the network "
           f"{network_us:.0f} us (x {1 - summary.tracked / max(summary.samples, 1):.2f} of the samples); "
+          f"per-pose solve times sum to {summary.pose_seconds / max(summary.samples, 1) * 1e6:.0f} us a sample "
+          f"(network share + compiled solver, CPU time over all threads); "
           f"read {summary.read_seconds / summary.samples * 1e6:.0f} us, write {summary.write_seconds / summary.samples * 1e6:.0f} us")  # fmt: skip
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}")
     if args.keep is None:
