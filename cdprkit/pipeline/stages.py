@@ -29,7 +29,7 @@ from ..errors import PipelineError
 from ..geometry import Geometry, Workspace
 from ..nn import NetworkSpec, load_network, save_network
 from ..reference_points import ReferencePoints, choose_reference_points, points_to_pose, pose_to_points
-from ..rotations import angles_xyz, rotation_xyz
+from ..rotations import rotation_xyz
 from ..sampling import sample_poses
 
 SAMPLES_FILE = "samples.npz"
