@@ -78,6 +78,11 @@ def build_lm_functions(geometry, iterations: int = 20, damping: float = 1e-3) ->
     return {"residual": residual, "jacobian": jacobian, "lm_step": step, "lm_solve": solve}
 
 
+def build_lm_function(geometry, iterations: int = 20, damping: float = 1e-3):
+    """Only the solver: ``lm_solve(l, x0) -> (x, residual_norm, mu)`` (see `build_lm_functions`)."""
+    return build_lm_functions(geometry, iterations, damping)["lm_solve"]
+
+
 def save_lm_functions(functions: dict, folder) -> list[Path]:
     """Write each function as `<name>.casadi` (casadi serialisation) into folder."""
     folder = Path(folder)
@@ -95,6 +100,15 @@ def load_lm_functions(folder) -> dict:
 
     folder = Path(folder)
     return {name: ca.Function.load(str(folder / f"{name}.casadi")) for name in FUNCTION_NAMES}
+
+
+def load_lm_function(folder, name: str = "lm_solve"):
+    """One saved function (`residual`, `jacobian`, `lm_step` or `lm_solve`) from a folder."""
+    import casadi as ca
+
+    if name not in FUNCTION_NAMES:
+        raise ValueError(f"unknown LM function {name!r}; one of {', '.join(FUNCTION_NAMES)}")
+    return ca.Function.load(str(Path(folder) / f"{name}.casadi"))
 
 
 def generate_c(functions: dict, folder, basename: str = "cdprkit_lm") -> list[Path]:

@@ -173,6 +173,10 @@ def test_lm_functions_solve_from_a_nearby_guess_and_reload(ipanema3, tmp_path):
         x, norm, _ = loaded["lm_solve"](lengths[i], truth + 0.03)
         np.testing.assert_allclose(np.array(x).ravel(), truth, atol=1e-9)
         assert float(norm) < 1e-9
+    from cdprkit.lm import build_lm_function, load_lm_function
+
+    assert build_lm_function(ipanema3, iterations=3).name() == "lm_solve"
+    assert load_lm_function(tmp_path, "jacobian").size_out(0) == (8, 6)
     c_file, h_file = generate_c(functions, tmp_path / "c")
     assert "lm_solve" in c_file.read_text() and h_file.is_file()
 
