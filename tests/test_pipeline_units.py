@@ -179,6 +179,12 @@ def test_lm_functions_solve_from_a_nearby_guess_and_reload(ipanema3, tmp_path):
     assert load_lm_function(tmp_path, "jacobian").size_out(0) == (8, 6)
     c_file, h_file = generate_c(functions, tmp_path / "c")
     assert "lm_solve" in c_file.read_text() and h_file.is_file()
+    import shutil
+    import subprocess
+
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler:  # the generated C compiles stand-alone (what a controller build does)
+        subprocess.run([compiler, "-c", "-O1", str(c_file), "-o", str(tmp_path / "lm.o")], check=True)
 
 
 def test_bound_shapes_and_margins(ipanema3):
