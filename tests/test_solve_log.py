@@ -198,7 +198,7 @@ def test_existing_output_refused_without_force_and_input_never_overwritten(tmp_p
     before = log.read_bytes()
     same = run("solve", bundle_dir, log, "-o", log, "--force")
     assert same.exit_code == 1 and "the output is the input log" in same.output and log.read_bytes() == before
-    result = run("solve", bundle_dir, log, "-o", out, "--force", "--format", "ros2", "--no-progress")
+    result = run("solve", bundle_dir, log, "-o", out, "--force", "--format", "ros2")  # with the progress bar
     assert result.exit_code == 0, result.output
     assert {s for top, s, *_ in decoded(out) if top == "/cdpr/platform_pose"} == {"geometry_msgs/msg/PoseStamped"}
     assert sorted(os.listdir(tmp_path)) == ["log.mcap", "out.mcap"]  # no temporary file left

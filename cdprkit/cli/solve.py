@@ -5,7 +5,30 @@ from __future__ import annotations
 import click
 
 from .options import domain_errors
-from .simulate import progress_bar
+
+
+class _Bar:
+    """A tqdm bar on stderr (samples/s) without a known total (a truncated log has no message
+    count), opened at the first update so that an early error prints alone; silent without tqdm."""
+
+    def __init__(self):
+        self._bar = None
+
+    def update(self, n: int) -> None:
+        if self._bar is None:
+            try:
+                from tqdm import tqdm
+            except ImportError:  # pragma: no cover - tqdm is optional
+                self._bar = False
+            else:
+                self._bar = tqdm(unit=" samples", unit_scale=True, dynamic_ncols=True, leave=False)
+        if self._bar is not False:
+            self._bar.update(n)
+
+    def close(self) -> None:
+        if self._bar is not None and self._bar is not False:
+            self._bar.close()
+
 
 METHOD_CHOICES = ["certified", "nn-interval", "interval", "lm", "nn"]  # cdprkit.solvers.methods.METHODS
 
@@ -14,7 +37,7 @@ METHOD_CHOICES = ["certified", "nn-interval", "interval", "lm", "nn"]  # cdprkit
 @click.argument("bundle", type=click.Path(file_okay=False, path_type=str))
 @click.argument("input", type=click.Path(dir_okay=False, path_type=str))
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False, path_type=str), help="The MCAP log to write.")
-@click.option("--method", default="certified", show_default=True, type=click.Choice(METHOD_CHOICES), help="Solver (docs/solvers.md).")
+@click.option("--method", default="certified", show_default=True, type=click.Choice(METHOD_CHOICES), help="Solver: certified, nn-interval, interval certify; lm, nn do not (docs/user-guide.md).")
 @click.option("--topic", default=None, help="Joint-state topic to read (default: the log's only JointState channel).")
 @click.option(
     "--format", "fmt", default=None, type=click.Choice(["ros2", "foxglove"]),
@@ -41,7 +64,7 @@ def solve(bundle, input, output, method, topic, fmt, tolerance, threads, chunk, 
     from ..logs import solve_log
 
     loaded = load_bundle(bundle)
-    bar = progress_bar(None) if progress else None
+    bar = _Bar() if progress else None
     try:
         summary = solve_log(
             loaded, input, output, method=method, topic=topic, format=fmt, tolerance=tolerance, force=force,
