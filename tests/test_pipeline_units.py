@@ -82,6 +82,21 @@ def test_keys_change_exactly_where_the_input_is_read(ipanema3):
     assert [s for s in base if changed[s] != base[s]] == ["calibrate", "bundle"]
 
 
+def test_comments_and_names_reach_only_the_bundle_stage(ipanema3):
+    import yaml
+
+    quick = load_pipeline(PIPELINES / "quick.yaml")
+    text = (ROOT / "geometries" / "ipanema3.yaml").read_text()
+    base, _ = stage_keys(ipanema3, quick, text)
+    commented, _ = stage_keys(ipanema3, quick, text + "# a new comment\n")
+    data = ipanema3.to_dict()
+    data["name"] = "renamed"
+    renamed_geometry = cdprkit.Geometry.from_yaml_text(yaml.safe_dump(data))
+    renamed, _ = stage_keys(renamed_geometry, quick, text.replace("name: ipanema3-wek", "name: renamed"))
+    for changed in (commented, renamed):
+        assert [s for s in base if changed[s] != base[s]] == ["bundle"]
+
+
 def test_sampling_is_seeded_and_the_test_box_is_the_workspace(ipanema3):
     params = load_pipeline(PIPELINES / "quick.yaml").section("sample")
     params.update(train=200, test=300)
