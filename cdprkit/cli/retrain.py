@@ -40,7 +40,8 @@ def retrain(folder: str, geometries: str, pipeline: str | None, cache: str | Non
     for r in outcome.results:
         bound = r.manifest.get("bounds", {}).get("max")
         what = "rebuilt (" + ", ".join(r.ran) + ")" if r.did_work else "up to date"
-        click.echo(f"  {r.geometry:<24} {what:<52} bound ±{bound * 1e3:.3f} mm" if bound is not None else f"  {r.geometry}: {what}")
+        where = str(r.output)
+        click.echo(f"  {where:<28} {what:<52} bound ±{bound * 1e3:.3f} mm" if bound is not None else f"  {where}: {what}")
     for problem in outcome.problems:
         click.echo(f"error: {problem}", err=True)
     if outcome.problems:
