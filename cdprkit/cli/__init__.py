@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from .. import __version__
+from .bench import bench
 from .check import check
 from .ik import ik
 from .info import info
@@ -27,6 +28,7 @@ cli.add_command(retrain)
 cli.add_command(info)
 cli.add_command(simulate)
 cli.add_command(solve)
+cli.add_command(bench)
 
 
 def main() -> None:

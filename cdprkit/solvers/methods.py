@@ -46,6 +46,7 @@ class PoseResult:
     max_residual: float           # largest |l_i(pose) - l_i| over the cables, metres (nan: no pose)
     enclosure_width: float | None  # widest side of the certified position enclosure, metres
     reason: str = ""
+    position_box: np.ndarray | None = None  # (3, 2) enclosure of the position (interval methods)
 
     @property
     def certified(self) -> bool:
@@ -66,6 +67,7 @@ class BatchResult:
     max_residual: np.ndarray      # (N,)
     enclosure_width: np.ndarray | None  # (N,), interval methods
     reason: tuple[str, ...]
+    position_box: np.ndarray | None = None  # (N, 3, 2) certified enclosure of the position, interval methods
 
     def __len__(self) -> int:
         return len(self.status)
@@ -84,6 +86,7 @@ class BatchResult:
             max_residual=float(self.max_residual[k]),
             enclosure_width=pick(self.enclosure_width, float),
             reason=self.reason[k],
+            position_box=None if self.position_box is None or not has_pose else self.position_box[k].copy(),
         )
 
     def counts(self) -> dict[str, int]:
@@ -135,7 +138,7 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
     position = np.full((n, 3), np.nan)
     rotation = np.full((n, 3, 3), np.nan)
     time_s = np.zeros(n)
-    boxes = iterations = width = None
+    boxes = iterations = width = position_box = None
     index = np.flatnonzero(valid)
     rows = lengths[index]
 
@@ -173,6 +176,7 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
     else:
         boxes = np.zeros(n, dtype=int)
         width = np.full(n, np.nan)
+        position_box = np.full((n, 3, 2), np.nan)
         reference, _ = interval_model(geometry)
         workspace_box = search_box(geometry, None)
         if method == "interval":
@@ -190,7 +194,8 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
             again = np.flatnonzero((results["status"] == "none") & ~results["whole"])
             if not len(again):
                 break
-            centre = 0.5 * (regions[again, :, 0] + regions[again, :, 1])
+            # Centred on the guess, clipped into the workspace box so that the two always meet.
+            centre = np.clip(0.5 * (regions[again, :, 0] + regions[again, :, 1]), workspace_box[:, 0], workspace_box[:, 1])
             half = factor * np.asarray(bundle.bound, dtype=float).reshape(-1)
             wide = np.stack([np.maximum(centre - half, workspace_box[:, 0]),
                              np.minimum(centre + half, workspace_box[:, 1])], axis=-1)
@@ -205,11 +210,13 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
         status[index] = results["status"]
         position[index], rotation[index] = results["position"], results["rotation"]
         boxes[index], width[index] = results["boxes"], results["width"]
+        position_box[index] = results["position_box"]
         time_s[index] = nn_time + results["time_s"]
         for k, reason in zip(index, results["reason"]):
             reasons[k] = reason
     return BatchResult(method, status, position, rotation, boxes, iterations, time_s,
-                       _residual(geometry, position, rotation, lengths), width, tuple(reasons))
+                       _residual(geometry, position, rotation, lengths), width, tuple(reasons),
+                       position_box)
 
 
 def _interval_arrays(geometry, reference, lengths, regions, params, threads) -> dict:
@@ -226,12 +233,14 @@ def _interval_arrays(geometry, reference, lengths, regions, params, threads) -> 
         "position": np.full((k, 3), np.nan),
         "rotation": np.full((k, 3, 3), np.nan),
         "width": np.full(k, np.nan),
+        "position_box": np.full((k, 3, 2), np.nan),
     }
     has = [i for i, r in enumerate(raws) if r["solutions"] and r["status"] in ("unique", "multiple", "undecided")]
     if has:
         mids = np.array([np.asarray(raws[i]["solutions"][0]["box"]).mean(axis=1) for i in has])
         pos, rot = points_to_pose(reference, mids.reshape(len(has), -1, 3))
         out["position"][has], out["rotation"][has] = pos, rot
-        out["width"][has] = [float(np.max(np.diff(np.asarray(raws[i]["solutions"][0]["position"]), axis=1)))
-                             for i in has]
+        boxes = np.array([raws[i]["solutions"][0]["position"] for i in has], dtype=float)
+        out["position_box"][has] = boxes
+        out["width"][has] = np.max(boxes[:, :, 1] - boxes[:, :, 0], axis=1)
     return out

@@ -1,0 +1,171 @@
+"""Table 1 of the paper, reproduced on a bundle: every method on the same poses, in one run.
+
+Poses are drawn in the paper's test region (a 4 x 4 x 3 m box at the workspace centre, ±10° XYZ),
+their lengths by equation (1), and each method solves them to the accuracy (1e-5 m). Time per pose
+is the solver's own time (see cdprkit.solvers.methods); the single-call latency from Python is
+measured beside it on the first poses. All methods run in the same process one after the other,
+so their ratios hold on a noisy machine.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+
+import numpy as np
+
+from .rotations import rotation_xyz
+from .sampling import sample_poses
+from .solvers.methods import METHODS
+
+PAPER_TABLE = {  # Schmidt, Müller, Pott, Table 1 (i7-2600K, 1000 poses)
+    "interval": {"avg_time_s": 0.292, "max_time_s": 0.764, "avg_boxes": 60690, "max_boxes": 173356},
+    "nn-interval": {"avg_time_s": 0.00121, "max_time_s": 0.016, "avg_boxes": 77, "max_boxes": 303},
+    "lm": {"avg_time_s": 0.000015, "avg_iterations": 4, "max_iterations": 5},
+}
+SOLVED = {"nn": ("uncertified",), "lm": ("converged",)}
+TEST_REGION = ([4.0, 4.0, 3.0], 10.0)
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as info:
+            cpu = next(line.split(":", 1)[1].strip() for line in info if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
+
+
+def angle_error_deg(rotation: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Rotation angle of truth^T R, degrees (NaN where R is NaN).
+
+    From the chord ||R - truth||_F = 2 sqrt(2) sin(angle / 2), accurate for tiny angles (arccos
+    of the trace is not: it cannot resolve angles below about 1e-8 rad).
+    """
+    chord = np.linalg.norm(rotation - truth, axis=(1, 2))
+    return np.degrees(2.0 * np.arcsin(np.minimum(1.0, chord / (2.0 * np.sqrt(2.0)))))
+
+
+def _stat(values, reduce) -> float | None:
+    return None if values is None else float(reduce(values))
+
+
+def run_bench(bundle, poses: int = 1000, seed: int = 0, methods=METHODS, latency_poses: int = 50,
+              progress=None) -> dict:
+    """Solve `poses` test-region poses with each method; the JSON document `cdprkit bench` writes."""
+    geometry = bundle.geometry
+    region = geometry.workspace.centred_box(*TEST_REGION)
+    positions, angles = sample_poses(region, poses, seed)
+    rotations = rotation_xyz(angles)
+    lengths = geometry.inverse_kinematics(positions, rotations)
+    report = {"machine": machine(), "poses": poses, "seed": seed, "bundle": bundle.name, "methods": {}}
+    for method in methods:
+        if progress:
+            progress(method)
+        bundle.solve_many(lengths[:2], method=method, threads=1)  # warm-up: compile, load, cache
+        result = bundle.solve_many(lengths, method=method, threads=1)
+        ok = np.isin(result.status, SOLVED.get(method, ("unique", "multiple")))
+        position_error = np.linalg.norm(result.position - positions, axis=1)
+        angle_error = angle_error_deg(result.rotation, rotations)
+        latency = []
+        for k in range(min(latency_poses, poses)):
+            start = time.perf_counter()
+            bundle.solve(lengths[k], method=method)
+            latency.append(time.perf_counter() - start)
+        entry = {
+            "avg_time_s": float(result.time_s.mean()),
+            "max_time_s": float(result.time_s.max()),
+            "avg_boxes": _stat(result.boxes, np.mean),
+            "max_boxes": _stat(result.boxes, np.max),
+            "avg_iterations": _stat(result.iterations, np.mean),
+            "max_iterations": _stat(result.iterations, np.max),
+            "solved": int(ok.sum()),
+            "unique": int(np.sum(result.status == "unique")) if method not in SOLVED else None,
+            "max_position_error_m": float(np.nanmax(position_error)) if ok.any() else None,
+            "max_angle_error_deg": float(np.nanmax(angle_error)) if ok.any() else None,
+            "avg_latency_s": float(np.mean(latency)) if latency else None,
+            "statuses": result.counts(),
+        }
+        report["methods"][method] = entry
+    if "certified" in methods:  # batch throughput on every core
+        start = time.perf_counter()
+        bundle.solve_many(lengths, method="certified", threads=os.cpu_count() or 1)
+        report["certified_throughput_poses_per_s"] = poses / (time.perf_counter() - start)
+    return report
+
+
+def _fmt(value, unit: str = "") -> str:
+    if value is None:
+        return "-"
+    if unit == "s":
+        for scale, name in ((1.0, "s"), (1e-3, "ms"), (1e-6, "µs")):
+            if abs(value) >= scale:
+                return f"{value / scale:.3g} {name}"
+        return f"{value * 1e9:.3g} ns"
+    if isinstance(value, float) and not float(value).is_integer():
+        return f"{value:.3g}"
+    return f"{int(value)}"
+
+
+def format_table(report: dict) -> str:
+    """The bench as a table a person reads, with the paper's figures beside ours."""
+    rows = [("avg time / pose", "avg_time_s", "s"), ("max time / pose", "max_time_s", "s"),
+            ("avg boxes", "avg_boxes", ""), ("max boxes", "max_boxes", ""),
+            ("avg iterations", "avg_iterations", ""), ("max iterations", "max_iterations", ""),
+            ("solved", "solved", ""), ("proven unique", "unique", ""),
+            ("max position error", "max_position_error_m", "m"), ("max angle error", "max_angle_error_deg", "deg"),
+            ("Python call latency", "avg_latency_s", "s")]
+    methods = list(report["methods"])
+    header = ["figure"] + methods
+    lines = [header]
+    for label, key, unit in rows:
+        line = [label]
+        for m in methods:
+            value = report["methods"][m].get(key)
+            text = _fmt(value, "s" if unit == "s" else "")
+            if unit in ("m", "deg") and value is not None:
+                text = f"{value:.2g} {unit}"
+            paper = PAPER_TABLE.get(m, {}).get(key)
+            if paper is not None:
+                text += f" (paper {_fmt(paper, 's' if unit == 's' else '')})"
+            line.append(text)
+        lines.append(line)
+    widths = [max(len(r[i]) for r in lines) for i in range(len(header))]
+    out = ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in lines]
+    out.insert(1, "  ".join("-" * w for w in widths))
+    m = report["methods"]
+    ratios = []
+    if "interval" in m and "nn-interval" in m:
+        ratios.append(f"interval / nn-interval time: {m['interval']['avg_time_s'] / m['nn-interval']['avg_time_s']:.0f}x (paper 241x)")
+    if "certified" in m and "lm" in m:
+        ratios.append(f"certified / lm time: {m['certified']['avg_time_s'] / m['lm']['avg_time_s']:.1f}x")
+    if "certified_throughput_poses_per_s" in report:
+        ratios.append(f"certified solve_many throughput: {report['certified_throughput_poses_per_s']:.0f} poses/s")
+    header_lines = [f"{report['poses']} poses, seed {report['seed']}, bundle {report['bundle']}", f"machine: {report['machine']}"]
+    return "\n".join(header_lines + [""] + out + [""] + ratios)
+
+
+def plot(report: dict, path) -> None:
+    """Bar chart of average and maximum time per pose (log scale), PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    methods = list(report["methods"])
+    avg = [report["methods"][m]["avg_time_s"] for m in methods]
+    worst = [report["methods"][m]["max_time_s"] for m in methods]
+    x = np.arange(len(methods))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.bar(x - 0.2, avg, 0.4, label="average")
+    ax.bar(x + 0.2, worst, 0.4, label="maximum")
+    ax.set_yscale("log")
+    ax.set_xticks(x, methods)
+    ax.set_ylabel("time per pose [s]")
+    ax.set_title(f"cdprkit bench: {report['bundle']}, {report['poses']} poses")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
