@@ -235,3 +235,33 @@ def test_help_text():
     for word in ("BUNDLE INPUT", "--output", "--method", "--topic", "--format", "--tolerance", "--force", "/cdpr/fk_status"):
         assert word in result.output
     assert "solve" in run("--help").output
+
+
+def test_sigterm_removes_the_partial_output(tmp_path, bundle_dir, bundle, monkeypatch):
+    import signal
+
+    import cdprkit.logs
+
+    log = tmp_path / "log.mcap"
+    simulate_log(bundle.geometry, log, samples=6)
+    real = cdprkit.logs.solve_log
+
+    def terminated_midway(*args, **kwargs):
+        kwargs["chunk"], kwargs["progress"] = 2, lambda n: os.kill(os.getpid(), signal.SIGTERM)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(cdprkit.logs, "solve_log", terminated_midway)
+    before = signal.getsignal(signal.SIGTERM)
+    result = CliRunner().invoke(cli, ["solve", str(bundle_dir), str(log), "-o", str(tmp_path / "out.mcap")])
+    assert result.exit_code == 128 + signal.SIGTERM
+    assert sorted(os.listdir(tmp_path)) == ["log.mcap"] and signal.getsignal(signal.SIGTERM) == before
+
+
+def test_time_limit_per_sample_makes_hard_samples_undecided(tmp_path, bundle_dir, bundle):
+    log = tmp_path / "noisy.mcap"
+    simulate_log(bundle.geometry, log, samples=4, noise=1e-3, seed=3)  # inconsistent lengths, tolerance 0
+    result = run("solve", bundle_dir, log, "-o", tmp_path / "out.mcap", "--max-time", "0.01", "--no-progress")
+    assert result.exit_code == 0, result.output
+    statuses = by_topic(decoded(tmp_path / "out.mcap"), "/cdpr/fk_status").values()
+    assert len(statuses) == 4 and all(s["status"] in ("undecided", "none") for s in statuses)
+    assert all(s["solve_time_us"] < 2e6 for s in statuses)

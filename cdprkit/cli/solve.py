@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import signal
+import threading
+
 import click
 
 from .options import domain_errors
@@ -30,6 +33,18 @@ class _Bar:
             self._bar.close()
 
 
+def _terminate_cleanly():
+    """SIGTERM (kill, timeout, a supervisor) raises SystemExit, so that the partial output is
+    removed like on Ctrl-C instead of leaving its hidden .part file. Returns the old handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum, frame):
+        raise SystemExit(128 + signum)
+
+    return signal.signal(signal.SIGTERM, handler)
+
+
 METHOD_CHOICES = ["certified", "nn-interval", "interval", "lm", "nn"]  # cdprkit.solvers.methods.METHODS
 
 
@@ -43,14 +58,18 @@ METHOD_CHOICES = ["certified", "nn-interval", "interval", "lm", "nn"]  # cdprkit
     "--format", "fmt", default=None, type=click.Choice(["ros2", "foxglove"]),
     help="Output messages: ros2 (CDR) or foxglove (JSON, with a 3D scene). Default: ros2 for a CDR input, foxglove for JSON.",
 )  # fmt: skip
-@click.option("--tolerance", default=None, type=click.FloatRange(min=0, min_open=True), help="Cable-length tolerance in metres (default: the solver's).")
+@click.option("--tolerance", default=None, type=click.FloatRange(min=0), help="Cable-length tolerance in metres (default: the solver's).")
+@click.option(
+    "--max-time", "max_time", default=1.0, show_default=True, type=click.FloatRange(min=0, min_open=True),
+    help="Time limit in seconds of each interval search of one sample (status undecided when hit).",
+)  # fmt: skip
 @click.option("--threads", default=2, show_default=True, type=click.IntRange(min=1), help="Solver threads.")
 @click.option("--chunk", default=2000, show_default=True, type=click.IntRange(min=1), help="Samples solved per batch.")
 @click.option("--tracking/--no-tracking", default=True, show_default=True, help="Start samples from their neighbours' certified poses (certified, nn-interval).")
 @click.option("--force", is_flag=True, help="Replace OUTPUT if it exists.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar (samples/s) on stderr.")
 @domain_errors
-def solve(bundle, input, output, method, topic, fmt, tolerance, threads, chunk, tracking, force, progress) -> None:
+def solve(bundle, input, output, method, topic, fmt, tolerance, max_time, threads, chunk, tracking, force, progress) -> None:
     """Solve the forward kinematics of every sample of INPUT (an MCAP log of
     sensor_msgs/msg/JointState) with BUNDLE and write OUTPUT.
 
@@ -65,12 +84,15 @@ def solve(bundle, input, output, method, topic, fmt, tolerance, threads, chunk, 
 
     loaded = load_bundle(bundle)
     bar = _Bar() if progress else None
+    previous = _terminate_cleanly()
     try:
         summary = solve_log(
             loaded, input, output, method=method, topic=topic, format=fmt, tolerance=tolerance, force=force,
-            progress=bar.update if bar else None, threads=threads, chunk=chunk, tracking=tracking,
+            progress=bar.update if bar else None, threads=threads, chunk=chunk, tracking=tracking, max_time_s=max_time,
         )  # fmt: skip
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
         if bar:
             bar.close()
     click.echo(summary.describe())

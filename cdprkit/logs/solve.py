@@ -93,10 +93,13 @@ def solve_log(
     threads: int = 2,
     chunk: int = DEFAULT_CHUNK,
     tracking: bool = True,
+    max_time_s: float | None = None,
 ) -> SolveLogSummary:
     """Solve every joint-state sample of `input` and write the poses to `output` (MCAP).
 
     format: 'ros2' or 'foxglove'; None picks ros2 for a CDR input, foxglove for a JSON one.
+    max_time_s: time limit of each interval search of one sample (the solver's own default, 60 s,
+    when None); a sample that hits it is `undecided`. Widening runs one search per step.
     progress(n) is called after each chunk with the number of samples it held. A truncated or
     corrupt input does not raise: the summary's `input_error` says where it broke (the output
     holds everything read before). Any other error removes the partial output and raises.
@@ -117,7 +120,10 @@ def solve_log(
         format = "ros2" if log.kind == "ros2" else "foxglove"
     summary = SolveLogSummary(input, output, method, format, log.topic)
     start = time.perf_counter()
-    solver = _ChunkSolver(bundle, method, tolerance, threads, tracking and method in TRACKING_METHODS)
+    from ..solvers.methods import CERTIFYING
+
+    extra = {"max_time_s": float(max_time_s)} if max_time_s is not None and method in CERTIFYING else {}
+    solver = _ChunkSolver(bundle, method, tolerance, threads, tracking and method in TRACKING_METHODS, extra)
     flushing = 0.0  # time in _flush: solving and writing; the rest of the loop is reading
 
     def flush(samples):
@@ -152,8 +158,9 @@ def solve_log(
 
 
 class _ChunkSolver:
-    def __init__(self, bundle, method, tolerance, threads, tracking):
+    def __init__(self, bundle, method, tolerance, threads, tracking, extra=None):
         self.bundle, self.method, self.tolerance, self.threads, self.tracking = bundle, method, tolerance, threads, tracking
+        self.extra = extra or {}
         self.seconds = 0.0
         self.pose_seconds = 0.0
         self.tracked = 0
@@ -162,7 +169,7 @@ class _ChunkSolver:
         """BatchResult-like arrays for lengths (n, m) and the start used per row ('network' or
         'neighbours')."""
         t0 = time.perf_counter()
-        options = {"method": self.method, "tolerance": self.tolerance, "threads": self.threads}
+        options = {"method": self.method, "tolerance": self.tolerance, "threads": self.threads, **self.extra}
         n = len(lengths)
         if not self.tracking or n < 2:
             result = _arrays(self.bundle.solve_many(lengths, **options))
