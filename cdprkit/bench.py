@@ -86,6 +86,7 @@ def run_bench(bundle, poses: int = 1000, seed: int = 0, methods=METHODS, latency
             "max_position_error_m": float(np.nanmax(position_error)) if ok.any() else None,
             "max_angle_error_deg": float(np.nanmax(angle_error)) if ok.any() else None,
             "avg_latency_s": float(np.mean(latency)) if latency else None,
+            "avg_network_time_s": result.network_time_s if method != "interval" else None,
             "statuses": result.counts(),
         }
         report["methods"][method] = entry
@@ -111,7 +112,8 @@ def _fmt(value, unit: str = "") -> str:
 
 def format_table(report: dict) -> str:
     """The bench as a table a person reads, with the paper's figures beside ours."""
-    rows = [("avg time / pose", "avg_time_s", "s"), ("max time / pose", "max_time_s", "s"),
+    rows = [("avg time / pose", "avg_time_s", "s"), ("  of which network", "avg_network_time_s", "s"),
+            ("max time / pose", "max_time_s", "s"),
             ("avg boxes", "avg_boxes", ""), ("max boxes", "max_boxes", ""),
             ("avg iterations", "avg_iterations", ""), ("max iterations", "max_iterations", ""),
             ("solved", "solved", ""), ("proven unique", "unique", ""),

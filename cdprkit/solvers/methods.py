@@ -68,6 +68,7 @@ class BatchResult:
     enclosure_width: np.ndarray | None  # (N,), interval methods
     reason: tuple[str, ...]
     position_box: np.ndarray | None = None  # (N, 3, 2) certified enclosure of the position, interval methods
+    network_time_s: float = 0.0   # the network's share of each time_s (its batch time / batch size)
 
     def __len__(self) -> int:
         return len(self.status)
@@ -216,7 +217,7 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
             reasons[k] = reason
     return BatchResult(method, status, position, rotation, boxes, iterations, time_s,
                        _residual(geometry, position, rotation, lengths), width, tuple(reasons),
-                       position_box)
+                       position_box, nn_time)
 
 
 def _interval_arrays(geometry, reference, lengths, regions, params, threads) -> dict:
