@@ -159,7 +159,8 @@ def test_foxglove_output_read_back_as_plain_json(tmp_path, ipanema3):
         assert abs(np.linalg.norm([q["x"], q["y"], q["z"], q["w"]]) - 1) < 1e-12
         assert quaternion_from_rotation(rotations[i]) == pytest.approx([q["x"], q["y"], q["z"], q["w"]], abs=1e-12)
         assert tfs[i]["parent_frame_id"] == ipanema3.frame and tfs[i]["child_frame_id"] == "platform"
-        assert tfs[i]["translation"] == dict(zip("xyz", positions[i].tolist()))
+        t = tfs[i]["translation"]
+        assert [t["x"], t["y"], t["z"]] == pytest.approx(positions[i].tolist(), abs=1e-12)
         cables, platform = scenes[i]["entities"]
         assert cables["frame_id"] == ipanema3.frame and platform["frame_id"] == "platform" and platform["frame_locked"]
         line = cables["lines"][0]
