@@ -49,6 +49,8 @@ def write_manifest(folder: Path, manifest: dict) -> None:
 
     manifest = dict(manifest)
     manifest["files"] = tree_checksums(folder, exclude=(MANIFEST,))
+    manifest.pop(SELF_HASH, None)
+    manifest = json.loads(json.dumps(manifest))  # hash exactly what a reader will get back
     manifest[SELF_HASH] = manifest_self_hash(manifest)
     (Path(folder) / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
 

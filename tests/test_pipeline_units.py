@@ -82,17 +82,14 @@ def test_keys_change_exactly_where_the_input_is_read(ipanema3):
     assert [s for s in base if changed[s] != base[s]] == ["calibrate", "bundle"]
 
 
-def test_comments_and_names_reach_only_the_bundle_stage(ipanema3):
-    import yaml
-
+def test_comments_and_names_reach_only_the_bundle_stage():
     quick = load_pipeline(PIPELINES / "quick.yaml")
     text = (ROOT / "geometries" / "ipanema3.yaml").read_text()
-    base, _ = stage_keys(ipanema3, quick, text)
-    commented, _ = stage_keys(ipanema3, quick, text + "# a new comment\n")
-    data = ipanema3.to_dict()
-    data["name"] = "renamed"
-    renamed_geometry = cdprkit.Geometry.from_yaml_text(yaml.safe_dump(data))
-    renamed, _ = stage_keys(renamed_geometry, quick, text.replace("name: ipanema3-wek", "name: renamed"))
+    geometry = cdprkit.Geometry.from_yaml_text(text)
+    base, _ = stage_keys(geometry, quick, text)
+    commented, _ = stage_keys(cdprkit.Geometry.from_yaml_text(text + "# new\n"), quick, text + "# a new comment\n")
+    renamed_text = text.replace("name: ipanema3-wek", "name: renamed")
+    renamed, _ = stage_keys(cdprkit.Geometry.from_yaml_text(renamed_text), quick, renamed_text)
     for changed in (commented, renamed):
         assert [s for s in base if changed[s] != base[s]] == ["bundle"]
 
@@ -141,10 +138,11 @@ def test_numpy_inference_matches_torch_and_survives_safetensors(spec, tmp_path):
         "output.mean": rng.normal(size=spec.outputs), "output.std": rng.uniform(0.5, 2.0, size=spec.outputs),
     })
     net = NumpyNetwork(spec, arrays)
-    x = torch.from_numpy(net.normalised_features(lengths).astype(np.float32))
+    # Compare the maths in float64 (torch trains in float32; its rounding is not what is tested here).
+    x = torch.from_numpy(net.normalised_features(lengths))
     with torch.no_grad():
-        expected = model(x).double().numpy() * arrays["output.std"] + arrays["output.mean"]
-    np.testing.assert_allclose(net(lengths).reshape(64, -1), expected, rtol=1e-5, atol=1e-5)
+        expected = model.double()(x).numpy() * arrays["output.std"] + arrays["output.mean"]
+    np.testing.assert_allclose(net(lengths).reshape(64, -1), expected, rtol=1e-6, atol=1e-6)
     assert net(lengths[0]).shape == (spec.points, 3)
 
     save_network(tmp_path / "n.safetensors", spec, arrays)
