@@ -14,9 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
-
 from .errors import GeometryError
+from .yamlfile import Reporter, YamlFileError, parse_with_lines, read_text
 from .rotations import rotation_xyz
 
 NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
@@ -116,25 +115,19 @@ class Geometry:
         """Read and validate a robot description; raises GeometryError naming each problem."""
         path = Path(path)
         try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise GeometryError([f"{path}: cannot read file: {exc.strerror or exc}"]) from None
-        except UnicodeDecodeError:
-            raise GeometryError([f"{path}: not a UTF-8 text file"]) from None
+            text = read_text(path)
+        except YamlFileError as exc:
+            raise GeometryError([str(exc)]) from None
         return cls.from_yaml_text(text, path)
 
     @classmethod
     def from_yaml_text(cls, text: str, path="<string>") -> "Geometry":
         path = Path(path)
         try:
-            node = yaml.compose(text, Loader=yaml.SafeLoader)
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            line = f":{mark.line + 1}" if mark is not None else ""
-            problem = getattr(exc, "problem", None) or str(exc)
-            raise GeometryError([f"{path}{line}: invalid YAML: {problem}"]) from None
-        report = _Reporter(path, _line_index(node) if node is not None else {})
+            data, lines = parse_with_lines(text, path)
+        except YamlFileError as exc:
+            raise GeometryError([str(exc)]) from None
+        report = Reporter(path, lines)
         fields = _parse(data, report)
         try:
             return cls(**fields, path=path)
@@ -265,36 +258,7 @@ def _physical_problems(geometry: Geometry) -> list[tuple[str, str]]:
     return problems
 
 
-# --- YAML parsing with line numbers -----------------------------------------------------------
-
-def _line_index(node, path: str = "") -> dict[str, int]:
-    """Map each field path (`cables[3].anchor`) to its 1-based line in the YAML text."""
-    lines = {path: node.start_mark.line + 1}
-    if isinstance(node, yaml.MappingNode):
-        for key, value in node.value:
-            child = f"{path}.{key.value}" if path else str(key.value)
-            lines[child] = key.start_mark.line + 1
-            lines.update({k: v for k, v in _line_index(value, child).items() if k != child})
-    elif isinstance(node, yaml.SequenceNode):
-        for i, value in enumerate(node.value):
-            lines.update(_line_index(value, f"{path}[{i}]"))
-    return lines
-
-
-class _Reporter:
-    """Collects problems as `file:line: field: message`."""
-
-    def __init__(self, path: Path, lines: dict[str, int]):
-        self.path, self.lines, self.problems = path, lines, []
-
-    def __call__(self, field_path: str, message: str) -> None:
-        probe = field_path
-        while probe and probe not in self.lines:  # fall back to the nearest enclosing field
-            probe = re.sub(r"(\.[^.\[]*|\[\d+\])$", "", probe)
-        line = self.lines.get(probe)
-        where = f"{self.path}:{line}" if line else str(self.path)
-        self.problems.append(f"{where}: {field_path}: {message}" if field_path else f"{where}: {message}")
-
+# --- YAML parsing -----------------------------------------------------------------------------
 
 def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
@@ -325,7 +289,7 @@ def _check_keys(data: dict, allowed: set, path: str, report) -> None:
             report(f"{path}.{key}" if path else str(key), f"unknown key (allowed: {', '.join(sorted(allowed))})")
 
 
-def _parse(data, report: _Reporter) -> dict:
+def _parse(data, report: Reporter) -> dict:
     """Turn loaded YAML into Geometry fields, or raise GeometryError listing every problem."""
     if not isinstance(data, dict):
         report("", "expected a mapping with keys name, cables, workspace")

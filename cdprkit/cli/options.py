@@ -45,3 +45,22 @@ def pipeline_options(command):
         help="Stage cache folder (default: .cache next to the bundle folder).",
     )(command)
     return command
+
+
+class ProgressBar:
+    """A tqdm bar on stderr (unit/s), opened at the first update so that an early error prints
+    alone; `total=None` for streams of unknown length (a truncated log has no message count)."""
+
+    def __init__(self, total: int | None = None, unit: str = "samples"):
+        self.total, self.unit, self._bar = total, unit, None
+
+    def update(self, n: int) -> None:
+        if self._bar is None:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self.total, unit=f" {self.unit}", unit_scale=True, dynamic_ncols=True, leave=False)
+        self._bar.update(n)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()

@@ -4,30 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import domain_errors, geometry_argument, load_geometry
-
-
-class progress_bar:
-    """A tqdm bar on stderr (samples/s), opened at the first update so that an early error
-    prints alone; silent when tqdm is not installed."""
-
-    def __init__(self, total: int, unit: str = "samples"):
-        self.total, self.unit, self._bar = total, unit, None
-
-    def update(self, n: int) -> None:
-        if self._bar is None:
-            try:
-                from tqdm import tqdm
-            except ImportError:  # pragma: no cover - tqdm is optional
-                self._bar = False
-            else:
-                self._bar = tqdm(total=self.total, unit=f" {self.unit}", unit_scale=True, dynamic_ncols=True, leave=False)
-        if self._bar:
-            self._bar.update(n)
-
-    def close(self) -> None:
-        if self._bar:
-            self._bar.close()
+from .options import ProgressBar, domain_errors, geometry_argument, load_geometry
 
 
 @click.command()
@@ -49,7 +26,7 @@ def simulate(geometry: str, output: str, samples: int, rate: float, noise: float
     from ..logs import simulate_log
 
     robot = load_geometry(geometry)
-    bar = progress_bar(samples)
+    bar = ProgressBar(samples)
     try:
         report = simulate_log(robot, output, samples, rate, noise, fmt, seed, force, progress=bar.update)
     finally:

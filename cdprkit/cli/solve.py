@@ -7,30 +7,7 @@ import threading
 
 import click
 
-from .options import domain_errors
-
-
-class _Bar:
-    """A tqdm bar on stderr (samples/s) without a known total (a truncated log has no message
-    count), opened at the first update so that an early error prints alone; silent without tqdm."""
-
-    def __init__(self):
-        self._bar = None
-
-    def update(self, n: int) -> None:
-        if self._bar is None:
-            try:
-                from tqdm import tqdm
-            except ImportError:  # pragma: no cover - tqdm is optional
-                self._bar = False
-            else:
-                self._bar = tqdm(unit=" samples", unit_scale=True, dynamic_ncols=True, leave=False)
-        if self._bar is not False:
-            self._bar.update(n)
-
-    def close(self) -> None:
-        if self._bar is not None and self._bar is not False:
-            self._bar.close()
+from .options import ProgressBar, domain_errors
 
 
 def _terminate_cleanly():
@@ -83,7 +60,7 @@ def solve(bundle, input, output, method, topic, fmt, tolerance, max_time, thread
     from ..logs import solve_log
 
     loaded = load_bundle(bundle)
-    bar = _Bar() if progress else None
+    bar = ProgressBar() if progress else None
     previous = _terminate_cleanly()
     try:
         summary = solve_log(

@@ -18,10 +18,9 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
 
 from ..errors import PipelineError
-from ..geometry import _line_index, _Reporter  # same file:line: field: message reporting
+from ..yamlfile import Reporter, YamlFileError, parse_with_lines, read_text
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 STAGES = ("sample", "train", "calibrate", "bundle")
@@ -123,24 +122,19 @@ def default_pipeline() -> Pipeline:
 def load_pipeline(path) -> Pipeline:
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise PipelineError(f"{path}: cannot read pipeline file: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise PipelineError(f"{path}: not a UTF-8 text file") from None
+        text = read_text(path, "pipeline file")
+    except YamlFileError as exc:
+        raise PipelineError(str(exc)) from None
     return parse_pipeline(text, path)
 
 
 def parse_pipeline(text: str, path="<string>") -> Pipeline:
     path = Path(path)
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = f":{mark.line + 1}" if mark is not None else ""
-        raise PipelineError(f"{path}{line}: invalid YAML: {getattr(exc, 'problem', None) or exc}") from None
-    report = _Reporter(path, _line_index(node) if node is not None else {})
+        data, lines = parse_with_lines(text, path)
+    except YamlFileError as exc:
+        raise PipelineError(str(exc)) from None
+    report = Reporter(path, lines)
     if data is None:
         data = {}
     if not isinstance(data, dict):
