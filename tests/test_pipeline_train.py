@@ -12,7 +12,7 @@ from click.testing import CliRunner
 
 import cdprkit
 from cdprkit.cli import cli
-from cdprkit.pipeline import retrain, train_bundle
+from cdprkit.pipeline import train_bundle
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK = ROOT / "pipelines" / "quick.yaml"
