@@ -248,6 +248,17 @@ inline bool gauss_seidel(const Problem& pb, const std::vector<int>& rows, const 
     return strict;
 }
 
+// The linearisation point of an interval Newton step on x: its midpoint xt, the square subsystem
+// chosen there and the preconditioner Y (inverse of the subsystem's Jacobian at xt).
+inline bool newton_setup(const Problem& pb, const Box& x, std::vector<double>& xt, std::vector<int>& rows,
+                         std::vector<double>& Y) {
+    const int n = pb.model->n;
+    xt.resize(n);
+    Y.resize(n * n);
+    for (int i = 0; i < n; ++i) xt[i] = x[i].mid();
+    return choose_square_rows(pb, xt.data(), rows) && preconditioner(pb, rows, xt.data(), Y.data());
+}
+
 // Interval Newton (Gauss-Seidel form) on a square subsystem chosen at the box midpoint; the other
 // equations are left to the filters (HC4). Only applied to boxes narrower than max_width.
 class NewtonGaussSeidel : public Contractor {
@@ -255,11 +266,8 @@ class NewtonGaussSeidel : public Contractor {
     explicit NewtonGaussSeidel(const Problem& pb, double max_width = 1e300) : pb_(pb), max_width_(max_width) {}
     void contract(Box& x) override {
         if (is_empty(x) || max_width(x) > max_width_) return;
-        const int n = pb_.model->n;
-        std::vector<double> xt(n), Y(n * n);
-        for (int i = 0; i < n; ++i) xt[i] = x[i].mid();
-        if (!choose_square_rows(pb_, xt.data(), rows_)) return;
-        if (!preconditioner(pb_, rows_, xt.data(), Y.data())) return;
+        std::vector<double> xt, Y;
+        if (!newton_setup(pb_, x, xt, rows_, Y)) return;
         gauss_seidel(pb_, rows_, pb_.targets, x, xt.data(), Y.data());
     }
 
@@ -274,11 +282,8 @@ class KrawczykContractor : public Contractor {
     explicit KrawczykContractor(const Problem& pb, double max_width = 1e300) : pb_(pb), max_width_(max_width) {}
     void contract(Box& x) override {
         if (is_empty(x) || max_width(x) > max_width_) return;
-        const int n = pb_.model->n;
-        std::vector<double> xt(n), Y(n * n);
-        for (int i = 0; i < n; ++i) xt[i] = x[i].mid();
-        if (!choose_square_rows(pb_, xt.data(), rows_)) return;
-        if (!preconditioner(pb_, rows_, xt.data(), Y.data())) return;
+        std::vector<double> xt, Y;
+        if (!newton_setup(pb_, x, xt, rows_, Y)) return;
         Box K = krawczyk(pb_, rows_, pb_.targets, x, xt.data(), Y.data());
         x = intersect(x, K);
         if (is_empty(x)) set_empty(x);
