@@ -139,14 +139,21 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
     position = np.full((n, 3), np.nan)
     rotation = np.full((n, 3, 3), np.nan)
     time_s = np.zeros(n)
-    boxes = iterations = width = position_box = None
+    certifying = method in CERTIFYING
+    boxes = np.zeros(n, dtype=int) if certifying else None
+    width = np.full(n, np.nan) if certifying else None
+    position_box = np.full((n, 3, 2), np.nan) if certifying else None
+    iterations = np.zeros(n, dtype=int) if method == "lm" else None
     index = np.flatnonzero(valid)
     rows = lengths[index]
 
+    def result(network_time: float = 0.0) -> BatchResult:
+        return BatchResult(method, status, position, rotation, boxes, iterations, time_s,
+                           _residual(geometry, position, rotation, lengths), width, tuple(reasons),
+                           position_box, network_time)
+
     if not len(index):  # nothing valid to solve
-        return BatchResult(method, status, position, rotation, None if method in ("nn", "lm") else np.zeros(n, int),
-                           np.zeros(n, int) if method == "lm" else None, time_s, np.full(n, np.nan),
-                           None if method in ("nn", "lm") else np.full(n, np.nan), tuple(reasons))
+        return result()
     nn_time = 0.0
     if method != "interval":
         start = time.perf_counter()
@@ -157,7 +164,8 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
         missing = ~np.all(np.isfinite(points), axis=(1, 2))
         if missing.any():
             points[missing] = bundle.predict_points(rows[missing])
-        guess_position, guess_rotation = points_to_pose(bundle.reference, points)
+        if method in ("nn", "lm"):  # these need the pose; the interval methods work on the points
+            guess_position, guess_rotation = points_to_pose(bundle.reference, points)
         nn_time = (time.perf_counter() - start) / len(index)
 
     if method == "nn":
@@ -167,7 +175,6 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
     elif method == "lm":
         from ..rotations import angles_xyz
 
-        iterations = np.zeros(n, dtype=int)
         start_x = np.hstack([guess_position, angles_xyz(guess_rotation)])
         out = lm_solver(geometry).solve_batch(rows, start_x, threads=threads)
         status[index] = [out.status_name(k) for k in range(len(index))]
@@ -175,9 +182,6 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
         iterations[index] = out.iterations
         time_s[index] = nn_time + out.time_s
     else:
-        boxes = np.zeros(n, dtype=int)
-        width = np.full(n, np.nan)
-        position_box = np.full((n, 3, 2), np.nan)
         reference, _ = interval_model(geometry)
         workspace_box = search_box(geometry, None)
         if method == "interval":
@@ -215,9 +219,7 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
         time_s[index] = nn_time + results["time_s"]
         for k, reason in zip(index, results["reason"]):
             reasons[k] = reason
-    return BatchResult(method, status, position, rotation, boxes, iterations, time_s,
-                       _residual(geometry, position, rotation, lengths), width, tuple(reasons),
-                       position_box, nn_time)
+    return result(nn_time)
 
 
 def _interval_arrays(geometry, reference, lengths, regions, params, threads) -> dict:
