@@ -150,7 +150,7 @@ def format_table(report: dict) -> str:
 
 
 def plot(report: dict, path) -> None:
-    """Bar chart of average and maximum time per pose (log scale), PNG."""
+    """Bar chart of average and maximum time per pose (log scale), PNG, to a path or binary file."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -169,5 +169,5 @@ def plot(report: dict, path) -> None:
     ax.set_title(f"cdprkit bench: {report['bundle']}, {report['poses']} poses")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, format="png")
     plt.close(fig)

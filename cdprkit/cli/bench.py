@@ -19,18 +19,6 @@ def _methods(ctx, param, value: str) -> tuple[str, ...]:
     return methods
 
 
-def _write(path: str, data: bytes, force: bool) -> None:
-    from ..logs.atomic import AtomicOutput
-
-    out = AtomicOutput(path, force)
-    try:
-        out.file.write(data)
-        out.commit()
-    except BaseException:
-        out.abort()
-        raise
-
-
 @click.command()
 @click.argument("bundle", type=click.Path(path_type=str))
 @click.option("--poses", default=1000, show_default=True, type=click.IntRange(1), help="Poses to solve.")
@@ -51,26 +39,26 @@ def bench(bundle: str, poses: int, seed: int, methods: tuple[str, ...], json_pat
     """
     from ..bench import format_table, plot, run_bench
     from ..bundle import load_bundle
+    from ..logs.atomic import AtomicOutput
 
     loaded = load_bundle(bundle)
-    for path in (json_path, plot_path):  # refuse before the long run, not after it
-        if path and not force:
-            import os
-
-            if os.path.exists(path):
-                raise click.ClickException(f"{path}: already exists; use --force to replace it")
-    report = run_bench(loaded, poses=poses, seed=seed, methods=methods,
-                       progress=lambda m: click.echo(f"solving {poses} poses with {m} ...", err=True))
-    click.echo(format_table(report))
-    if json_path:
-        _write(json_path, (json.dumps(report, indent=1) + "\n").encode(), force)
-        click.echo(f"wrote {json_path}")
-    if plot_path:
-        import tempfile, os
-
-        with tempfile.TemporaryDirectory(dir=os.path.dirname(os.path.abspath(plot_path))) as tmp:
-            png = os.path.join(tmp, "bench.png")
-            plot(report, png)
-            with open(png, "rb") as f:
-                _write(plot_path, f.read(), force)
-        click.echo(f"wrote {plot_path}")
+    # Opened before the long run, so an existing file is refused up front; renamed into place
+    # only when written, removed on any error.
+    outputs = {}
+    try:
+        for name, path in (("json", json_path), ("plot", plot_path)):
+            if path:
+                outputs[name] = AtomicOutput(path, force)
+        report = run_bench(loaded, poses=poses, seed=seed, methods=methods,
+                           progress=lambda m: click.echo(f"solving {poses} poses with {m} ...", err=True))
+        click.echo(format_table(report))
+        if "json" in outputs:
+            outputs["json"].file.write((json.dumps(report, indent=1) + "\n").encode())
+        if "plot" in outputs:
+            plot(report, outputs["plot"].file)
+        for name, out in outputs.items():
+            out.commit()
+            click.echo(f"wrote {out.path}")
+    finally:
+        for out in outputs.values():
+            out.abort()
