@@ -377,18 +377,16 @@ def test_a_truncated_log_yields_every_readable_message_then_says_where_it_broke(
     data = path.read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: int(len(data) * fraction)])
-    samples, log = [], None
+    samples = []
+    log = CableLengthLog(cut, ipanema3)  # cdprkit writes its channels before the first chunk
+    assert not log.has_summary and log.message_count is None
     with pytest.raises(LogError, match=r"breaks at byte \d+ \(\w+ record\)") as info:
-        log = CableLengthLog(cut, ipanema3)
-        assert not log.has_summary and log.message_count is None
         for sample in log:
             samples.append(sample)
-    if log is None:  # cut inside the first compressed block: not even the channel is readable
-        assert fraction < 0.5 and "no sensor_msgs/msg/JointState channel" in str(info.value)
-        return
     assert f"{len(samples)} messages on /cdpr/joint_states were read before it" in str(info.value)
     assert log.messages_read == len(samples)
-    assert 0 < len(samples) <= len(complete)
+    assert len(samples) <= len(complete)
+    assert len(samples) > 0 or fraction < 0.5  # none only when cut inside the first compressed block
     if fraction > 0.99:  # only the summary is gone: every message is there
         assert len(samples) == len(complete)
     for got, want in zip(samples, complete):
@@ -399,6 +397,17 @@ def test_a_log_cut_before_its_first_channel_is_a_clean_error(tmp_path, ipanema3,
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(full_log[0].read_bytes()[:40])
     with pytest.raises(LogError, match="(?s)no sensor_msgs/msg/JointState channel.*breaks at byte 8"):
+        CableLengthLog(cut, ipanema3)
+
+
+def test_a_log_cut_inside_a_chunk_holding_its_channel_is_a_clean_error(tmp_path, ipanema3):
+    # mcap's own writer puts Schema and Channel records inside the first chunk
+    path = write_joint_states(tmp_path / "a.mcap", [(cables(ipanema3), [5.0] * 8)] * 20)
+    with open(path, "rb") as f:
+        chunk = make_reader(f).get_summary().chunk_indexes[0]
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(path.read_bytes()[: chunk.chunk_start_offset + 60])  # a few bytes into its zstd frame
+    with pytest.raises(LogError, match=r"(?s)no sensor_msgs/msg/JointState channel.*breaks at byte \d+ \(Chunk record\)"):
         CableLengthLog(cut, ipanema3)
 
 

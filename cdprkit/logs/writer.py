@@ -16,7 +16,6 @@ import json
 import math
 
 import numpy as np
-from mcap.writer import CompressionType, Writer
 
 from .. import __version__
 from ..errors import LogError
@@ -25,6 +24,7 @@ from ..rotations import quaternion_from_rotation
 from . import schemas
 from .atomic import AtomicOutput
 from .cdr import PoseStampedEncoder, TFMessageEncoder
+from .mcap_writer import McapWriter
 from .scene import SceneRenderer
 
 FORMATS = ("ros2", "foxglove")
@@ -73,13 +73,13 @@ def _finite(value):
 
 
 class McapOutput:
-    """An MCAP writer on an `AtomicOutput`, with channel registration by (topic, type)."""
+    """An MCAP writer (`McapWriter`, zstd chunks) on an `AtomicOutput`, with channel
+    registration by (topic, type)."""
 
     def __init__(self, path, force: bool, profile: str):
         self.out = AtomicOutput(path, force)
         try:
-            self.writer = Writer(self.out.file, compression=CompressionType.ZSTD)
-            self.writer.start(profile=profile, library=LIBRARY)
+            self.writer = McapWriter(self.out.file, profile=profile, library=LIBRARY)
         except BaseException:
             self.out.abort()
             raise
@@ -88,21 +88,26 @@ class McapOutput:
         self.messages = 0
 
     def channel_ros2(self, topic: str, type_name: str) -> int:
-        schema = self.writer.register_schema(type_name, "ros2msg", schemas.ROS2_MSGDEFS[type_name].encode())
+        schema = self.writer.add_schema(type_name, "ros2msg", schemas.ROS2_MSGDEFS[type_name].encode())
         return self._channel(topic, "cdr", schema)
 
     def channel_json(self, topic: str, type_name: str) -> int:
-        schema = self.writer.register_schema(type_name, "jsonschema", schemas.json_schema_bytes(type_name))
+        schema = self.writer.add_schema(type_name, "jsonschema", schemas.json_schema_bytes(type_name))
         return self._channel(topic, "json", schema)
 
     def _channel(self, topic: str, encoding: str, schema_id: int) -> int:
-        channel = self.writer.register_channel(topic=topic, message_encoding=encoding, schema_id=schema_id)
+        channel = self.writer.add_channel(topic, encoding, schema_id)
         self.channels[topic] = channel
         return channel
 
     def add(self, channel: int, log_time: int, data: bytes) -> None:
-        self.writer.add_message(channel_id=channel, log_time=log_time, publish_time=log_time, data=data)
+        self.writer.add_message(channel, log_time, data)
         self.messages += 1
+
+    def add_many(self, channels, log_times, payloads) -> None:
+        """Messages in file order: channel ids (K,), log times (K,), K payloads."""
+        self.writer.add_messages(channels, log_times, payloads)
+        self.messages += len(payloads)
 
     def close(self) -> None:
         try:
