@@ -1,13 +1,15 @@
-"""cdprkit's own MCAP writer, checked with the `mcap` library's readers.
+"""cdprkit's own MCAP writer and the batch write path, checked with the `mcap` library's readers.
 
 `check_mcap` reads a file the ways other tools do (seeking reader through the summary, the
 non-seeking stream reader) and checks the summary against the data itself: statistics, chunk
 indexes (offsets, lengths, CRCs), message indexes (every entry points at its message), summary
-offsets and the footer's CRC.
+offsets and the footer's CRC. `write_samples` is then compared message by message with the
+per-sample `write_pose` / `write_status` path.
 """
 
 import io
 import json
+import math
 import struct
 import zlib
 from collections import Counter
@@ -17,8 +19,13 @@ import pytest
 from mcap.reader import NonSeekingReader, make_reader
 from mcap.records import Chunk, Footer, MessageIndex, SummaryOffset
 from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
 
+from cdprkit.logs import PoseLogWriter
+from cdprkit.logs.cdr import PoseStampedEncoder, TFMessageEncoder
+from cdprkit.logs.jsonrows import json_rows
 from cdprkit.logs.mcap_writer import McapWriter
+from cdprkit.rotations import quaternion_from_rotation, rotation_xyz
 
 
 def _decompress(compression, data, size):
@@ -156,3 +163,171 @@ def test_bad_batches_are_refused():
         w.add_messages([1], [-1], [b"a"])
     with pytest.raises(ValueError, match="unsupported compression"):
         McapWriter(io.BytesIO(), compression="gzip")
+
+
+# --- the pieces of write_samples ------------------------------------------------------------------
+
+def test_json_rows_are_json_dumps_byte_for_byte():
+    rng = np.random.default_rng(4)
+    n = 300
+    floats = rng.standard_normal(n) * 10.0 ** rng.integers(-12, 12, n)
+    floats[::17], floats[5::23], floats[7::29] = np.nan, np.inf, -0.0
+    words = np.array(["", "unique", 'quote " and \\ back', "caf\u00e9 \u2713", "tab\tnew\nline", "%s %d"], dtype=object)
+    mixed = [None, True, 3, 2.5, "x", float("nan"), np.int64(7), np.float64(1.5), {"a": [1, float("inf")]}] * (n // 9 + 1)
+    mask = rng.random(n) < 0.3
+    columns = {
+        "f": floats,
+        "i": rng.integers(-(2**40), 2**40, n),
+        "b": rng.random(n) < 0.5,
+        "s": words[rng.integers(0, len(words), n)],
+        "mixed": mixed[:n],
+        "masked_float": np.ma.masked_array(floats[::-1], mask=mask),
+        "masked_str": np.ma.masked_array(words[rng.integers(0, len(words), n)], mask=~mask),
+        "f32": floats.astype(np.float32),
+    }
+    rows = json_rows(columns, n)
+    for k in range(n):
+        row = {}
+        for key, values in columns.items():
+            if isinstance(values, np.ma.MaskedArray):
+                if values.mask[k]:
+                    continue
+                values = values.data
+            v = values[k]
+            v = v.item() if isinstance(v, np.generic) else v
+            row[key] = _finite(v)
+        assert rows[k] == json.dumps(row, separators=(",", ":"), allow_nan=False)
+    lead = [f'"stamp":{{"sec":{k}}}' for k in range(3)]
+    assert json_rows({}, 3, lead) == ['{"stamp":{"sec":0}}', '{"stamp":{"sec":1}}', '{"stamp":{"sec":2}}']
+    assert json_rows({"a": np.ma.masked_array([1, 2], mask=[True, False])}, 2) == ["{}", '{"a":2}']
+    with pytest.raises(ValueError, match="expected"):
+        json_rows({"a": [1, 2]}, 3)
+
+
+def _finite(v):
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_finite(x) for x in v]
+    return v
+
+
+def test_batch_cdr_encoding_is_the_per_message_encoding():
+    rng = np.random.default_rng(5)
+    n = 50
+    secs, nanosecs = rng.integers(-(2**31), 2**31, n), rng.integers(0, 2**32, n)
+    values = rng.standard_normal((n, 7))
+    for encoder in (PoseStampedEncoder(""), PoseStampedEncoder("world"), TFMessageEncoder("odom_1", "p")):
+        expected = [encoder.encode(int(s), int(ns), *v) for s, ns, v in zip(secs, nanosecs, values.tolist())]
+        assert encoder.encode_many(secs, nanosecs, values) == expected
+        assert encoder.encode_many(secs[:0], nanosecs[:0], values[:0]) == []
+        with pytest.raises(ValueError, match="out of range"):
+            encoder.encode_many([2**31], [0], values[:1])  # numpy would wrap it silently
+
+
+# --- write_samples against write_pose / write_status ---------------------------------------------
+
+def sample_chunk(n, seed, geometry):
+    """Arrays for n samples: some without a pose, statuses with masked, NaN and None fields."""
+    rng = np.random.default_rng(seed)
+    log_times = 1_000_000 + np.arange(n) * 1000
+    stamps = np.stack([np.full(n, 7), np.arange(n) * 1000], axis=1)
+    rotations = rotation_xyz(rng.uniform(-0.5, 0.5, (n, 3)))
+    positions = rng.uniform(-1, 1, (n, 3))
+    no_pose = rng.random(n) < 0.2
+    positions[no_pose] = np.nan
+    quaternions = quaternion_from_rotation(rotations)
+    invalid = no_pose & (rng.random(n) < 0.5)
+    residual = rng.uniform(0, 1e-6, n)
+    residual[rng.random(n) < 0.2] = np.nan
+    status = {
+        "status": np.where(invalid, "invalid_input", np.where(no_pose, "none", "unique")).astype(object),
+        "message": np.where(invalid, "missing cable(s) cable_3 \u00e9", "").astype(object),
+        "method": ["certified"] * n,
+        "boxes": np.ma.masked_array(rng.integers(1, 9, n), mask=invalid),
+        "solve_time_us": np.ma.masked_array(rng.uniform(1, 500, n), mask=invalid),
+        "max_cable_residual": np.ma.masked_array(residual, mask=invalid),
+        "note": [None if i % 3 else "x" for i in range(n)],
+    }
+    return log_times, stamps, positions, quaternions, rotations, status
+
+
+def per_sample_status(status, k, stamp):
+    row = {"stamp": {"sec": int(stamp[0]), "nanosec": int(stamp[1])}}
+    for key, values in status.items():
+        if isinstance(values, np.ma.MaskedArray):
+            if values.mask[k]:
+                continue
+            values = values.data
+        v = values[k]
+        row[key] = v.item() if isinstance(v, np.generic) else v
+    return row
+
+
+@pytest.mark.parametrize("format", ["ros2", "foxglove"])
+def test_write_samples_writes_what_the_per_sample_path_writes(tmp_path, ipanema3, format):
+    n, chunk = 260, 100
+    log_times, stamps, positions, quaternions, rotations, status = sample_chunk(n, 6, ipanema3)
+    batch, single = tmp_path / "batch.mcap", tmp_path / "single.mcap"
+    with PoseLogWriter(batch, ipanema3, format=format) as out:
+        for a in range(0, n, chunk):
+            b = a + chunk
+            out.write_samples(log_times[a:b], stamps[a:b], positions[a:b], quaternions[a:b], rotations[a:b],
+                              {key: v[a:b] for key, v in status.items()})  # fmt: skip
+        out.write_samples(log_times[:0], stamps[:0], positions[:0], quaternions[:0], rotations[:0], {})
+    assert out.poses == int(np.isfinite(positions[:, 0]).sum()) and out.statuses == n
+    with PoseLogWriter(single, ipanema3, format=format) as out:
+        for k in range(n):
+            if np.isfinite(positions[k, 0]):
+                out.write_pose(int(log_times[k]), stamps[k], positions[k], rotations[k], quaternions[k])
+            out.write_status(int(log_times[k]), per_sample_status(status, k, stamps[k]))
+    got, want = check_mcap(batch.read_bytes()), check_mcap(single.read_bytes())
+    assert len(got) == len(want) == n + (2 if format == "ros2" else 3) * out.poses
+    for g, w in zip(got, want):
+        assert g == w
+    assert batch.read_bytes() == single.read_bytes()  # same chunks too
+    # and what they hold, decoded independently
+    topics = Counter(m[0] for m in got)
+    assert topics["/cdpr/fk_status"] == n and topics["/cdpr/platform_pose"] == out.poses == topics["/tf"]
+    statuses = [json.loads(m[3]) for m in got if m[0] == "/cdpr/fk_status"]
+    invalid = status["status"] == "invalid_input"
+    k = int(np.flatnonzero(invalid)[0])
+    assert statuses[k]["status"] == "invalid_input" and "boxes" not in statuses[k] and "solve_time_us" not in statuses[k]
+    nan = np.isnan(status["max_cable_residual"].data) & ~invalid
+    assert all(statuses[i]["max_cable_residual"] is None for i in np.flatnonzero(nan))
+    assert all(("note" in s) and (s["note"] is None) == bool(i % 3) for i, s in enumerate(statuses))
+    if format == "ros2":
+        factory = DecoderFactory()
+        with open(batch, "rb") as f:
+            reader = make_reader(f)
+            poses = [factory.decoder_for("cdr", s)(m.data) for s, c, m in reader.iter_messages(topics=["/cdpr/platform_pose"])]
+        rows = np.flatnonzero(np.isfinite(positions[:, 0]))
+        for msg, i in zip(poses, rows):
+            p, q = msg.pose.position, msg.pose.orientation
+            assert [p.x, p.y, p.z, q.x, q.y, q.z, q.w] == [*positions[i], *quaternions[i]]
+            assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == tuple(stamps[i])
+
+
+def test_write_samples_derives_what_it_is_not_given_and_refuses_bad_poses(tmp_path, ipanema3):
+    log_times, stamps, positions, quaternions, rotations, _ = sample_chunk(20, 7, ipanema3)
+    a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    with PoseLogWriter(a, ipanema3, format="foxglove") as out:
+        out.write_samples(log_times, stamps, positions, quaternions=quaternions)  # rotations from them
+        with pytest.raises(ValueError, match="quaternions or rotations"):
+            out.write_samples(log_times, stamps, positions)
+        bad = quaternions.copy()
+        bad[np.flatnonzero(np.isfinite(positions[:, 0]))[3]] = np.nan
+        with pytest.raises(ValueError, match="not finite"):
+            out.write_samples(log_times, stamps, positions, bad, rotations)
+        with pytest.raises(ValueError, match="stamp out of range"):
+            out.write_samples(log_times, stamps + 2**32, positions, quaternions, rotations)
+    with PoseLogWriter(b, ipanema3, format="foxglove") as out:
+        out.write_samples(log_times, stamps, positions, rotations=rotations)  # quaternions from them
+    assert out.statuses == 0
+    scenes = [[json.loads(m[3]) for m in check_mcap(p.read_bytes()) if m[0] == "/cdpr/scene"] for p in (a, b)]
+    assert len(scenes[0]) == len(scenes[1]) == out.poses > 0
+    for x, y in zip(*scenes):
+        points = [np.array([[p["x"], p["y"], p["z"]] for p in s["entities"][0]["lines"][0]["points"]]) for s in (x, y)]
+        np.testing.assert_allclose(points[0], points[1], atol=1e-12)

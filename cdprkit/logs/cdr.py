@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import struct
 
+import numpy as np
+
 ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR_LE
 
 
@@ -22,8 +24,40 @@ def _string_field(text: str) -> tuple[bytes, int]:
     return struct.pack("<I", len(data)) + data, len(data) + 4
 
 
-class PoseStampedEncoder:
+class _StampedPoseLayout:
+    """Batch encoding for a fixed layout whose only variable fields are the stamp (int32 sec and
+    uint32 nanosec at `stamp_offset`) and 7 float64 at the end (x, y, z, qx, qy, qz, qw).
+
+    `encode_many` fills a numpy structured array laid over copies of one encoded message, so
+    its bytes are those of `encode` by construction (and tested to be)."""
+
+    _struct: struct.Struct
+    _stamp_offset: int
+
+    def encode_many(self, secs, nanosecs, values) -> list[bytes]:
+        """N messages: secs (N,), nanosecs (N,), values (N, 7)."""
+        size = self._struct.size
+        if not hasattr(self, "_dtype"):
+            self._template = self.encode(0, 0, *([0.0] * 7))
+            self._dtype = np.dtype({"names": ["sec", "nanosec", "values"], "formats": ["<i4", "<u4", ("<f8", 7)],
+                                    "offsets": [self._stamp_offset, self._stamp_offset + 4, size - 56], "itemsize": size})  # fmt: skip
+        values = np.asarray(values, dtype=np.float64)
+        n = len(values)
+        secs, nanosecs = np.asarray(secs), np.asarray(nanosecs)
+        if values.shape != (n, 7) or secs.shape != (n,) or nanosecs.shape != (n,):
+            raise ValueError("encode_many takes secs (N,), nanosecs (N,) and values (N, 7)")
+        if n and not (secs.min() >= -(2**31) and secs.max() < 2**31 and nanosecs.min() >= 0 and nanosecs.max() < 2**32):
+            raise ValueError("stamp out of range: sec must fit int32, nanosec uint32")  # numpy would wrap silently
+        rows = np.frombuffer(bytearray(self._template * n), dtype=self._dtype)
+        rows["sec"], rows["nanosec"], rows["values"] = secs, nanosecs, values
+        blob = rows.tobytes()
+        return [blob[i : i + size] for i in range(0, n * size, size)]
+
+
+class PoseStampedEncoder(_StampedPoseLayout):
     """geometry_msgs/msg/PoseStamped with a fixed frame_id: encode(sec, nanosec, x, y, z, qx, qy, qz, qw)."""
+
+    _stamp_offset = 4
 
     def __init__(self, frame_id: str):
         frame, size = _string_field(frame_id)
@@ -35,8 +69,10 @@ class PoseStampedEncoder:
         return self._struct.pack(ENCAPSULATION, sec, nanosec, self._frame, x, y, z, qx, qy, qz, qw)
 
 
-class TFMessageEncoder:
+class TFMessageEncoder(_StampedPoseLayout):
     """tf2_msgs/msg/TFMessage holding one transform parent -> child."""
+
+    _stamp_offset = 8  # after the sequence length
 
     def __init__(self, parent: str, child: str):
         parent_field, parent_size = _string_field(parent)

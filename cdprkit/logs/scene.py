@@ -8,6 +8,7 @@ import json
 import numpy as np
 
 from ..geometry import Geometry
+from .jsonrows import SLOT, Slots
 
 CABLE_COLOR = {"r": 1.0, "g": 0.6, "b": 0.1, "a": 1.0}
 PLATFORM_COLOR = {"r": 0.2, "g": 0.5, "b": 0.9, "a": 0.5}
@@ -149,14 +150,22 @@ class SceneRenderer:
             "triangles": [],
         }
         text = json.dumps({"deletions": [], "entities": [cables, platform]}, separators=(",", ":"))
-        text = text.replace("%", "%%").replace('"@STAMP@"', '{"sec":%d,"nsec":%d}')
+        text = text.replace('"@STAMP@"', '{"sec":%s,"nsec":%s}' % (SLOT, SLOT))
         # The cable points alternate a fixed anchor (rendered now) and a moving platform point.
         anchor_points = [json.dumps(_point(a), separators=(",", ":")) for a in geometry.anchors]
-        moving = '{"x":%r,"y":%r,"z":%r}'
-        points = "[" + ",".join(a.replace("%", "%%") + "," + moving for a in anchor_points) + "]"
-        self._template = text.replace('"@POINTS@"', points)
+        moving = '{"x":%s,"y":%s,"z":%s}' % (SLOT, SLOT, SLOT)  # filled with repr() of each float, as json.dumps writes them
+        points = "[" + ",".join(a + "," + moving for a in anchor_points) + "]"
+        self._template = Slots(text.replace('"@POINTS@"', points))  # slots: sec, nsec, points, sec, nsec
 
     def render(self, sec: int, nsec: int, position, rotation) -> bytes:
-        world = (np.asarray(rotation) @ self.platform_points.T).T + position
-        values = (sec, nsec, *world.ravel().tolist(), sec, nsec)
-        return (self._template % values).encode()
+        return self.render_many([sec], [nsec], np.asarray(position, dtype=float)[None], np.asarray(rotation)[None])[0]
+
+    def render_many(self, secs, nsecs, positions, rotations) -> list[bytes]:
+        """One SceneUpdate per pose: secs, nsecs (N,), positions (N, 3), rotations (N, 3, 3)."""
+        world = (np.asarray(rotations, dtype=float) @ self.platform_points.T).transpose(0, 2, 1) + np.asarray(positions)[:, None, :]
+        texts = list(map(float.__repr__, world.ravel().tolist()))  # the bulk of the cost: ~0.5 us a number
+        fill, k = self._template.fill, 3 * self.m
+        out = []
+        for i, (sec, nsec) in enumerate(zip(map(str, np.asarray(secs).tolist()), map(str, np.asarray(nsecs).tolist()))):
+            out.append(fill((sec, nsec, *texts[i * k : i * k + k], sec, nsec)))
+        return out

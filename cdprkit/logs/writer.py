@@ -20,10 +20,11 @@ import numpy as np
 from .. import __version__
 from ..errors import LogError
 from ..geometry import Geometry
-from ..rotations import quaternion_from_rotation
+from ..rotations import quaternion_from_rotation, rotation_from_quaternion
 from . import schemas
 from .atomic import AtomicOutput
 from .cdr import PoseStampedEncoder, TFMessageEncoder
+from .jsonrows import SLOT, Slots, json_safe, json_rows
 from .mcap_writer import McapWriter
 from .scene import SceneRenderer
 
@@ -59,17 +60,7 @@ def _json(value) -> bytes:
     try:
         return json.dumps(value, separators=(",", ":"), allow_nan=False).encode()
     except ValueError:  # NaN/inf somewhere: JSON has no such numbers, write null
-        return json.dumps(_finite(value), separators=(",", ":"), allow_nan=False).encode()
-
-
-def _finite(value):
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
+        return json.dumps(json_safe(value), separators=(",", ":"), allow_nan=False).encode()
 
 
 class McapOutput:
@@ -151,13 +142,14 @@ class PoseLogWriter:
                 self._scene = out.channel_json(SCENE_TOPIC, "foxglove.SceneUpdate")
                 self._scene_renderer = SceneRenderer(geometry, child_frame)
                 frame, child = json.dumps(geometry.frame), json.dumps(child_frame)
-                pose = '"position":{"x":%r,"y":%r,"z":%r},"orientation":{"x":%r,"y":%r,"z":%r,"w":%r}'
-                self._pose_template = '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":' + frame.replace("%", "%%") + ',"pose":{' + pose + "}}"
-                self._tf_template = (
-                    '{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":' + frame.replace("%", "%%")
-                    + ',"child_frame_id":' + child.replace("%", "%%")
-                    + ',"translation":{"x":%r,"y":%r,"z":%r},"rotation":{"x":%r,"y":%r,"z":%r,"w":%r}}'
-                )  # fmt: skip
+                # Slots: sec, nsec, then x y z qx qy qz qw as repr() texts (what json.dumps writes).
+                stamp = '{"sec":' + SLOT + ',"nsec":' + SLOT + "}"
+                xyz = '{"x":' + SLOT + ',"y":' + SLOT + ',"z":' + SLOT + "}"
+                xyzw = '{"x":' + SLOT + ',"y":' + SLOT + ',"z":' + SLOT + ',"w":' + SLOT + "}"
+                self._pose_template = Slots('{"timestamp":' + stamp + ',"frame_id":' + frame + ',"pose":{"position":' + xyz
+                                            + ',"orientation":' + xyzw + "}}")  # fmt: skip
+                self._tf_template = Slots('{"timestamp":' + stamp + ',"parent_frame_id":' + frame + ',"child_frame_id":' + child
+                                          + ',"translation":' + xyz + ',"rotation":' + xyzw + "}")  # fmt: skip
             self._status = out.channel_json(STATUS_TOPIC, schemas.FK_STATUS)
         except BaseException:
             out.abort()
@@ -177,8 +169,9 @@ class PoseLogWriter:
             out.add(self._pose, log_time, self._pose_encoder.encode(sec, nanosec, *values))
             out.add(self._tf, log_time, self._tf_encoder.encode(sec, nanosec, *values))
         else:
-            out.add(self._pose, log_time, (self._pose_template % (sec, nanosec, *values)).encode())
-            out.add(self._tf, log_time, (self._tf_template % (sec, nanosec, *values)).encode())
+            texts = (str(sec), str(nanosec), *map(float.__repr__, values))
+            out.add(self._pose, log_time, self._pose_template.fill(texts))
+            out.add(self._tf, log_time, self._tf_template.fill(texts))
             R = rotation if rotation is not None else _rotation(q)
             out.add(self._scene, log_time, self._scene_renderer.render(sec, nanosec, (x, y, z), R))
         self.poses += 1
@@ -194,6 +187,78 @@ class PoseLogWriter:
         """The outcome of one sample on /cdpr/fk_status (a JSON object; NaN/inf become null)."""
         self._out.add(self._status, log_time, _json(status))
         self.statuses += 1
+
+    def write_samples(self, log_times, stamps, positions, quaternions=None, rotations=None, status=None) -> None:
+        """A chunk of samples at once: the messages that `write_pose` and `write_status` write for
+        each sample, in the same order (pose, transform, scene, status), from arrays.
+
+        log_times (N,) ns; stamps (N, 2) (sec, nanosec); positions (N, 3), a row with NaN meaning
+        no pose for that sample (its status is still written); quaternions (N, 4) (x, y, z, w)
+        and/or rotations (N, 3, 3): either one is enough (rotations are only needed for the
+        foxglove scene; missing quaternions come from `quaternion_from_rotation`, missing
+        rotations from `rotation_from_quaternion`). Only rows with a pose are read. status: None (no
+        status messages) or columns {key: N values} (see `jsonrows`): each status is
+        {"stamp": {"sec", "nanosec"}, then the columns in order}; NaN/inf and None are written
+        null, a masked entry (numpy.ma) leaves its key out of that sample's status.
+        """
+        log_times = np.asarray(log_times, dtype=np.int64)
+        n = len(log_times)
+        stamps = np.asarray(stamps, dtype=np.int64).reshape(n, 2)
+        positions = np.asarray(positions, dtype=np.float64).reshape(n, 3)
+        if n and not (stamps[:, 0].min() >= -(2**31) and stamps[:, 0].max() < 2**31 and stamps[:, 1].min() >= 0
+                      and stamps[:, 1].max() < 2**32):  # fmt: skip
+            raise ValueError("stamp out of range: sec must fit int32, nanosec uint32 (builtin_interfaces/Time)")
+        has_pose = np.isfinite(positions).all(axis=1)
+        rows = np.flatnonzero(has_pose)
+        p = len(rows)
+        if quaternions is None:
+            if rotations is None:
+                raise ValueError("write_samples needs quaternions or rotations")
+            q = quaternion_from_rotation(np.asarray(rotations, dtype=np.float64)[rows]) if p else np.empty((0, 4))
+        else:
+            q = np.asarray(quaternions, dtype=np.float64).reshape(n, 4)[rows]
+        bad = ~np.isfinite(q).all(axis=1)
+        if bad.any():
+            i = rows[np.argmax(bad)]
+            raise ValueError(f"pose at log time {log_times[i]} is not finite: quaternion {q[np.argmax(bad)].tolist()}")
+        secs, nanosecs = stamps[rows, 0], stamps[rows, 1]
+        values = np.concatenate([positions[rows], q], axis=1)  # (P, 7): x y z qx qy qz qw
+        if self.format == "ros2":
+            per_pose = [(self._pose, self._pose_encoder.encode_many(secs, nanosecs, values)),
+                        (self._tf, self._tf_encoder.encode_many(secs, nanosecs, values))]  # fmt: skip
+        else:
+            texts = list(map(float.__repr__, values.ravel().tolist()))  # one repr per number, for both messages
+            pose_fill, tf_fill = self._pose_template.fill, self._tf_template.fill
+            poses, tfs = [], []
+            for i, (sec, nsec) in enumerate(zip(map(str, secs.tolist()), map(str, nanosecs.tolist()))):
+                v = (sec, nsec, *texts[7 * i : 7 * i + 7])
+                poses.append(pose_fill(v))
+                tfs.append(tf_fill(v))
+            R = rotation_from_quaternion(q) if rotations is None else np.asarray(rotations, dtype=np.float64)[rows]
+            scenes = self._scene_renderer.render_many(secs, nanosecs, positions[rows], R) if p else []
+            per_pose = [(self._pose, poses), (self._tf, tfs), (self._scene, scenes)]
+        statuses = []
+        if status is not None:
+            lead = ['"stamp":{"sec":%d,"nanosec":%d}' % s for s in map(tuple, stamps.tolist())]
+            statuses = [text.encode() for text in json_rows(status, n, lead)]
+        # File order: each sample's pose messages, then its status.
+        k = len(per_pose)
+        counts = has_pose * k + (status is not None)
+        first = np.cumsum(counts) - counts  # index of each sample's first message
+        total = int(counts.sum())
+        channels = np.empty(total, dtype=np.uint16)
+        payloads = np.empty(total, dtype=object)
+        for j, (channel, messages) in enumerate(per_pose):
+            at = first[rows] + j
+            channels[at] = channel
+            payloads[at] = messages
+        if status is not None:
+            at = first + counts - 1
+            channels[at] = self._status
+            payloads[at] = statuses
+        self._out.add_many(channels, np.repeat(log_times, counts), payloads.tolist())
+        self.poses += p
+        self.statuses += len(statuses)
 
     # --- closing -------------------------------------------------------------------------------
     def close(self) -> None:
@@ -215,6 +280,4 @@ class PoseLogWriter:
 
 
 def _rotation(q) -> np.ndarray:
-    from ..rotations import rotation_from_quaternion
-
     return rotation_from_quaternion(np.asarray(q))
