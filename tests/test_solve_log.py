@@ -154,6 +154,9 @@ def test_bad_samples_get_a_status_and_no_pose_and_the_others_go_on(tmp_path, bun
     assert s[2]["message"] == "missing cable(s) cable_3"
     assert s[3]["message"] == "invalid cable length(s): cable_5 = -1 < 0"
     assert s[4]["message"] and s[4]["max_cable_residual"] is None
+    solved_keys = ["stamp", "status", "message", "method", "boxes", "solve_time_us", "max_cable_residual", "enclosure_width", "start"]
+    assert [list(x) for x in s] == [solved_keys] + [["stamp", "status", "message", "method"]] * 3 + [solved_keys] * 2
+    assert s[0]["message"] == "" and s[5]["start"] in ("network", "neighbours") and s[1]["stamp"] == {"sec": 7, "nanosec": 1}
     for t in (1000, 1005):
         p, q = pose_of(poses[t], "ros2")
         assert np.max(np.abs(p - centre)) < 1e-6 and np.max(np.abs(rotation_from_quaternion(q) - np.eye(3))) < 1e-6

@@ -229,49 +229,53 @@ def _number(value) -> float | None:
 def _flush(samples, solver: _ChunkSolver, writer: PoseLogWriter, summary: SolveLogSummary, progress) -> None:
     if not samples:
         return
+    # Columns for the whole chunk, then one write_samples call: per-sample Python work here and in
+    # the writer is what made writing cost more than solving.
     n = len(samples)
-    m = solver.bundle.geometry.num_cables
-    lengths = np.empty((n, m))
-    readable = np.ones(n, dtype=bool)
-    for k, s in enumerate(samples):
-        lengths[k] = s.lengths
-        readable[k] = s.problem is None
-    index = np.flatnonzero(readable)
+    log_times, stamps, lengths, problems = zip(*samples)
+    lengths = np.array(lengths, dtype=np.float64).reshape(n, solver.bundle.geometry.num_cables)
+    problems = np.array(problems, dtype=object)
+    invalid = problems != None  # noqa: E711 (elementwise on an object array)
+    index = np.flatnonzero(~invalid)
     result, tracked = solver.solve(lengths[index]) if len(index) else (None, None)
-    row = np.full(n, -1)
-    row[index] = np.arange(len(index))
-    quaternions = None
+    positions = np.full((n, 3), np.nan)
+    quaternions = np.full((n, 4), np.nan)
+    rotations = np.full((n, 3, 3), np.nan)
+    status = np.full(n, "invalid_input", dtype=object)
+    message = problems  # the reader's problem for an unreadable sample
+    columns = {"status": status, "message": message, "method": np.full(n, solver.method, dtype=object)}
     if result is not None:
         has_pose = np.all(np.isfinite(result["position"]), axis=1)
-        quaternions = np.full((len(index), 4), np.nan)
-        if has_pose.any():
-            quaternions[has_pose] = quaternion_from_rotation(result["rotation"][has_pose])
-    method = solver.method
+        posed = index[has_pose]
+        positions[posed] = result["position"][has_pose]
+        rotations[posed] = result["rotation"][has_pose]
+        if len(posed):
+            quaternions[posed] = quaternion_from_rotation(result["rotation"][has_pose])
+        names = np.array([str(v) for v in result["status"]], dtype=object)
+        reasons = np.array([str(v) for v in result["reason"]], dtype=object)
+        unexplained = ~has_pose & (reasons == "")
+        reasons[unexplained] = [f"no pose ({name})" for name in names[unexplained]]
+        status[index], message[index] = names, reasons
+
+        def column(values, dtype):  # the solved samples' values; the key is absent for invalid ones
+            full = np.zeros(n, dtype=dtype)
+            full[index] = values
+            return np.ma.masked_array(full, mask=invalid)
+
+        if result["boxes"] is not None:
+            columns["boxes"] = column(result["boxes"], np.int64)
+        if result["iterations"] is not None:
+            columns["iterations"] = column(result["iterations"], np.int64)
+        columns["solve_time_us"] = column(result["time_s"] * 1e6, np.float64)  # NaN/inf are written null
+        columns["max_cable_residual"] = column(result["max_residual"], np.float64)
+        if result["enclosure_width"] is not None:
+            columns["enclosure_width"] = column(result["enclosure_width"], np.float64)
+        columns["start"] = column(np.where(tracked, "neighbours", "network"), object)
+        summary.poses += len(posed)
+    writer.write_samples(log_times, stamps, positions, quaternions, rotations, columns)
     counts = summary.counts
-    for k, s in enumerate(samples):
-        stamp = {"sec": int(s.stamp[0]), "nanosec": int(s.stamp[1])}
-        j = row[k]
-        if j < 0:
-            status = {"stamp": stamp, "status": "invalid_input", "message": s.problem, "method": method}
-        else:
-            name = str(result["status"][j])
-            status = {"stamp": stamp, "status": name, "message": str(result["reason"][j]), "method": method}
-            if result["boxes"] is not None:
-                status["boxes"] = int(result["boxes"][j])
-            if result["iterations"] is not None:
-                status["iterations"] = int(result["iterations"][j])
-            status["solve_time_us"] = _number(result["time_s"][j] * 1e6)
-            status["max_cable_residual"] = _number(result["max_residual"][j])
-            if result["enclosure_width"] is not None:
-                status["enclosure_width"] = _number(result["enclosure_width"][j])
-            status["start"] = "neighbours" if tracked[j] else "network"
-            if has_pose[j]:
-                writer.write_pose(s.log_time, s.stamp, result["position"][j], result["rotation"][j], quaternions[j])
-                summary.poses += 1
-            elif not status["message"]:
-                status["message"] = f"no pose ({name})"
-        counts[status["status"]] = counts.get(status["status"], 0) + 1
-        writer.write_status(s.log_time, status)
+    for name, count in zip(*np.unique(status.astype(str), return_counts=True)):
+        counts[str(name)] = counts.get(str(name), 0) + int(count)
     summary.samples += n
     if progress is not None:
         progress(n)
