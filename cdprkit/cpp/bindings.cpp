@@ -166,6 +166,39 @@ Owned interval_op(const std::string& op, Matrix a, Matrix b) {
     return make_array(out, {n, 2});
 }
 
+// Midpoint-radius products (for tests): intervals given as (..., 2) arrays of [lo, hi].
+Owned midrad_product(Matrix Y, Tensor3 M) {
+    const std::size_t n = Y.shape(0), k = Y.shape(1), p = M.shape(1);
+    if (M.shape(0) != k || M.shape(2) != 2) throw std::invalid_argument("need Y (n, k) and M (k, p, 2)");
+    std::vector<double> Mm(k * p), Mr(k * p), Om(n * p), Or(n * p), W(k * p), out(2 * n * p);
+    for (std::size_t i = 0; i < k * p; ++i)
+        cdprkit::midrad::split(Interval(M.data()[2 * i], M.data()[2 * i + 1]), Mm[i], Mr[i]);
+    cdprkit::midrad::point_times(int(n), int(k), int(p), Y.data(), Mm.data(), Mr.data(), Om.data(), Or.data(), W.data());
+    for (std::size_t i = 0; i < n * p; ++i) {
+        Interval v = cdprkit::midrad::join(Om[i], Or[i]);
+        out[2 * i] = v.lo;
+        out[2 * i + 1] = v.hi;
+    }
+    return make_array(out, {n, p, 2});
+}
+
+Owned midrad_times_vector(Tensor3 A, Matrix v) {
+    const std::size_t n = A.shape(0), k = A.shape(1);
+    if (A.shape(2) != 2 || v.shape(0) != k || v.shape(1) != 2 || k > std::size_t(cdprkit::midrad::max_vector))
+        throw std::invalid_argument("need A (n, k, 2) and v (k, 2) with k <= 64");
+    std::vector<double> Am(n * k), Ar(n * k), vm(k), vr(k), om(n), orad(n), out(2 * n);
+    for (std::size_t i = 0; i < n * k; ++i)
+        cdprkit::midrad::split(Interval(A.data()[2 * i], A.data()[2 * i + 1]), Am[i], Ar[i]);
+    for (std::size_t j = 0; j < k; ++j) cdprkit::midrad::split(Interval(v.data()[2 * j], v.data()[2 * j + 1]), vm[j], vr[j]);
+    cdprkit::midrad::times_vector(int(n), int(k), Am.data(), Ar.data(), vm.data(), vr.data(), om.data(), orad.data());
+    for (std::size_t i = 0; i < n; ++i) {
+        Interval w = cdprkit::midrad::join(om[i], orad[i]);
+        out[2 * i] = w.lo;
+        out[2 * i + 1] = w.hi;
+    }
+    return make_array(out, {n, 2});
+}
+
 }  // namespace
 
 NB_MODULE(_core, mod) {
@@ -178,6 +211,13 @@ NB_MODULE(_core, mod) {
     mod.def("interval_op", &interval_op, nb::arg("op"), nb::arg("a"), nb::arg("b"),
             "Elementwise interval operation on (N, 2) arrays (for tests): add, sub, mul, div, scale, neg, "
             "sqr, sqrt, sin, cos, sqr_backward, intersect, hull. Empty results are [inf, -inf].");
+
+    mod.def("midrad_product", &midrad_product, nb::arg("Y"), nb::arg("M"),
+            "Enclosure (n, p, 2) of Y M for a point matrix Y (n, k) and an interval matrix M (k, p, 2), "
+            "computed in midpoint-radius form (for tests).");
+    mod.def("midrad_times_vector", &midrad_times_vector, nb::arg("A"), nb::arg("v"),
+            "Enclosure (n, 2) of A v for an interval matrix A (n, k, 2) and interval vector v (k, 2), "
+            "computed in midpoint-radius form (for tests).");
 
     nb::class_<FKModel>(mod, "IntervalModel", "Immutable distance-equation model of one robot.")
         .def("__init__",

@@ -57,26 +57,30 @@ int SmearBisector::choose(const Box& x) {
 Prover::Prover(const Problem& pb, const SolverParams& params)
     : pb_(pb), params_(params), hc4_(pb), hc4_fix_(hc4_, params.hc4_ratio, params.hc4_max_iter), orient_(pb) {}
 
-bool Prover::newton(std::vector<double>& x) {
+bool Prover::newton(std::vector<double>& x, std::vector<int>* rows_used) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
     std::vector<int> rows;
     if (!choose_square_rows(pb_, x.data(), rows)) return false;
-    std::vector<double> J(n * n), Jinv(n * n), F(n), step(n);
-    double scale = 1.0 + linalg::norm_inf(n, x.data());
+    if (rows_used) *rows_used = rows;
+    double J[max_unknowns * max_unknowns], step[max_unknowns];
+    int piv[max_unknowns];
+    double scale = 1.0 + linalg::norm_inf(n, x.data()), previous = std::numeric_limits<double>::infinity();
     for (int it = 0; it < params_.newton_iterations; ++it) {
         for (int r = 0; r < n; ++r) {
-            equation_gradient(md, rows[r], x.data(), J.data() + r * n);
-            F[r] = equation_value(md, rows[r], x.data()) - pb_.nominal[rows[r]].mid();
+            equation_gradient(md, rows[r], x.data(), J + r * n);
+            step[r] = equation_value(md, rows[r], x.data()) - pb_.nominal[rows[r]].mid();
         }
-        if (!linalg::inverse(n, J.data(), Jinv.data())) return false;
-        linalg::matvec(n, Jinv.data(), F.data(), step.data());
+        if (!linalg::lu_factor(n, J, piv)) return false;
+        linalg::lu_solve(n, J, piv, step);
         for (int j = 0; j < n; ++j) x[j] -= step[j];
-        double s = linalg::norm_inf(n, step.data());
+        double s = linalg::norm_inf(n, step);
         if (!std::isfinite(s)) return false;
         if (s <= 1e-14 * scale) return true;
+        if (s <= 1e-11 * scale && s > 0.25 * previous) return true;  // down to rounding noise
+        previous = s;
     }
-    return linalg::norm_inf(n, step.data()) <= 1e-9 * scale;
+    return linalg::norm_inf(n, step) <= 1e-9 * scale;
 }
 
 Proof Prover::prove(const Box& x, const Box& region, const std::vector<Box>& known) {
@@ -137,27 +141,33 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
     return {};
 }
 
-Proof Prover::prove_domain(const double* xt_in, const Box& x) {
+Proof Prover::prove_domain(const double* xt_in, const Box& x, const std::vector<int>* rows_hint) {
     const int n = pb_.model->n;
     std::vector<double> xt(xt_in, xt_in + n), Y(n * n);
     std::vector<int> rows;
     if (!contains(x, xt.data())) return {};
-    if (!choose_square_rows(pb_, xt.data(), rows) || !preconditioner(pb_, rows, xt.data(), Y.data())) return {};
+    if (rows_hint) rows = *rows_hint;
+    else if (!choose_square_rows(pb_, xt.data(), rows)) return {};
+    if (!preconditioner(pb_, rows, xt.data(), Y.data())) return {};
     Box K = krawczyk(pb_, rows, pb_.targets, x, xt.data(), Y.data());
     if (!interior_of(K, x)) return {};
     return finish(rows, Y, xt, x, K);
 }
 
 namespace {
-// E := E n K(E) a few times (every zero in E stays), each time around the new midpoint.
+// E := E n K(E) (every zero in E stays), each time around the new midpoint, while the widths
+// shrink by 10 % and until `done(E, b_radius)`, at most `iterations` times. b_radius: the radii
+// of the last K's constant term b, below which no K can shrink (the targets' own spread).
+template <class Done>
 Box refine(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets, Box E,
-           const std::vector<double>& Y, int iterations) {
+           const std::vector<double>& Y, int iterations, Done done) {
     const int n = pb.model->n;
-    std::vector<double> xm(n);
-    for (int it = 0; it < iterations; ++it) {
+    double xm[max_unknowns], b_radius[max_unknowns];
+    for (int i = 0; i < n; ++i) b_radius[i] = 0.0;
+    for (int it = 0; it < iterations && !done(E, b_radius); ++it) {
         double before = sum_width(E);
         for (int i = 0; i < n; ++i) xm[i] = E[i].mid();
-        E = intersect(E, krawczyk(pb, rows, targets, E, xm.data(), Y.data()));
+        E = intersect(E, krawczyk(pb, rows, targets, E, xm, Y.data(), b_radius));
         if (is_empty(E)) return E;
         if (!(sum_width(E) < 0.9 * before)) break;
     }
@@ -169,24 +179,30 @@ bool Prover::least_squares_targets(const std::vector<int>& rows, const std::vect
                                    std::vector<Interval>& narrow) {
     const FKModel& md = *pb_.model;
     const int n = md.n, M = md.M;
-    std::vector<double> x(start), w(M), g(n), H(n * n), Hinv(n * n), rhs(n), step(n);
+    std::vector<double> x(start), w(M);
+    double g[max_unknowns], H[max_unknowns * max_unknowns], step[max_unknowns];
+    int piv[max_unknowns];
     for (int e = 0; e < M; ++e) w[e] = 1.0 / std::max(pb_.targets[e].rad(), 1e-300);
-    for (int it = 0; it < 8; ++it) {
-        std::fill(H.begin(), H.end(), 0.0);
-        std::fill(rhs.begin(), rhs.end(), 0.0);
+    double previous = std::numeric_limits<double>::infinity();
+    for (int it = 0; it < 8; ++it) {  // Gauss-Newton on the weighted residuals
+        std::fill(H, H + n * n, 0.0);
+        std::fill(step, step + n, 0.0);
         for (int e = 0; e < M; ++e) {
-            equation_gradient(md, e, x.data(), g.data());
+            equation_gradient(md, e, x.data(), g);
             double r = w[e] * (equation_value(md, e, x.data()) - pb_.targets[e].mid());
             for (int i = 0; i < n; ++i) {
                 double gi = w[e] * g[i];
-                rhs[i] += gi * r;
+                step[i] += gi * r;
                 for (int j = 0; j < n; ++j) H[i * n + j] += gi * w[e] * g[j];
             }
         }
-        if (!linalg::inverse(n, H.data(), Hinv.data(), 1e-300)) break;
-        linalg::matvec(n, Hinv.data(), rhs.data(), step.data());
+        if (!linalg::lu_factor(n, H, piv, 1e-300)) break;
+        linalg::lu_solve(n, H, piv, step);
         for (int i = 0; i < n; ++i) x[i] -= step[i];
-        if (linalg::norm_inf(n, step.data()) <= 1e-15 * (1.0 + linalg::norm_inf(n, x.data()))) break;
+        double s = linalg::norm_inf(n, step), scale = 1.0 + linalg::norm_inf(n, x.data());
+        // Converged, or down to rounding noise (the step no longer shrinks).
+        if (!(s > 1e-15 * scale) || (s <= 1e-12 * scale && s > 0.25 * previous)) break;
+        previous = s;
     }
     Box point(n);
     for (int i = 0; i < n; ++i) point[i] = Interval(x[i]);
@@ -201,20 +217,44 @@ bool Prover::least_squares_targets(const std::vector<int>& rows, const std::vect
 Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
                      const Box& domain, const Box& K) {
     const FKModel& md = *pb_.model;
+    const int n = md.n;
     Proof out;
     out.domain = domain;
-    // Every solution of the full system in the domain is a zero of the subsystem: enclose them all.
-    Box E = intersect(domain, K);
-    E = refine(pb_, rows, pb_.targets, E, Y, 40);
+    // Every solution of the full system in the domain is a zero of the subsystem: enclose them all,
+    // down to near the width that the targets' own spread allows (K is never narrower than b).
+    const double noise = 1e-13 * (1.0 + linalg::norm_inf(n, xt.data()));
+    auto near_floor = [&](const Box& b, const double* b_radius) {
+        for (int i = 0; i < n; ++i)
+            if (b[i].width() > std::max(3.0 * b_radius[i], noise)) return false;
+        return true;
+    };
+    Box E = refine(pb_, rows, pb_.targets, intersect(domain, K), Y, 40, near_floor);
     // Existence: a point x_ls that fits every equation as well as possible (weighted least squares,
-    // weights 1 / radius of each target); the subsystem with targets narrowed to its values
-    // g_rows(x_ls) has a zero near it (Krawczyk again), and the other equations are then checked
-    // there. With exact lengths this is the nominal zero; with a tolerance it copes with noise.
-    std::vector<Interval> narrow = pb_.nominal;
-    bool nominal_exists = least_squares_targets(rows, xt, narrow);
-    Box K0 = krawczyk(pb_, rows, narrow, domain, xt.data(), Y.data());
-    nominal_exists = nominal_exists && interior_of(K0, domain);
-    Box E0 = refine(pb_, rows, narrow, intersect(domain, K0), Y, 40);
+    // weights 1 / radius of each target) gives narrowed targets N_rows = g_rows(x_ls), inside the
+    // targets. The proof on the domain holds for every target value, so the subsystem has a zero
+    // for N in the domain, and it lies in E; Krawczyk with N narrows E to E0 around it, until the
+    // other equations and the handedness hold on all of E0: that zero is then a solution.
+    std::vector<char> in_rows(md.M, 0);
+    for (int r : rows) in_rows[r] = 1;
+    auto fits_the_rest = [&](const Box& b, const double* = nullptr) {
+        for (int e = 0; e < md.M; ++e)
+            if (!in_rows[e] && !equation_value(md, e, b.data()).subset_of(pb_.targets[e])) return false;
+        return md.f != 4 || orientation(md, b.data()).lo > 0.0;
+    };
+    bool exists = false;
+    if (!is_empty(E)) {
+        std::vector<Interval> narrow = pb_.nominal;
+        if (least_squares_targets(rows, xt, narrow)) {
+            // Refined only until the check passes (or stops improving): E0 is the witness, not the result.
+            out.nominal = refine(pb_, rows, narrow, E, Y, 40, fits_the_rest);
+            exists = !is_empty(out.nominal) && fits_the_rest(out.nominal);
+        }
+    }
+    if (exists) {  // E holds a solution, so no filter can empty it
+        out.box = E;
+        out.kind = Proof::solution;
+        return out;
+    }
     // Filters: the equations outside the subsystem and the handedness condition.
     Box Ef = E;
     hc4_fix_.contract(Ef);
@@ -225,16 +265,7 @@ Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y,
         return out;
     }
     out.box = Ef;
-    out.nominal = E0;
-    bool exists = nominal_exists && !is_empty(E0);
-    if (exists) {
-        std::vector<char> in_rows(md.M, 0);
-        for (int r : rows) in_rows[r] = 1;
-        for (int e = 0; e < md.M && exists; ++e)
-            if (!in_rows[e] && !equation_value(md, e, E0.data()).subset_of(pb_.targets[e])) exists = false;
-        if (exists && md.f == 4 && !(orientation(md, E0.data()).lo > 0.0)) exists = false;
-    }
-    out.kind = exists ? Proof::solution : Proof::unknown;
+    out.kind = Proof::unknown;
     return out;
 }
 
@@ -369,8 +400,9 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
     if (params.fast_proof) {
         std::vector<double> xt(n);
         for (int i = 0; i < n; ++i) xt[i] = region[i].mid();
-        if (prover.newton(xt) && contains(region, xt.data())) {
-            Proof p = prover.prove_domain(xt.data(), region);
+        std::vector<int> rows;  // the square subsystem Newton used serves the proof as well
+        if (prover.newton(xt, &rows) && contains(region, xt.data())) {
+            Proof p = prover.prove_domain(xt.data(), region, &rows);
             if (p.kind != Proof::failed) {
                 accept(p);  // the domain is the whole region: nothing is left to search
                 decided = true;

@@ -172,51 +172,69 @@ inline bool preconditioner(const Problem& pb, const std::vector<int>& rows, cons
     return linalg::inverse(n, A.data(), Y);
 }
 
-// Preconditioned linearisation of the subsystem on box X around xt in X:
-//   A = Y J_rows(X) (interval n x n), b = -Y (g_rows(xt) - T_rows) (interval n).
-// Every zero x in X of g_rows - t (t in T) satisfies A (x - xt) contains b.
-inline void linearise(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
-                      const Box& X, const double* xt, const double* Y, std::vector<Interval>& A,
-                      std::vector<Interval>& b) {
+// Preconditioned linearisation of the subsystem on box X around xt in X, in midpoint-radius form:
+//   A = Y J_rows(X) in Am +- Ar (n x n), b = -Y (g_rows(xt) - T_rows) in bm +- br (n).
+// Every zero x in X of g_rows - t (t in T) satisfies A (x - xt) contains b. Returns false when
+// something is not finite (no linearisation to use). Buffers hold at least n * n values.
+inline bool linearise_midrad(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
+                             const Box& X, const double* xt, const double* Y, double* Am, double* Ar, double* bm,
+                             double* br) {
     const FKModel& md = *pb.model;
     const int n = md.n;
-    std::vector<Interval> J(n * n), F(n), xp(n);
+    Interval J[max_unknowns * max_unknowns], xp[max_unknowns];
+    double Jm[max_unknowns * max_unknowns], Jr[max_unknowns * max_unknowns], Fm[max_unknowns], Fr[max_unknowns];
     for (int j = 0; j < n; ++j) xp[j] = Interval(xt[j]);
     for (int r = 0; r < n; ++r) {
-        equation_gradient(md, rows[r], X.data(), J.data() + r * n);
-        F[r] = equation_value(md, rows[r], xp.data()) - targets[rows[r]];
+        equation_gradient(md, rows[r], X.data(), J + r * n);
+        midrad::split(equation_value(md, rows[r], xp) - targets[rows[r]], Fm[r], Fr[r]);
     }
-    A.assign(n * n, Interval(0.0));
-    b.assign(n, Interval(0.0));
-    for (int i = 0; i < n; ++i) {
-        Interval bi(0.0);
-        for (int r = 0; r < n; ++r) {
-            double y = Y[i * n + r];
-            if (y == 0.0) continue;
-            bi -= y * F[r];
-            for (int j : md.columns[rows[r]]) A[i * n + j] += y * J[r * n + j];
-        }
-        b[i] = bi;
-    }
+    for (int i = 0; i < n * n; ++i) midrad::split(J[i], Jm[i], Jr[i]);
+    double W[max_unknowns * max_unknowns];
+    midrad::point_times(n, n, n, Y, Jm, Jr, Am, Ar, W);
+    midrad::point_times(n, n, 1, Y, Fm, Fr, bm, br, W);
+    for (int i = 0; i < n; ++i) bm[i] = -bm[i];
+    return midrad::finite(n * n, Am) && midrad::finite(n * n, Ar) && midrad::finite(n, bm) && midrad::finite(n, br);
 }
 
-// Krawczyk operator K(X) = xt + b + (I - A)(X - xt), with A, b from linearise.
-// If K(X) lies in the interior of X, the subsystem has exactly one zero in X for every value of
-// the targets (parametric Krawczyk); in any case every zero in X lies in K(X).
-inline Box krawczyk(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
-                    const Box& X, const double* xt, const double* Y) {
+// The same linearisation as intervals (for Gauss-Seidel): A (n x n) and b (n).
+inline bool linearise(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
+                      const Box& X, const double* xt, const double* Y, std::vector<Interval>& A,
+                      std::vector<Interval>& b) {
     const int n = pb.model->n;
-    std::vector<Interval> A, b;
-    linearise(pb, rows, targets, X, xt, Y, A, b);
-    Box K(n);
-    for (int i = 0; i < n; ++i) {
-        Interval k = Interval(xt[i]) + b[i];
-        for (int j = 0; j < n; ++j) {
-            Interval c = (i == j ? Interval(1.0) : Interval(0.0)) - A[i * n + j];
-            k += c * (X[j] - Interval(xt[j]));
-        }
-        K[i] = k;
+    double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns], bm[max_unknowns], br[max_unknowns];
+    A.resize(n * n);
+    b.resize(n);
+    if (!linearise_midrad(pb, rows, targets, X, xt, Y, Am, Ar, bm, br)) {
+        std::fill(A.begin(), A.end(), Interval::entire());
+        std::fill(b.begin(), b.end(), Interval::entire());
+        return false;
     }
+    for (int i = 0; i < n * n; ++i) A[i] = midrad::join(Am[i], Ar[i]);
+    for (int i = 0; i < n; ++i) b[i] = midrad::join(bm[i], br[i]);
+    return true;
+}
+
+// Krawczyk operator K(X) = xt + b + (I - A)(X - xt), with A, b from the linearisation.
+// If K(X) lies in the interior of X, the subsystem has exactly one zero in X for every value of
+// the targets (parametric Krawczyk); in any case every zero in X lies in K(X). Nothing finite to
+// compute: K is the whole space (no proof, no contraction).
+// b_radius (optional, n values): the radii of b, below which no K(X) can shrink (the spread that
+// the width of the targets alone causes).
+inline Box krawczyk(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
+                    const Box& X, const double* xt, const double* Y, double* b_radius = nullptr) {
+    const int n = pb.model->n;
+    double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns], bm[max_unknowns], br[max_unknowns];
+    double Bm[max_unknowns * max_unknowns], Br[max_unknowns * max_unknowns];
+    double dm[max_unknowns], dr[max_unknowns], km[max_unknowns], kr[max_unknowns];
+    Box K(n, Interval::entire());
+    if (!linearise_midrad(pb, rows, targets, X, xt, Y, Am, Ar, bm, br)) return K;
+    if (b_radius) std::copy(br, br + n, b_radius);
+    midrad::identity_minus(n, Am, Ar, Bm, Br);
+    for (int j = 0; j < n; ++j) midrad::split(X[j] - Interval(xt[j]), dm[j], dr[j]);
+    if (!midrad::finite(n, dm) || !midrad::finite(n, dr)) return K;
+    midrad::times_vector(n, n, Bm, Br, dm, dr, km, kr);
+    for (int i = 0; i < n; ++i)
+        K[i] = (Interval(xt[i]) + midrad::join(bm[i], br[i])) + midrad::join(km[i], kr[i]);
     return K;
 }
 
@@ -226,7 +244,7 @@ inline bool gauss_seidel(const Problem& pb, const std::vector<int>& rows, const 
                          Box& X, const double* xt, const double* Y) {
     const int n = pb.model->n;
     std::vector<Interval> A, b;
-    linearise(pb, rows, targets, X, xt, Y, A, b);
+    if (!linearise(pb, rows, targets, X, xt, Y, A, b)) return false;
     bool strict = true;
     for (int i = 0; i < n; ++i) {
         const Interval& aii = A[i * n + i];

@@ -25,6 +25,8 @@ namespace cdprkit {
 inline double square(double v) { return v * v; }
 inline Interval square(const Interval& v) { return sqr(v); }
 
+constexpr int max_unknowns = 12;  // 3 f with f <= 4: fixed-size scratch arrays
+
 struct FKModel {
     int m = 0;       // cables
     int f = 0;       // reference points (3 planar, 4 spatial)

@@ -274,4 +274,128 @@ inline Box hull(const Box& a, const Box& b) {
     return r;
 }
 
+
+// ---- dense products in midpoint-radius form -------------------------------------------------------
+//
+// The Krawczyk operator needs Y * J(X) (a point matrix times an interval matrix) and (I - A) * d (an
+// interval matrix times an interval vector). Element by element that is n^3 interval products,
+// each with branches and two ulp steps. In midpoint-radius form it is plain double products in
+// round-to-nearest, and the rounding errors are bounded a priori (Rump, "Fast and parallel interval
+// arithmetic", BIT 39, 1999; Higham, "Accuracy and Stability of Numerical Algorithms", sec. 3.1):
+//
+//   a dot product of length k computed in any order satisfies |fl(x.y) - x.y| <= gamma_k |x|.|y| + k eta
+//   with gamma_k = k u / (1 - k u), u = 2^-53 and eta = 2^-1074 (underflow);
+//   a sum of k non-negative products computed in round to nearest is at least (1 - u)^(k+2) times
+//   the exact one, less k eta.
+//
+// Every radius below is the computed sum times a factor (1 + 2 gamma_{k+8}) >= (1 - u)^-(k+8),
+// plus (2k + 8) times the smallest normal number (far above any underflow error), each step
+// rounded up with next_up. Non-finite inputs give non-finite outputs; callers treat those as
+// "no enclosure" (see `finite`).
+namespace midrad {
+
+constexpr double unit_roundoff = 0x1p-53;
+constexpr double smallest_normal = 0x1p-1022;
+constexpr int max_vector = 64;  // longest vector times_vector takes
+
+// gamma_k rounded upwards.
+inline double gamma(int k) {
+    double ku = rounding::next_up(k * unit_roundoff);
+    return rounding::next_up(ku / rounding::next_down(1.0 - ku));
+}
+// Safety factor for a radius made of sums of k non-negative terms of a few roundings each.
+inline double safety(int k) { return rounding::next_up(1.0 + 2.0 * gamma(k + 8)); }
+inline double radius_up(double computed, int k, double factor) {
+    return rounding::next_up(rounding::next_up(computed + (2 * k + 8) * smallest_normal) * factor);
+}
+
+// x is contained in m +- r.
+CDPRKIT_INLINE void split(const Interval& x, double& m, double& r) {
+    m = x.mid();
+    // A point (often an exact zero of the sparse Jacobian) has radius 0, not one subnormal ulp:
+    // subnormal operands make every later product slow.
+    r = x.lo == x.hi ? 0.0 : rounding::next_up(std::max(x.hi - m, m - x.lo));
+}
+// An interval containing m +- r.
+CDPRKIT_INLINE Interval join(double m, double r) { return Interval::outward(m - r, m + r); }
+
+// Plain double loops that gain from wider vector units: on x86-64 GCC and clang also compile an
+// AVX2 version and pick one at load time. Either way no FMA is formed (-ffp-contract=off) and the
+// error bounds above hold for any order of the sums.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(CDPRKIT_NO_TARGET_CLONES)
+#define CDPRKIT_VECTOR_KERNEL __attribute__((target_clones("avx2", "default")))
+#else
+#define CDPRKIT_VECTOR_KERNEL
+#endif
+
+// Om +- Or contains Y M for every M in Mm +- Mr: Y is a point n x k matrix, M k x p, row-major.
+// W is scratch of k * p values.
+CDPRKIT_VECTOR_KERNEL
+inline void point_times(int n, int k, int p, const double* __restrict Y, const double* __restrict Mm,
+                        const double* __restrict Mr, double* __restrict Om, double* __restrict Or,
+                        double* __restrict W) {
+    const double g = gamma(k), factor = safety(k);
+    // |Y| (Mr + g |Mm|) bounds the spread and the rounding of Y Mm together.
+    for (int i = 0; i < k * p; ++i) W[i] = Mr[i] + g * std::fabs(Mm[i]);
+    for (int i = 0; i < n * p; ++i) Om[i] = Or[i] = 0.0;
+    for (int i = 0; i < n; ++i) {
+        double* __restrict om = Om + i * p;
+        double* __restrict orad = Or + i * p;
+        for (int j = 0; j < k; ++j) {
+            const double y = Y[i * k + j], ay = std::fabs(y);
+            const double* __restrict mm = Mm + j * p;
+            const double* __restrict w = W + j * p;
+            for (int l = 0; l < p; ++l) {
+                om[l] += y * mm[l];
+                orad[l] += ay * w[l];
+            }
+        }
+        for (int l = 0; l < p; ++l) orad[l] = radius_up(orad[l], k, factor);
+    }
+}
+
+// om +- or contains A v for every A in Am +- Ar (n x k) and v in vm +- vr (k).
+CDPRKIT_VECTOR_KERNEL
+inline void times_vector(int n, int k, const double* __restrict Am, const double* __restrict Ar,
+                         const double* __restrict vm, const double* __restrict vr, double* __restrict om,
+                         double* __restrict orad) {
+    const double g = gamma(k), factor = safety(k);
+    double av[max_vector], w[max_vector];
+    for (int j = 0; j < k; ++j) {
+        av[j] = std::fabs(vm[j]) + vr[j];   // |v| over the interval
+        w[j] = vr[j] + g * std::fabs(vm[j]);  // spread plus the rounding of Am vm
+    }
+    for (int i = 0; i < n; ++i) {
+        double s = 0.0, r = 0.0;
+        for (int j = 0; j < k; ++j) {
+            const double a = Am[i * k + j];
+            s += a * vm[j];
+            r += std::fabs(a) * w[j] + Ar[i * k + j] * av[j];
+        }
+        om[i] = s;
+        orad[i] = radius_up(r, k, factor);
+    }
+}
+
+// Om +- Or contains I - A for every A in Am +- Ar (n x n).
+inline void identity_minus(int n, const double* Am, const double* Ar, double* Om, double* Or) {
+    for (int i = 0; i < n * n; ++i) {
+        Om[i] = -Am[i];  // exact
+        Or[i] = Ar[i];
+    }
+    for (int i = 0; i < n; ++i) {
+        double& m = Om[i * n + i];
+        m = 1.0 - Am[i * n + i];  // one rounding, at most u |m|
+        Or[i * n + i] = rounding::next_up(Ar[i * n + i] + rounding::next_up(unit_roundoff * std::fabs(m) + smallest_normal));
+    }
+}
+
+inline bool finite(int count, const double* values) {
+    for (int i = 0; i < count; ++i)
+        if (!std::isfinite(values[i])) return false;
+    return true;
+}
+
+}  // namespace midrad
+
 }  // namespace cdprkit

@@ -51,6 +51,12 @@ inline bool inverse(int n, const double* A, double* inv, double rel_tol = 1e-13)
     return true;
 }
 
+inline double dot(int n, const double* a, const double* b) {
+    double s = 0.0;
+    for (int j = 0; j < n; ++j) s += a[j] * b[j];
+    return s;
+}
+
 // y = A x for an n x n matrix.
 inline void matvec(int n, const double* A, const double* x, double* y) {
     for (int i = 0; i < n; ++i) {
@@ -69,60 +75,88 @@ inline double norm_inf(int n, const double* x) {
 // Choose n well-conditioned rows of the M x n matrix J: first every row in `forced` (in order),
 // then greedily the row whose normalised direction has the largest component orthogonal to the
 // rows chosen so far (Gram-Schmidt with row pivoting). Returns false if fewer than n independent
-// rows exist. `rows` receives the chosen row indices.
+// rows exist. `rows` receives the chosen row indices. The residuals of all candidate rows are
+// updated once per chosen row (modified Gram-Schmidt, each projection done twice for stability).
 inline bool select_rows(int M, int n, const double* J, const std::vector<int>& forced,
                         std::vector<int>& rows, double rel_tol = 1e-10) {
     rows.clear();
-    std::vector<double> basis;  // orthonormal rows, n each
-    basis.reserve(n * n);
+    std::vector<double> res(J, J + M * n);  // residual of each row, normalised to unit length
     std::vector<char> used(M, 0);
-    std::vector<double> v(n);
-    auto residual = [&](int r, std::vector<double>& out) {
-        double norm = 0.0;
-        for (int j = 0; j < n; ++j) norm += J[r * n + j] * J[r * n + j];
-        norm = std::sqrt(norm);
-        if (!(norm > 0.0)) return 0.0;
-        for (int j = 0; j < n; ++j) out[j] = J[r * n + j] / norm;
-        std::size_t nb = basis.size() / n;
-        for (int pass = 0; pass < 2; ++pass) {  // twice is enough (Kahan-Parlett)
-            for (std::size_t b = 0; b < nb; ++b) {
-                double dot = 0.0;
-                for (int j = 0; j < n; ++j) dot += basis[b * n + j] * out[j];
-                for (int j = 0; j < n; ++j) out[j] -= dot * basis[b * n + j];
-            }
-        }
-        double res = 0.0;
-        for (int j = 0; j < n; ++j) res += out[j] * out[j];
-        return std::sqrt(res);
-    };
-    auto take = [&](int r, double res, const std::vector<double>& dir) {
+    for (int r = 0; r < M; ++r) {
+        double norm = std::sqrt(dot(n, res.data() + r * n, res.data() + r * n));
+        for (int j = 0; j < n; ++j) res[r * n + j] = norm > 0.0 ? res[r * n + j] / norm : 0.0;
+    }
+    auto take = [&](int r) {  // r's residual becomes the next basis vector
+        double* q = res.data() + r * n;
+        double norm = std::sqrt(dot(n, q, q));
+        if (!(norm > rel_tol)) return false;
+        for (int j = 0; j < n; ++j) q[j] /= norm;
         rows.push_back(r);
         used[r] = 1;
-        for (int j = 0; j < n; ++j) basis.push_back(dir[j] / res);
+        for (int o = 0; o < M; ++o) {
+            if (used[o]) continue;
+            double* v = res.data() + o * n;
+            for (int pass = 0; pass < 2; ++pass) {
+                double d = dot(n, q, v);
+                for (int j = 0; j < n; ++j) v[j] -= d * q[j];
+            }
+        }
+        return true;
     };
     for (int r : forced) {
         if (static_cast<int>(rows.size()) == n) break;
-        double res = residual(r, v);
-        if (!(res > rel_tol)) return false;
-        take(r, res, v);
+        if (used[r] || !take(r)) return false;
     }
-    std::vector<double> best_dir(n);
     while (static_cast<int>(rows.size()) < n) {
         int best = -1;
-        double best_res = rel_tol;
+        double best_norm = rel_tol * rel_tol;
         for (int r = 0; r < M; ++r) {
             if (used[r]) continue;
-            double res = residual(r, v);
-            if (res > best_res) {
-                best_res = res;
+            double s = dot(n, res.data() + r * n, res.data() + r * n);
+            if (s > best_norm) {
+                best_norm = s;
                 best = r;
-                best_dir = v;
             }
         }
-        if (best < 0) return false;
-        take(best, best_res, best_dir);
+        if (best < 0 || !take(best)) return false;
     }
     return true;
+}
+
+// LU factorisation with partial pivoting of the n x n matrix A (in place), for Newton steps.
+// Returns false when a pivot is (relatively) negligible.
+inline bool lu_factor(int n, double* A, int* piv, double rel_tol = 1e-13) {
+    double scale = 0.0;
+    for (int i = 0; i < n * n; ++i) scale = std::max(scale, std::fabs(A[i]));
+    if (!(scale > 0.0) || !std::isfinite(scale)) return false;
+    for (int c = 0; c < n; ++c) {
+        int p = c;
+        for (int r = c + 1; r < n; ++r)
+            if (std::fabs(A[r * n + c]) > std::fabs(A[p * n + c])) p = r;
+        piv[c] = p;
+        if (!(std::fabs(A[p * n + c]) > rel_tol * scale)) return false;
+        if (p != c)
+            for (int j = 0; j < n; ++j) std::swap(A[p * n + j], A[c * n + j]);
+        const double inv = 1.0 / A[c * n + c];
+        for (int r = c + 1; r < n; ++r) {
+            double l = A[r * n + c] *= inv;
+            if (l != 0.0)
+                for (int j = c + 1; j < n; ++j) A[r * n + j] -= l * A[c * n + j];
+        }
+    }
+    return true;
+}
+
+// Solves A x = b with the factors of lu_factor; b is overwritten by x.
+inline void lu_solve(int n, const double* LU, const int* piv, double* b) {
+    for (int c = 0; c < n; ++c) std::swap(b[c], b[piv[c]]);  // all interchanges first: L is stored
+    for (int c = 0; c < n; ++c)                                 // in the final row order
+        for (int r = c + 1; r < n; ++r) b[r] -= LU[r * n + c] * b[c];
+    for (int r = n - 1; r >= 0; --r) {
+        double s = b[r];
+        for (int j = r + 1; j < n; ++j) s -= LU[r * n + j] * b[j];
+        b[r] = s / LU[r * n + r];
+    }
 }
 
 }  // namespace linalg

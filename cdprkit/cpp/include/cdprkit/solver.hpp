@@ -128,9 +128,11 @@ class Prover {
     Proof prove_at(const double* xt, double radius, const Box& region);
     // Proof on exactly the domain x (xt in x, no inflation): failed unless Krawczyk maps x into its
     // interior, i.e. unless the whole of x is a uniqueness domain.
-    Proof prove_domain(const double* xt, const Box& x);
-    // Point Newton iterations on a square subsystem; false when they do not converge.
-    bool newton(std::vector<double>& x);
+    // rows: the square subsystem to use (chosen at xt when null).
+    Proof prove_domain(const double* xt, const Box& x, const std::vector<int>* rows = nullptr);
+    // Point Newton iterations on a square subsystem (chosen at the start, returned in rows_used);
+    // false when they do not converge.
+    bool newton(std::vector<double>& x, std::vector<int>* rows_used = nullptr);
 
   private:
     bool least_squares_targets(const std::vector<int>& rows, const std::vector<double>& start,
