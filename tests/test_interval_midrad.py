@@ -6,14 +6,38 @@ range, computed with Python's Fraction on the doubles. Magnitudes cover tiny, hu
 and exact-zero entries and point intervals (the sparse Jacobian's zeros).
 """
 
+import contextlib
+import ctypes
+import ctypes.util
+import platform
 from fractions import Fraction
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from cdprkit import _core
 
-EXAMPLES = settings(max_examples=300, deadline=None)
+EXAMPLES = settings(max_examples=200, deadline=None)
+
+# The bounds must hold in every IEEE rounding mode: another library in the process may leave the
+# FPU rounding upwards (importing codac does). x86-64 glibc values of FE_TONEAREST, FE_DOWNWARD,
+# FE_UPWARD and FE_TOWARDZERO.
+MODES = {"nearest": 0x000, "downward": 0x400, "upward": 0x800, "towards zero": 0xC00}
+_LIBM = ctypes.CDLL(ctypes.util.find_library("m")) if platform.machine() == "x86_64" else None
+
+
+@contextlib.contextmanager
+def rounding(mode: str):
+    if _LIBM is None:
+        pytest.skip("rounding-mode switching is only wired up for x86-64")
+    before = _LIBM.fegetround()
+    _LIBM.fesetround(MODES[mode])
+    try:
+        yield
+    finally:
+        _LIBM.fesetround(before)
+
 
 # Finite doubles from 1e-300 to 1e150 in magnitude, with zeros and subnormals; products of three
 # stay finite.
@@ -48,13 +72,15 @@ def encloses(result, lo, hi) -> bool:
     return result[0] <= result[1] and Fraction(float(result[0])) <= lo and hi <= Fraction(float(result[1]))
 
 
+@pytest.mark.parametrize("mode", MODES)
 @EXAMPLES
-@given(st.data(), shapes())
-def test_point_times_interval_matrix_encloses_the_exact_range(data, shape):
+@given(data=st.data(), shape=shapes())
+def test_point_times_interval_matrix_encloses_the_exact_range(mode, data, shape):
     n, k, p = shape
     Y = np.array([[data.draw(magnitudes) for _ in range(k)] for _ in range(n)], dtype=float).reshape(n, k)
     M = np.array([[data.draw(interval()) for _ in range(p)] for _ in range(k)], dtype=float).reshape(k, p, 2)
-    out = _core.midrad_product(Y, M)
+    with rounding(mode):
+        out = _core.midrad_product(Y, M)
     for i in range(n):
         for l in range(p):
             # A point row times an interval column: the range is the sum of the term ranges.
@@ -62,13 +88,15 @@ def test_point_times_interval_matrix_encloses_the_exact_range(data, shape):
             assert encloses(out[i, l], sum(t[0] for t in terms), sum(t[1] for t in terms)), (i, l)
 
 
+@pytest.mark.parametrize("mode", MODES)
 @EXAMPLES
-@given(st.data(), shapes())
-def test_interval_matrix_times_interval_vector_encloses_the_exact_range(data, shape):
+@given(data=st.data(), shape=shapes())
+def test_interval_matrix_times_interval_vector_encloses_the_exact_range(mode, data, shape):
     n, k, _ = shape
     A = np.array([[data.draw(interval()) for _ in range(k)] for _ in range(n)], dtype=float).reshape(n, k, 2)
     v = np.array([data.draw(interval()) for _ in range(k)], dtype=float).reshape(k, 2)
-    out = _core.midrad_times_vector(A, v)
+    with rounding(mode):
+        out = _core.midrad_times_vector(A, v)
     for i in range(n):
         terms = [exact_product_range(A[i, j], v[j]) for j in range(k)]
         assert encloses(out[i], sum(t[0] for t in terms), sum(t[1] for t in terms)), i

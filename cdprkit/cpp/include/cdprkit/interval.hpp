@@ -3,8 +3,9 @@
 // Scheme: every operation is computed in the default IEEE round-to-nearest mode and the result is
 // then widened by one ulp in each direction (next_down / next_up). IEEE 754 requires +, -, *, /
 // and sqrt to be correctly rounded, so the exact real result lies strictly between the two
-// neighbours of the rounded one: the widened interval always contains it. Nothing here depends on
-// the FPU rounding mode, and the code must never be compiled with -ffast-math (which would let the
+// neighbours of the rounded one: the widened interval always contains it. That holds in every
+// rounding mode (a directed mode also returns one of the two doubles around the exact result), so
+// nothing here depends on the FPU rounding mode, and the code must never be compiled with -ffast-math (which would let the
 // compiler re-associate or contract operations); CMakeLists.txt adds -fno-fast-math and
 // -ffp-contract=off for that reason.
 //
@@ -284,7 +285,10 @@ inline Box hull(const Box& a, const Box& b) {
 // arithmetic", BIT 39, 1999; Higham, "Accuracy and Stability of Numerical Algorithms", sec. 3.1):
 //
 //   a dot product of length k computed in any order satisfies |fl(x.y) - x.y| <= gamma_k |x|.|y| + k eta
-//   with gamma_k = k u / (1 - k u), u = 2^-53 and eta = 2^-1074 (underflow);
+//   with gamma_k = k u / (1 - k u) and eta = 2^-1074 (underflow). u = 2^-53 in round-to-nearest;
+//   we take u = 2^-52, which holds in every IEEE rounding mode: other libraries in the same
+//   process may leave the FPU rounding upwards (importing codac does), and the scalar operations
+//   above stay sound in any mode too (they only get one ulp wider);
 //   a sum of k non-negative products computed in round to nearest is at least (1 - u)^(k+2) times
 //   the exact one, less k eta.
 //
@@ -294,7 +298,7 @@ inline Box hull(const Box& a, const Box& b) {
 // "no enclosure" (see `finite`).
 namespace midrad {
 
-constexpr double unit_roundoff = 0x1p-53;
+constexpr double unit_roundoff = 0x1p-52;  // one ulp: any rounding mode (see above)
 constexpr double smallest_normal = 0x1p-1022;
 constexpr int max_vector = 64;  // longest vector times_vector takes
 
@@ -385,7 +389,7 @@ inline void identity_minus(int n, const double* Am, const double* Ar, double* Om
     }
     for (int i = 0; i < n; ++i) {
         double& m = Om[i * n + i];
-        m = 1.0 - Am[i * n + i];  // one rounding, at most u |m|
+        m = 1.0 - Am[i * n + i];  // one rounding, at most u |m| (u: one ulp)
         Or[i * n + i] = rounding::next_up(Ar[i * n + i] + rounding::next_up(unit_roundoff * std::fabs(m) + smallest_normal));
     }
 }
