@@ -77,16 +77,23 @@ class Bundle:
     def name(self) -> str:
         return self.geometry.name
 
-    def predict_points(self, lengths) -> np.ndarray:
-        """Reference-point positions (N, f, 3), or (f, 3) for one set of lengths (m,)."""
-        return self.network(lengths)
+    def predict_points(self, lengths, threads: int = 1) -> np.ndarray:
+        """Reference-point positions (N, f, 3), or (f, 3) for one set of lengths (m,).
+
+        Runs the compiled forward pass (the numpy reference is `bundle.network(lengths)`)."""
+        lengths = np.asarray(lengths, dtype=float)
+        if lengths.shape[-1:] != (self.geometry.num_cables,) or lengths.ndim not in (1, 2):
+            raise ValueError(f"expected lengths (N, {self.geometry.num_cables}) or ({self.geometry.num_cables},), got {lengths.shape}")
+        if lengths.ndim == 1:
+            return self.network.predict(lengths[None])[0]
+        return self.network.predict(lengths, threads=threads)
 
     def predict(self, lengths) -> Prediction:
         """Network guess: reference points, the pose they imply, and the certified starting box."""
         lengths = np.asarray(lengths, dtype=float)
         if lengths.shape[-1] != self.geometry.num_cables:
             raise ValueError(f"expected {self.geometry.num_cables} cable lengths per row, got shape {lengths.shape}")
-        points = self.network(lengths)
+        points = self.predict_points(lengths)
         position, rotation = points_to_pose(self.reference, points)
         return Prediction(points, position, angles_xyz(rotation), points - self.bound, points + self.bound)
 

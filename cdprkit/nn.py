@@ -148,7 +148,11 @@ def _activation_np(name: str, x: np.ndarray) -> np.ndarray:
 
 
 class NumpyNetwork:
-    """Saved weights evaluated in float64 numpy: lengths (N, m) -> reference points (N, f, 3)."""
+    """Saved weights evaluated in float64 numpy: lengths (N, m) -> reference points (N, f, 3).
+
+    `network(lengths)` is the numpy reference; `network.predict(lengths, threads)` runs the same
+    arithmetic compiled (cdprkit/cpp/include/cdprkit/network.hpp), which is what the solvers use.
+    """
 
     def __init__(self, spec: NetworkSpec, arrays: dict[str, np.ndarray]):
         self.spec = spec
@@ -156,6 +160,7 @@ class NumpyNetwork:
         missing = [k for k in weight_names(spec) if k not in self.arrays]
         if missing:
             raise KeyError(f"missing weights: {', '.join(missing)}")
+        self._compiled = None
         self._layers = [
             (self.arrays[f"layers.{j}.weight"], self.arrays[f"layers.{j}.bias"]) for j in range(len(spec.hidden) + 1)
         ]
@@ -163,6 +168,31 @@ class NumpyNetwork:
             shape = (spec.groups, spec.widths[j], spec.widths[j + 1])
             if w.shape != shape or b.shape != (spec.groups, 1, shape[2]):
                 raise ValueError(f"layers.{j}: expected weight {shape}, got {w.shape} / bias {b.shape}")
+
+    def compiled(self):
+        """The same network as a compiled forward pass (`cdprkit._core.Network`), built once."""
+        if self._compiled is None:
+            from . import _core
+
+            spec, a = self.spec, self.arrays
+            layers = range(len(spec.hidden) + 1)
+            steps = _monomial_steps(spec.inputs, spec.skip_degree) if spec.skip_degree else ()
+            flat = lambda name: np.ascontiguousarray(a[name], dtype=np.float64).reshape(-1)  # noqa: E731
+            self._compiled = _core.Network(
+                spec.inputs, spec.outputs, spec.groups, spec.features == "squared", spec.activation, list(spec.widths),
+                [flat(f"layers.{j}.weight") for j in layers], [flat(f"layers.{j}.bias") for j in layers],
+                flat("input.low"), flat("input.high"), flat("output.mean"), flat("output.std"),
+                [np.ascontiguousarray(p, dtype=np.int64) for p, _ in steps],
+                [np.ascontiguousarray(q, dtype=np.int64) for _, q in steps],
+                flat("skip.weight") if spec.skip_degree else np.zeros(0),
+                flat("residual.scale") if spec.skip_degree else np.zeros(0),
+            )  # fmt: skip
+        return self._compiled
+
+    def predict(self, lengths, threads: int = 1) -> np.ndarray:
+        """Reference points (N, f, 3) for lengths (N, m) with the compiled forward pass."""
+        lengths = np.ascontiguousarray(lengths, dtype=np.float64)
+        return self.compiled().predict(lengths, int(threads)).reshape(len(lengths), self.spec.points, 3)
 
     def normalised_features(self, lengths) -> np.ndarray:
         low, high = self.arrays["input.low"], self.arrays["input.high"]

@@ -5,6 +5,8 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -14,6 +16,7 @@
 #include "cdprkit/fk_model.hpp"
 #include "cdprkit/interval.hpp"
 #include "cdprkit/kinematics.hpp"
+#include "cdprkit/network.hpp"
 #include "cdprkit/solver.hpp"
 
 namespace nb = nanobind;
@@ -199,6 +202,49 @@ Owned midrad_times_vector(Tensor3 A, Matrix v) {
     return make_array(out, {n, 2});
 }
 
+using Flat = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
+using Indices = nb::ndarray<const std::int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+
+std::vector<double> flat(const Flat& a) { return std::vector<double>(a.data(), a.data() + a.size()); }
+
+cdprkit::Network make_network(int inputs, int outputs, int groups, bool squared, const std::string& activation,
+                              std::vector<int> widths, std::vector<Flat> weights, std::vector<Flat> biases, Flat low,
+                              Flat high, Flat mean, Flat std_, std::vector<Indices> parent, std::vector<Indices> last,
+                              Flat skip, Flat residual_scale) {
+    cdprkit::Network net;
+    net.inputs = inputs;
+    net.outputs = outputs;
+    net.groups = groups;
+    net.squared = squared;
+    net.activation = cdprkit::Network::activation_named(activation);
+    net.widths = std::move(widths);
+    for (const Flat& w : weights) net.weights.push_back(flat(w));
+    for (const Flat& b : biases) net.biases.push_back(flat(b));
+    net.low = flat(low);
+    net.high = flat(high);
+    net.mean = flat(mean);
+    net.std = flat(std_);
+    if (parent.size() != last.size()) throw std::invalid_argument("monomial tables do not match");
+    int columns = inputs + 1;  // level 1: [1, x]
+    for (std::size_t L = 0; L < parent.size(); ++L) {
+        if (parent[L].size() != last[L].size()) throw std::invalid_argument("monomial tables do not match");
+        std::vector<int> p(parent[L].size()), q(last[L].size());
+        for (std::size_t c = 0; c < p.size(); ++c) {
+            p[c] = static_cast<int>(parent[L].data()[c]);
+            q[c] = static_cast<int>(last[L].data()[c]);
+            if (p[c] < 0 || p[c] >= columns || q[c] < 0 || q[c] > inputs)
+                throw std::invalid_argument("monomial table index out of range");
+        }
+        columns = static_cast<int>(p.size());
+        net.parent.push_back(std::move(p));
+        net.last.push_back(std::move(q));
+    }
+    net.skip = flat(skip);
+    net.residual_scale = flat(residual_scale);
+    net.check();
+    return net;
+}
+
 }  // namespace
 
 NB_MODULE(_core, mod) {
@@ -218,6 +264,35 @@ NB_MODULE(_core, mod) {
     mod.def("midrad_times_vector", &midrad_times_vector, nb::arg("A"), nb::arg("v"),
             "Enclosure (n, 2) of A v for an interval matrix A (n, k, 2) and interval vector v (k, 2), "
             "computed in midpoint-radius form (for tests).");
+
+    nb::class_<cdprkit::Network>(mod, "Network", "Compiled forward pass of a guess network (see cdprkit.nn).")
+        .def("__init__",
+             [](cdprkit::Network* self, int inputs, int outputs, int groups, bool squared, const std::string& activation,
+                std::vector<int> widths, std::vector<Flat> weights, std::vector<Flat> biases, Flat low, Flat high,
+                Flat mean, Flat std_, std::vector<Indices> parent, std::vector<Indices> last, Flat skip,
+                Flat residual_scale) {
+                 new (self) cdprkit::Network(make_network(inputs, outputs, groups, squared, activation, std::move(widths),
+                                                          std::move(weights), std::move(biases), low, high, mean, std_,
+                                                          std::move(parent), std::move(last), skip, residual_scale));
+             },
+             nb::arg("inputs"), nb::arg("outputs"), nb::arg("groups"), nb::arg("squared"), nb::arg("activation"),
+             nb::arg("widths"), nb::arg("weights"), nb::arg("biases"), nb::arg("low"), nb::arg("high"), nb::arg("mean"),
+             nb::arg("std"), nb::arg("parent"), nb::arg("last"), nb::arg("skip"), nb::arg("residual_scale"))
+        .def("predict",
+             [](const cdprkit::Network& net, Matrix lengths, int threads) {
+                 if (lengths.shape(1) != static_cast<std::size_t>(net.inputs))
+                     throw std::invalid_argument("lengths must be (N, " + std::to_string(net.inputs) + ")");
+                 const std::size_t count = lengths.shape(0);
+                 double* out = new double[count * net.outputs + 1];
+                 nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+                 {
+                     nb::gil_scoped_release release;
+                     net.evaluate_batch(lengths.data(), count, out, threads);
+                 }
+                 return Output(out, {count, static_cast<std::size_t>(net.outputs)}, owner);
+             },
+             nb::arg("lengths"), nb::arg("threads") = 1,
+             "Outputs (N, 3f) for lengths (N, m), with the GIL released and `threads` threads.");
 
     nb::class_<FKModel>(mod, "IntervalModel", "Immutable distance-equation model of one robot.")
         .def("__init__",
@@ -380,5 +455,55 @@ NB_MODULE(_core, mod) {
              },
              nb::arg("lengths"), nb::arg("regions"), nb::arg("options") = nb::dict(), nb::arg("threads") = 1,
              "Solve many length vectors (N, m) over one region (3f, 2) or one per sample (N, 3f, 2), "
-             "with the GIL released and `threads` worker threads; results in input order.");
+             "with the GIL released and `threads` worker threads; results in input order.")
+        .def("solve_batch_arrays",
+             [](const FKModel& md, Matrix lengths, Tensor3 regions, nb::dict options, int threads) {
+                 const std::size_t count = lengths.shape(0), n = md.n;
+                 if (lengths.shape(1) != static_cast<std::size_t>(md.m)) throw std::invalid_argument("lengths must be (N, m)");
+                 if (regions.shape(0) != count || regions.shape(1) != n || regions.shape(2) != 2)
+                     throw std::invalid_argument("regions must be (N, 3f, 2)");
+                 std::vector<Box> boxes(count);
+                 for (std::size_t i = 0; i < count; ++i) boxes[i] = array_box(regions.data() + i * 2 * n, n);
+                 cdprkit::SolverParams p = params_from(options);
+                 std::vector<cdprkit::SolveResult> rs;
+                 {
+                     nb::gil_scoped_release release;
+                     rs = cdprkit::solve_interval_batch(md, lengths.data(), count, boxes, p, threads);
+                 }
+                 std::vector<double> status(count), nboxes(count), time_s(count), nsol(count), box(count * n * 2, NAN),
+                     position(count * 6, NAN);
+                 nb::list reasons;
+                 for (std::size_t i = 0; i < count; ++i) {
+                     const cdprkit::SolveResult& r = rs[i];
+                     status[i] = static_cast<double>(r.status);
+                     nboxes[i] = static_cast<double>(r.boxes);
+                     time_s[i] = r.time_s;
+                     nsol[i] = static_cast<double>(r.solutions.size());
+                     reasons.append(r.reason);
+                     if (r.solutions.empty()) continue;
+                     const cdprkit::SolutionBox& s = r.solutions[0];
+                     for (std::size_t j = 0; j < n; ++j) {
+                         box[(i * n + j) * 2] = s.box[j].lo;
+                         box[(i * n + j) * 2 + 1] = s.box[j].hi;
+                     }
+                     for (int d = 0; d < 3; ++d) {
+                         position[i * 6 + 2 * d] = s.position[d].lo;
+                         position[i * 6 + 2 * d + 1] = s.position[d].hi;
+                     }
+                 }
+                 nb::dict d;
+                 d["status"] = make_array(status, {count});
+                 d["boxes"] = make_array(nboxes, {count});
+                 d["time_s"] = make_array(time_s, {count});
+                 d["solutions"] = make_array(nsol, {count});
+                 d["box"] = make_array(box, {count, n, 2});
+                 d["position"] = make_array(position, {count, 3, 2});
+                 d["reason"] = reasons;
+                 return d;
+             },
+             nb::arg("lengths"), nb::arg("regions"), nb::arg("options") = nb::dict(), nb::arg("threads") = 1,
+             "solve_batch with array results: status codes (index into STATUS_NAMES), boxes, time_s, the "
+             "number of solution boxes, the first solution box (N, 3f, 2) and its position enclosure "
+             "(N, 3, 2) (NaN without one), and the reasons (list of str).");
+    mod.attr("STATUS_NAMES") = nb::make_tuple("unique", "multiple", "none", "undecided", "invalid_input");
 }

@@ -163,7 +163,7 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
             points[:] = np.asarray(start_points, dtype=float).reshape(n, f, 3)[index]
         missing = ~np.all(np.isfinite(points), axis=(1, 2))
         if missing.any():
-            points[missing] = bundle.predict_points(rows[missing])
+            points[missing] = bundle.predict_points(rows[missing], threads=threads)
         if method in ("nn", "lm"):  # these need the pose; the interval methods work on the points
             guess_position, guess_rotation = points_to_pose(bundle.reference, points)
         nn_time = (time.perf_counter() - start) / len(index)
@@ -224,26 +224,29 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
 
 def _interval_arrays(geometry, reference, lengths, regions, params, threads) -> dict:
     """Compiled batch solve, flattened to arrays (no per-sample Python objects on the hot path)."""
+    from .. import _core
+
     _, model = interval_model(geometry)
-    raws = model.solve_batch(np.ascontiguousarray(lengths), np.ascontiguousarray(regions), params, int(threads))
-    k = len(raws)
+    raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions), params, int(threads))
+    k = len(lengths)
+    status = np.asarray(_core.STATUS_NAMES, dtype=object)[raw["status"].astype(int)]
     out = {
-        "status": np.array([r["status"] for r in raws], dtype=object),
-        "reason": np.array([r["reason"] for r in raws], dtype=object),
-        "boxes": np.array([r["boxes"] for r in raws], dtype=int),
-        "time_s": np.array([r["time_s"] for r in raws], dtype=float),
+        "status": status,
+        "reason": np.asarray(raw["reason"], dtype=object),
+        "boxes": raw["boxes"].astype(int),
+        "time_s": raw["time_s"],
         "whole": np.zeros(k, dtype=bool),
         "position": np.full((k, 3), np.nan),
         "rotation": np.full((k, 3, 3), np.nan),
         "width": np.full(k, np.nan),
         "position_box": np.full((k, 3, 2), np.nan),
     }
-    has = [i for i, r in enumerate(raws) if r["solutions"] and r["status"] in ("unique", "multiple", "undecided")]
-    if has:
-        mids = np.array([np.asarray(raws[i]["solutions"][0]["box"]).mean(axis=1) for i in has])
+    has = np.flatnonzero((raw["solutions"] > 0) & np.isin(status, ("unique", "multiple", "undecided")))
+    if len(has):
+        mids = raw["box"][has].mean(axis=2)
         pos, rot = points_to_pose(reference, mids.reshape(len(has), -1, 3))
         out["position"][has], out["rotation"][has] = pos, rot
-        boxes = np.array([raws[i]["solutions"][0]["position"] for i in has], dtype=float)
+        boxes = raw["position"][has]
         out["position_box"][has] = boxes
         out["width"][has] = np.max(boxes[:, :, 1] - boxes[:, :, 0], axis=1)
     return out
