@@ -21,8 +21,9 @@ from __future__ import annotations
 import math
 import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -66,9 +67,9 @@ class SolveLogSummary:
         lines = [
             f"solved {self.samples} samples from {self.input} ({self.topic}) with {self.method}: {statuses}",
             f"{self.poses} poses written ({self.format}) to {self.output}",
-            f"{self.seconds:.2f} s, {self.rate:,.0f} samples/s (read {self.read_seconds:.2f} s, solve "
-            f"{self.solve_seconds:.2f} s, write {self.write_seconds:.2f} s; {self.tracked} samples started "
-            f"from their neighbours' certified poses)",
+            f"{self.seconds:.2f} s, {self.rate:,.0f} samples/s (read {self.read_seconds:.2f} s and write "
+            f"{self.write_seconds:.2f} s while the solver thread took {self.solve_seconds:.2f} s; {self.tracked} "
+            f"samples started from their neighbours' certified poses)",
         ]
         return "\n".join(lines)
 
@@ -124,34 +125,57 @@ def solve_log(
 
     extra = {"max_time_s": float(max_time_s)} if max_time_s is not None and method in CERTIFYING else {}
     solver = _ChunkSolver(bundle, method, tolerance, threads, tracking and method in TRACKING_METHODS, extra)
-    flushing = 0.0  # time in _flush: solving and writing; the rest of the loop is reading
+    num_cables = bundle.geometry.num_cables
+    busy = 0.0  # main-thread time spent preparing, writing and waiting; the rest of the loop is reading
+    waiting = 0.0
 
-    def flush(samples):
-        nonlocal flushing
+    # Pipeline: chunk k is solved on a worker thread (the compiled solver releases the GIL) while the
+    # main thread writes chunk k-1 and reads chunk k+1; results are written in input order.
+    def submit(samples):
+        nonlocal busy
         t0 = time.perf_counter()
-        _flush(samples, solver, writer, summary, progress)
-        flushing += time.perf_counter() - t0
+        chunk = _chunk(samples, num_cables)
+        future = pool.submit(solver.solve, chunk.lengths[chunk.index]) if len(chunk.index) else None
+        busy += time.perf_counter() - t0
+        return chunk, future
 
-    with PoseLogWriter(output, bundle.geometry, format=format, force=force) as writer:
-        pending = []
+    def finish(queued):
+        nonlocal busy, waiting
+        t0 = time.perf_counter()
+        chunk, future = queued
+        solved = future.result() if future is not None else (None, None)
+        t1 = time.perf_counter()
+        _flush(chunk, solved, solver, writer, summary, progress)
+        busy += time.perf_counter() - t0
+        waiting += t1 - t0
+
+    with PoseLogWriter(output, bundle.geometry, format=format, force=force) as writer, \
+            ThreadPoolExecutor(max_workers=1, thread_name_prefix="cdprkit-solve") as pool:  # fmt: skip
+        pending, queued = [], None
         loop = time.perf_counter()
         try:
             for sample in log:
                 pending.append(sample)
                 if len(pending) >= chunk:
-                    flush(pending)
+                    ahead = submit(pending)
                     pending = []
+                    if queued is not None:
+                        finish(queued)
+                    queued = ahead
         except LogError as exc:
             if log.broken is None:  # not a damaged file (e.g. cable names): nothing is committed
                 raise
             summary.input_error = str(exc)
-        summary.read_seconds = time.perf_counter() - loop - flushing
-        flush(pending)
+        summary.read_seconds = time.perf_counter() - loop - busy
+        last = submit(pending) if pending else None
+        for item in (queued, last):
+            if item is not None:
+                finish(item)
         closing = time.perf_counter()
     summary.output = writer.path
     summary.seconds = time.perf_counter() - start
     summary.solve_seconds = solver.seconds
-    summary.write_seconds = flushing - solver.seconds + (time.perf_counter() - closing)
+    summary.write_seconds = busy - waiting + (time.perf_counter() - closing)
     summary.tracked = solver.tracked
     summary.pose_seconds = solver.pose_seconds
     return summary
@@ -226,18 +250,36 @@ def _number(value) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _flush(samples, solver: _ChunkSolver, writer: PoseLogWriter, summary: SolveLogSummary, progress) -> None:
-    if not samples:
-        return
-    # Columns for the whole chunk, then one write_samples call: per-sample Python work here and in
-    # the writer is what made writing cost more than solving.
+class _Chunk(NamedTuple):
+    """One chunk of samples as arrays: what the solver needs and what the writer needs."""
+
+    log_times: tuple
+    stamps: tuple
+    lengths: np.ndarray      # (n, m), all samples
+    problems: np.ndarray     # (n,) the reader's problem per sample, None when readable
+    index: np.ndarray        # the readable samples (those that are solved)
+
+
+def _chunk(samples, num_cables: int) -> _Chunk:
     n = len(samples)
     log_times, stamps, lengths, problems = zip(*samples)
-    lengths = np.array(lengths, dtype=np.float64).reshape(n, solver.bundle.geometry.num_cables)
+    lengths = np.array(lengths, dtype=np.float64).reshape(n, num_cables)
     problems = np.array(problems, dtype=object)
-    invalid = problems != None  # noqa: E711 (elementwise on an object array)
-    index = np.flatnonzero(~invalid)
-    result, tracked = solver.solve(lengths[index]) if len(index) else (None, None)
+    index = np.flatnonzero(problems == None)  # noqa: E711 (elementwise on an object array)
+    return _Chunk(log_times, stamps, lengths, problems, index)
+
+
+def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, summary: SolveLogSummary,
+           progress) -> None:
+    """Write one solved chunk: solved = (result, tracked) of `solver.solve(lengths[index])`, or
+    (None, None) when nothing in it was readable."""
+    # Columns for the whole chunk, then one write_samples call: per-sample Python work here and in
+    # the writer is what made writing cost more than solving.
+    log_times, stamps, problems, index = chunk.log_times, chunk.stamps, chunk.problems, chunk.index
+    n = len(log_times)
+    invalid = np.ones(n, dtype=bool)
+    invalid[index] = False
+    result, tracked = solved
     positions = np.full((n, 3), np.nan)
     quaternions = np.full((n, 4), np.nan)
     rotations = np.full((n, 3, 3), np.nan)
