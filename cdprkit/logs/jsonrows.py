@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+from itertools import repeat
 from json.encoder import encode_basestring_ascii as _quote  # json.dumps' own (C) string escaping
 
 import numpy as np
@@ -47,15 +48,12 @@ def json_rows(columns: dict, n: int, lead: list[str] | None = None) -> list[str]
     `lead`, when given, is N pieces rendered by the caller that open every row, each
     `'"key":value'` (e.g. a nested stamp object): they come first, before the columns.
     """
-    pieces = [] if lead is None else [lead]
-    for key, values in columns.items():
-        pieces.append(_column(key, values, n))
+    pieces = [_column(key, values, n) for key, values in columns.items()]
+    if lead is not None:
+        return list(map("".join, zip(repeat("{", n), lead, *pieces, repeat("}", n))))
     if not pieces:
         return ["{}"] * n
-    rows = list(map("".join, zip(*pieces))) if len(pieces) > 1 else list(pieces[0])
-    if lead is not None:
-        return ["{" + r + "}" for r in rows]
-    return ["{" + r[1:] + "}" for r in rows]  # every column piece starts with ","
+    return ["{" + "".join(r)[1:] + "}" for r in zip(*pieces)]  # every column piece starts with ","
 
 
 def _column(key: str, values, n: int) -> list[str]:
@@ -67,50 +65,46 @@ def _column(key: str, values, n: int) -> list[str]:
     if isinstance(values, np.ndarray):
         if values.shape != (n,):
             raise ValueError(f"column {key!r} has shape {values.shape}, expected ({n},)")
-        texts = _array_texts(values)
-    else:
-        if len(values) != n:
-            raise ValueError(f"column {key!r} has {len(values)} values, expected {n}")
-        texts = _values_texts(values)
-    prefix = "," + _quote(key) + ":"
-    pieces = [prefix + t for t in texts]
+    elif len(values) != n:
+        raise ValueError(f"column {key!r} has {len(values)} values, expected {n}")
+    pieces = _texts("," + _quote(key) + ":", values)
     if mask is not None:
         for i in np.flatnonzero(mask).tolist():
             pieces[i] = ""
     return pieces
 
 
-def _array_texts(values: np.ndarray) -> list[str]:
-    kind = values.dtype.kind
-    if kind == "b":
-        return ["true" if v else "false" for v in values.tolist()]
-    if kind in "iu":
-        return list(map(str, values.tolist()))
-    if kind == "f":
-        texts = list(map(float.__repr__, values.astype(np.float64, copy=False).tolist()))
-        for i in np.flatnonzero(~np.isfinite(values)).tolist():
-            texts[i] = "null"
-        return texts
-    return _values_texts(values.tolist())  # strings, objects
-
-
-def _values_texts(values) -> list[str]:
-    cache: dict = {}  # str -> its JSON (a column holds few distinct strings)
+def _texts(prefix: str, values) -> list[str]:
+    """prefix + the JSON of each value. The common cases (a numeric array, a column of strings)
+    go through C-level map() calls; anything else value by value."""
+    if isinstance(values, np.ndarray):
+        kind = values.dtype.kind
+        if kind == "f":
+            texts = list(map(prefix.__add__, map(float.__repr__, values.astype(np.float64, copy=False).tolist())))
+            for i in np.flatnonzero(~np.isfinite(values)).tolist():
+                texts[i] = prefix + "null"
+            return texts
+        if kind in "iu":
+            return list(map(prefix.__add__, map(str, values.tolist())))
+        if kind == "b":
+            return [prefix + ("true" if v else "false") for v in values.tolist()]
+        values = values.tolist()  # strings, objects
+    elif not isinstance(values, list):
+        values = list(values)
+    if set(map(type, values)) == {str}:  # a column holds few distinct strings: escape each once
+        table = {v: prefix + _quote(v) for v in set(values)}
+        return list(map(table.__getitem__, values))
     out = []
-    append = out.append
     for v in values:
         t = type(v)
         if t is str:
-            text = cache.get(v)
-            if text is None:
-                text = cache[v] = _quote(v)
-            append(text)
+            out.append(prefix + _quote(v))
         elif t is float:
-            append(float.__repr__(v) if math.isfinite(v) else "null")
+            out.append(prefix + (float.__repr__(v) if math.isfinite(v) else "null"))
         elif t is int:
-            append(int.__repr__(v))
+            out.append(prefix + int.__repr__(v))
         else:
-            append(_other(v))
+            out.append(prefix + _other(v))
     return out
 
 
