@@ -411,6 +411,109 @@ def test_a_log_cut_inside_a_chunk_holding_its_channel_is_a_clean_error(tmp_path,
         CableLengthLog(cut, ipanema3)
 
 
+def test_record_runs_hold_the_same_messages_as_single_records(tmp_path, full_log):
+    from cdprkit.logs.records import MessageRun, RawMessage, RecordReader
+
+    def flat(reader):
+        out = []
+        for record in reader:
+            if isinstance(record, MessageRun):
+                out += [tuple(record.message(i)) for i in range(len(record))]
+            elif isinstance(record, RawMessage):
+                out.append(tuple(record))
+            else:
+                out.append((type(record).__name__, record.id))
+        return out, reader.broken
+
+    data = full_log[0].read_bytes()
+    counts = []
+    for cut in (len(data), len(data) // 2, 2000):
+        path = tmp_path / f"cut{cut}.mcap"
+        path.write_bytes(data[:cut])
+        single, runs = flat(RecordReader(path)), flat(RecordReader(path, runs=True))
+        assert single == runs and (single[1] is None) == (cut == len(data))
+        counts.append(len(single[0]))
+    # 2 schemas and 2 channels (repeated in the summary), 2 messages a sample
+    assert counts[0] == 8 + 6000 and counts[0] > counts[1] > counts[2] >= 4
+
+
+def _joint_state_rows(names, good):
+    """60 messages: good ones and every kind of bad one, some runs of the same layout, some not."""
+    rows = []
+    for i in range(60):
+        values = [v + 1e-3 * i for v in good]
+        kind = i % 12
+        if kind == 3:
+            values[2] = float("nan")
+        elif kind == 5:
+            values[4] = -1.0
+        elif kind == 7:  # a cable missing: other names, other layout
+            rows.append((names[:2] + names[3:], values[:2] + values[3:], []))
+            continue
+        elif kind == 9:  # velocity given: another message size, the same layout up to `position`
+            rows.append((names, values, [0.5] * len(names)))
+            continue
+        elif kind == 11:  # names in another order
+            rows.append((names[::-1], values[::-1], []))
+            continue
+        rows.append((names, values, []))
+    return rows
+
+
+def _write_rows(path, rows, fmt, chunk_size):
+    """rows as /joints (and every 4th also on /other), ROS 2 by mcap-ros2-support or JSON."""
+    if fmt == "ros2":
+        with Ros2Writer(str(path), chunk_size=chunk_size) as writer:
+            schema = writer.register_msgdef(JOINT_STATE, ROS2_MSGDEFS[JOINT_STATE])
+            for i, (n, position, velocity) in enumerate(rows):
+                msg = {"header": {"stamp": {"sec": 3, "nanosec": i}, "frame_id": "f"}, "name": n, "position": position,
+                       "velocity": velocity, "effort": []}  # fmt: skip
+                for topic in ("/joints", "/other") if i % 4 == 0 else ("/joints",):
+                    writer.write_message(topic, schema, msg, log_time=100 + i)
+        return
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        writer = Writer(f, chunk_size=chunk_size)
+        writer.start()
+        schema = writer.register_schema(JOINT_STATE, "jsonschema", b"{}")
+        channels = {t: writer.register_channel(t, "json", schema) for t in ("/joints", "/other")}
+        for i, (n, position, velocity) in enumerate(rows):
+            stamp = {"sec": 3, "nsec": i} if i % 2 else {"sec": 3, "nanosec": i}
+            position = [None if v != v else v for v in position]  # NaN as JSON null
+            data = json.dumps({"header": {"stamp": stamp}, "name": n, "position": position, "velocity": velocity}).encode()
+            if i == 13:
+                data = b'{"name": [broken'
+            for topic in ("/joints", "/other") if i % 4 == 0 else ("/joints",):
+                writer.add_message(channels[topic], 100 + i, data, 100 + i)
+        writer.finish()
+
+
+@pytest.mark.parametrize("fmt, chunk_size", [("ros2", 1 << 20), ("ros2", 700), ("json", 1 << 20)])
+def test_batched_decoding_gives_what_message_by_message_decoding_gives(tmp_path, ipanema3, monkeypatch, fmt, chunk_size):
+    from cdprkit.logs.reader import _Samples
+
+    names = cables(ipanema3)
+    path = tmp_path / "a.mcap"
+    _write_rows(path, _joint_state_rows(names, [5.0 + 0.1 * k for k in range(8)]), fmt, chunk_size)
+    batched = list(read_cable_lengths(path, ipanema3, topic="/joints"))
+    monkeypatch.setattr(_Samples, "MIN_RUN", 10**9)  # message by message only
+    single = list(read_cable_lengths(path, ipanema3, topic="/joints"))
+    assert len(batched) == len(single) == 60
+    for a, b in zip(batched, single):
+        assert (a.log_time, a.stamp, a.problem) == (b.log_time, b.stamp, b.problem)
+        np.testing.assert_array_equal(a.lengths, b.lengths)
+        assert isinstance(a.log_time, int) and all(isinstance(v, int) for v in a.stamp) and a.lengths.dtype == np.float64
+    problems = [s.problem for s in batched]
+    assert problems[3] == "invalid cable length(s): cable_3 = nan" and problems[5] == "invalid cable length(s): cable_5 = -1 < 0"
+    assert problems[7] == "missing cable(s) cable_3" and problems[9] is None and problems[11] is None
+    broken = fmt == "json"  # message 13: not JSON
+    assert sum(p is None for p in problems) == 60 - 15 - broken
+    assert not broken or problems[13].startswith("cannot decode message")
+    np.testing.assert_allclose(batched[11].lengths, [5.0 + 0.1 * k + 0.011 for k in range(8)], rtol=0, atol=1e-12)
+    assert batched[20].stamp == (3, 20) and batched[21].stamp == (3, 21) and batched[20].log_time == 120
+
+
 def test_corrupt_bytes_in_a_chunk_are_reported(tmp_path, ipanema3, full_log):
     path, _ = full_log
     data = bytearray(path.read_bytes())

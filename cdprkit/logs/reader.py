@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import LogError
 from ..geometry import Geometry
 from .cdr import JointStateDecoder
-from .records import Break, RawMessage, RecordReader
+from .records import Break, MessageRun, RawMessage, RecordReader
 
 ROS2_JOINT_STATE_NAMES = {"sensor_msgs/msg/JointState", "sensor_msgs/JointState"}
 
@@ -166,49 +166,21 @@ class CableLengthLog:
         from mcap.records import Channel, Schema
 
         ids = {c.id for c in self.channels}
+        id_array = np.array(sorted(ids), dtype=np.uint16)
         decode = self._decoder()
-        names = self.geometry.cable_names
-        m = len(names)
-        index_of = {n: i for i, n in enumerate(names)}
-        cache: dict[tuple, tuple] = {}  # message names -> (gather indices, problem)
-        first = True
+        samples = _Samples(self, decode)
         schemas: dict[int, Schema] = {}
-        reader = RecordReader(self.path)
+        reader = RecordReader(self.path, runs=True)
         self.messages_read = 0
         for record in reader:
-            if type(record) is not RawMessage:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel) and record.id in ids:
-                    decode.prepare(record, schemas.get(record.schema_id))
-                continue
-            if record.channel_id not in ids:
-                continue
-            self.messages_read += 1
-            try:
-                stamp, msg_names, position = decode(record)
-            except Exception as exc:
-                yield Sample(record.log_time, (0, 0), np.full(m, np.nan), f"cannot decode message: {exc}")
-                continue
-            key = tuple(msg_names)
-            entry = cache.get(key)
-            if entry is None:
-                entry = cache[key] = _match(key, names, index_of)
-                if first and entry[1] is not None:
-                    raise LogError(
-                        f"{self.path}: the cable names on {self.topic} do not match geometry "
-                        f"{self.geometry.name!r}: {entry[1]} (geometry cables: {', '.join(names)})"
-                    )
-            first = False
-            gather, problem = entry
-            if len(position) != len(key):
-                yield Sample(record.log_time, stamp, np.full(m, np.nan), f"{len(position)} positions for {len(key)} names")
-                continue
-            values = np.asarray(position, dtype=np.float64)
-            lengths = values[gather] if gather is not None else _partial(values, key, index_of, m)
-            if problem is None:
-                problem = _value_problem(lengths, names)
-            yield Sample(record.log_time, stamp, lengths, problem)
+            if type(record) is MessageRun:
+                index = np.flatnonzero(np.isin(record.channels, id_array))
+                if len(index):
+                    yield from samples.run(record, index)
+            elif isinstance(record, Schema):
+                schemas[record.id] = record
+            elif isinstance(record, Channel) and record.id in ids:
+                decode.prepare(record, schemas.get(record.schema_id))
         self.broken = reader.broken
         if reader.broken is not None:
             raise LogError(
@@ -271,9 +243,99 @@ def _value_problem(lengths: np.ndarray, names: tuple[str, ...]) -> str | None:
     return "invalid cable length(s): " + ", ".join(bad)
 
 
+class _Samples:
+    """Messages of the chosen channel -> `Sample`s, for `CableLengthLog.__iter__`.
+
+    `one` handles any message (the per-message path, and the reference). `run` handles a run of
+    messages at once where it can: after the first decodable message (which decides the names
+    for the whole log), the decoder's `decode_run` picks the messages of the run it can take
+    together (ROS 2: the layout of the last message decoded, i.e. the same names and frame_id,
+    gathered with numpy; JSON: the run's first names, parsed one by one as `one` does), their
+    name matching and value checks are done once for all, and the rest go through `one`, which
+    reports what is wrong with them. Samples come out in file order either way.
+    """
+
+    MIN_RUN = 8  # fewer messages: numpy's per-call overhead costs more than it saves
+
+    def __init__(self, log: CableLengthLog, decode: "_Decoder"):
+        self.log, self.decode = log, decode
+        self.names = log.geometry.cable_names
+        self.m = len(self.names)
+        self.index_of = {n: i for i, n in enumerate(self.names)}
+        self.cache: dict[tuple, tuple] = {}  # message names -> (gather indices, problem)
+        self.first = True
+
+    def entry(self, key: tuple):
+        entry = self.cache.get(key)
+        if entry is None:
+            entry = self.cache[key] = _match(key, self.names, self.index_of)
+            if self.first and entry[1] is not None:
+                log = self.log
+                raise LogError(
+                    f"{log.path}: the cable names on {log.topic} do not match geometry "
+                    f"{log.geometry.name!r}: {entry[1]} (geometry cables: {', '.join(self.names)})"
+                )
+        self.first = False
+        return entry
+
+    def one(self, record: RawMessage) -> Sample:
+        self.log.messages_read += 1
+        m = self.m
+        try:
+            stamp, msg_names, position = self.decode(record)
+        except Exception as exc:
+            return Sample(record.log_time, (0, 0), np.full(m, np.nan), f"cannot decode message: {exc}")
+        key = tuple(msg_names)
+        gather, problem = self.entry(key)
+        if len(position) != len(key):
+            return Sample(record.log_time, stamp, np.full(m, np.nan), f"{len(position)} positions for {len(key)} names")
+        values = np.asarray(position, dtype=np.float64)
+        lengths = values[gather] if gather is not None else _partial(values, key, self.index_of, m)
+        if problem is None:
+            problem = _value_problem(lengths, self.names)
+        return Sample(record.log_time, stamp, lengths, problem)
+
+    def run(self, run: MessageRun, index: np.ndarray) -> Iterator[Sample]:
+        i = 0
+        while self.first and i < len(index):  # the names are not settled yet
+            yield self.one(run.message(index[i]))
+            i += 1
+        index = index[i:]
+        batch = self.decode.decode_run(run, index) if len(index) >= self.MIN_RUN else None
+        if batch is None:
+            for j in index.tolist():
+                yield self.one(run.message(j))
+            return
+        ok, stamps, positions, names = batch  # positions: rows of the `ok` messages only
+        key = tuple(names)
+        gather, problem = self.entry(key)
+        if gather is not None:
+            lengths = positions if np.array_equal(gather, np.arange(len(key))) else positions[:, gather]
+        else:
+            lengths = np.array([_partial(row, key, self.index_of, self.m) for row in positions]).reshape(-1, self.m)
+        problems = [problem] * len(lengths)
+        if problem is None:
+            for r in np.flatnonzero(~np.all(lengths >= 0, axis=1)).tolist():  # False for NaN too
+                problems[r] = _value_problem(lengths[r], self.names)
+        log_times = run.log_times[index].tolist()
+        k = 0  # next row of the batch
+        log = self.log
+        for j, good in enumerate(ok.tolist()):
+            if good:
+                log.messages_read += 1
+                yield Sample(log_times[j], stamps[k], lengths[k], problems[k])
+                k += 1
+            else:
+                yield self.one(run.message(index[j]))
+
+
 class _Decoder:
     def prepare(self, channel, schema) -> None:
         pass
+
+    def decode_run(self, run: MessageRun, index: np.ndarray):
+        """(ok mask, stamps of the ok messages, their positions (K, n), their names), or None."""
+        return None
 
 
 class _Ros2Decoder(_Decoder):
@@ -295,6 +357,37 @@ class _Ros2Decoder(_Decoder):
         self._by_channel[channel.id] = types[schema.name]
         self._fast[channel.id] = JointStateDecoder()
 
+    def decode_run(self, run: MessageRun, index: np.ndarray):
+        """The messages `index` of `run` that have the layout the channel's fast decoder saw last,
+        decoded at once: their bytes up to the end of `position` are gathered into one (K, W)
+        array, the layout is checked by comparing bytes, stamps and positions are views of it."""
+        channels = run.channels[index]
+        fast = self._fast.get(int(channels[0]))
+        if fast is None or not fast._prefix or np.any(channels != channels[0]):
+            return None
+        prefix = np.frombuffer(fast._prefix, dtype=np.uint8)
+        p, n = len(prefix), len(fast._names)
+        if fast._positions.size != 8 * n:  # as many positions as names, else the slow path says so
+            return None
+        width = 12 + p + 8 * n  # encapsulation, stamp, prefix, position
+        starts, sizes = run.starts[index], run.sizes[index]
+        ok = sizes >= width
+        buffer = np.frombuffer(run.buffer, dtype=np.uint8)
+        steps = np.diff(starts)
+        if ok.all() and len(steps) and np.all(steps == steps[0]):
+            # evenly spaced (the same records repeating): a strided view, no copy
+            rows = np.lib.stride_tricks.as_strided(buffer[starts[0] :], shape=(len(starts), width), strides=(int(steps[0]), 1),
+                                                   writeable=False)  # fmt: skip
+        else:
+            rows = buffer[starts[ok][:, None] + np.arange(width)]
+        same = (rows[:, 0] == 0) & (rows[:, 1] == 1) & np.all(rows[:, 12 : 12 + p] == prefix, axis=1)
+        ok[ok] = same  # little-endian CDR with the same frame_id and names
+        rows = rows[same]
+        secs = rows[:, 4:8].copy().view("<i4")[:, 0].tolist()
+        nanosecs = rows[:, 8:12].copy().view("<u4")[:, 0].tolist()
+        positions = rows[:, 12 + p :].copy().view("<f8")
+        return ok, list(zip(secs, nanosecs)), positions, fast._names
+
     def __call__(self, record: RawMessage):
         try:
             sec, nanosec, names, position = self._fast[record.channel_id].decode(record.data)
@@ -307,8 +400,39 @@ class _Ros2Decoder(_Decoder):
 
 
 class _JsonDecoder(_Decoder):
+    def decode_run(self, run: MessageRun, index: np.ndarray):
+        """Each message parsed as `__call__` does; those with the first one's names and as many
+        positions as names are then converted to one array (the others take the slow path,
+        which says what is wrong with them)."""
+        buffer, parse = run.buffer, self._parse
+        ok = np.zeros(len(index), dtype=bool)
+        stamps, positions, names = [], [], None
+        for j, (start, size) in enumerate(zip(run.starts[index].tolist(), run.sizes[index].tolist())):
+            try:
+                stamp, msg_names, position = parse(buffer[start : start + size])
+            except Exception:
+                continue
+            if names is None:
+                names = msg_names
+            if msg_names != names or len(position) != len(names):
+                continue
+            ok[j] = True
+            stamps.append(stamp)
+            positions.append(position)
+        if names is None:
+            return None
+        try:
+            values = np.array(positions, dtype=np.float64).reshape(len(positions), len(names))
+        except (TypeError, ValueError):  # a non-number somewhere: message by message
+            return None
+        return ok, stamps, values, names
+
     def __call__(self, record: RawMessage):
-        msg = json.loads(record.data)
+        return self._parse(record.data)
+
+    @staticmethod
+    def _parse(data: bytes):
+        msg = json.loads(data)
         stamp = msg.get("header", {}).get("stamp", {})
         nanosec = stamp.get("nanosec", stamp.get("nsec", 0))
         names, position = msg["name"], msg["position"]

@@ -14,10 +14,13 @@ import os
 import struct
 import zlib
 from dataclasses import dataclass
-from typing import Iterator
+from typing import Iterator, NamedTuple
 
+import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.records import Channel, Schema
+
+from .mcap_writer import MESSAGE_HEAD, MESSAGE_HEAD_SIZE
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x0F
@@ -43,12 +46,39 @@ class Break:
         return f"at byte {self.offset} ({self.record} record): {self.reason}"
 
 
-@dataclass(frozen=True)
-class RawMessage:
+class RawMessage(NamedTuple):  # a NamedTuple: ~4x cheaper to make than a frozen dataclass
     channel_id: int
     log_time: int
     publish_time: int
     data: bytes
+
+
+class MessageRun:
+    """Consecutive Message records (from one chunk, or one top-level record), as arrays: message
+    i has channel `channels[i]`, log time `log_times[i]` and its data at
+    `buffer[starts[i] : starts[i] + sizes[i]]`. Lets readers decode many messages at once."""
+
+    __slots__ = ("buffer", "channels", "log_times", "publish_times", "starts", "sizes")
+
+    def __init__(self, buffer: bytes, records: list[int]):
+        """records: the offsets of the Message records in `buffer` (each at least 31 bytes)."""
+        self.buffer = buffer
+        at = np.array(records, dtype=np.int64)
+        # All record heads with one gather: opcode, length, channel, sequence, log and publish time.
+        heads = np.frombuffer(buffer, dtype=np.uint8)[at[:, None] + np.arange(MESSAGE_HEAD_SIZE)].view(MESSAGE_HEAD)[:, 0]
+        self.channels = heads["channel"]
+        self.log_times = heads["log_time"]
+        self.publish_times = heads["publish_time"]
+        self.starts = at + MESSAGE_HEAD_SIZE
+        self.sizes = heads["length"].astype(np.int64) - 22
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    def message(self, i: int) -> RawMessage:
+        start = int(self.starts[i])
+        data = self.buffer[start : start + int(self.sizes[i])]
+        return RawMessage(int(self.channels[i]), int(self.log_times[i]), int(self.publish_times[i]), data)
 
 
 def _decompress(compression: str, data: bytes, size: int, complete: bool) -> bytes:
@@ -75,12 +105,16 @@ class RecordReader:
     """Iterate Schema, Channel and RawMessage records of an MCAP file, in file order.
 
     After iteration, `broken` is None for a complete file, else a `Break`; `footer_seen` says the
-    file ended properly. Records inside chunks are yielded as they are parsed.
+    file ended properly. Records inside chunks are yielded as they are parsed. With `runs=True`,
+    messages come as `MessageRun`s instead: each run of consecutive Message records of a chunk
+    as one object (a top-level Message as a run of one), still in file order with the Schema
+    and Channel records between them.
     """
 
-    def __init__(self, path, validate_crcs: bool = True):
+    def __init__(self, path, validate_crcs: bool = True, runs: bool = False):
         self.path = os.fspath(path)
         self.validate_crcs = validate_crcs
+        self.runs = runs
         self.broken: Break | None = None
         self.footer_seen = False
 
@@ -116,7 +150,10 @@ class RecordReader:
                     if opcode == OP_CHUNK:
                         yield from self._chunk(body, complete=True)
                     elif opcode in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE):
-                        yield _parse(opcode, body)
+                        record = _parse(opcode, body)
+                        if self.runs and opcode == OP_MESSAGE:
+                            record = MessageRun(head + body, [0])
+                        yield record
                     elif opcode == OP_FOOTER:
                         self.footer_seen = True
                         if f.read(8) != MAGIC:
@@ -148,6 +185,8 @@ class RecordReader:
             return 0
         if complete and self.validate_crcs and crc != 0 and zlib.crc32(records) != crc:
             raise _Corrupt("chunk fails its CRC check (corrupt bytes)")
+        if self.runs:
+            return (yield from self._chunk_runs(records, complete))
         count = 0
         view = memoryview(records)
         position, end = 0, len(records)
@@ -167,6 +206,44 @@ class RecordReader:
             position += 9 + length
         if complete and position != end:
             raise _Corrupt("chunk records overrun the chunk (corrupt bytes)")
+        return count
+
+    def _chunk_runs(self, records: bytes, complete: bool):
+        """`_chunk` for runs=True: the same walk and the same stops, messages gathered into runs."""
+        count = 0
+        heads: list[int] = []  # offsets of the current run's records; yielded before anything else (or any error)
+        position, end = 0, len(records)
+        unpack_record = _RECORD_HEAD.unpack_from
+        error = None
+        while position + 9 <= end:  # the walk: only offsets here, MessageRun decodes the heads at once
+            opcode, length = unpack_record(records, position)
+            if position + 9 + length > end:
+                break
+            if opcode == OP_MESSAGE:
+                if length < 22:
+                    error = _Corrupt(f"corrupt Message record: {length} bytes, less than its 22-byte head")
+                    break
+                heads.append(position)
+            elif opcode in (OP_SCHEMA, OP_CHANNEL):
+                try:
+                    record = _parse(opcode, records[position + 9 : position + 9 + length])
+                except _Corrupt as exc:
+                    error = exc
+                    break
+                if heads:
+                    count += len(heads)
+                    yield MessageRun(records, heads)
+                    heads = []
+                yield record
+            position += 9 + length
+        if heads:
+            count += len(heads)
+            yield MessageRun(records, heads)
+        if complete:
+            if error is not None:
+                raise error
+            if position != end:
+                raise _Corrupt("chunk records overrun the chunk (corrupt bytes)")
         return count
 
 
