@@ -172,7 +172,8 @@ Owned interval_op(const std::string& op, Matrix a, Matrix b) {
 // Midpoint-radius products (for tests): intervals given as (..., 2) arrays of [lo, hi].
 Owned midrad_product(Matrix Y, Tensor3 M) {
     const std::size_t n = Y.shape(0), k = Y.shape(1), p = M.shape(1);
-    if (M.shape(0) != k || M.shape(2) != 2) throw std::invalid_argument("need Y (n, k) and M (k, p, 2)");
+    if (M.shape(0) != k || M.shape(2) != 2 || p > std::size_t(cdprkit::midrad::max_vector))
+        throw std::invalid_argument("need Y (n, k) and M (k, p, 2) with p <= 64");
     std::vector<double> Mm(k * p), Mr(k * p), Om(n * p), Or(n * p), W(k * p), out(2 * n * p);
     for (std::size_t i = 0; i < k * p; ++i)
         cdprkit::midrad::split(Interval(M.data()[2 * i], M.data()[2 * i + 1]), Mm[i], Mr[i]);

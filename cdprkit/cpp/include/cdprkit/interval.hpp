@@ -300,7 +300,7 @@ namespace midrad {
 
 constexpr double unit_roundoff = 0x1p-52;  // one ulp: any rounding mode (see above)
 constexpr double smallest_normal = 0x1p-1022;
-constexpr int max_vector = 64;  // longest vector times_vector takes
+constexpr int max_vector = 64;  // longest row the products take (k for times_vector, p for point_times)
 
 // gamma_k rounded upwards.
 inline double gamma(int k) {
@@ -333,28 +333,31 @@ CDPRKIT_INLINE Interval join(double m, double r) { return Interval::outward(m - 
 #endif
 
 // Om +- Or contains Y M for every M in Mm +- Mr: Y is a point n x k matrix, M k x p, row-major.
-// W is scratch of k * p values.
+// W is scratch of k * p values. The radius is |Y| Mr + g (|Y| |Mm|): g multiplies the finished
+// sum, never a single entry, so that it cannot underflow while the rounding it covers does not.
 CDPRKIT_VECTOR_KERNEL
 inline void point_times(int n, int k, int p, const double* __restrict Y, const double* __restrict Mm,
                         const double* __restrict Mr, double* __restrict Om, double* __restrict Or,
                         double* __restrict W) {
     const double g = gamma(k), factor = safety(k);
-    // |Y| (Mr + g |Mm|) bounds the spread and the rounding of Y Mm together.
-    for (int i = 0; i < k * p; ++i) W[i] = Mr[i] + g * std::fabs(Mm[i]);
-    for (int i = 0; i < n * p; ++i) Om[i] = Or[i] = 0.0;
+    double spread[max_vector], size[max_vector];  // one row of |Y| Mr and of |Y| |Mm|
+    for (int i = 0; i < k * p; ++i) W[i] = std::fabs(Mm[i]);
+    for (int i = 0; i < n * p; ++i) Om[i] = 0.0;
     for (int i = 0; i < n; ++i) {
         double* __restrict om = Om + i * p;
-        double* __restrict orad = Or + i * p;
+        for (int l = 0; l < p; ++l) spread[l] = size[l] = 0.0;
         for (int j = 0; j < k; ++j) {
             const double y = Y[i * k + j], ay = std::fabs(y);
             const double* __restrict mm = Mm + j * p;
-            const double* __restrict w = W + j * p;
+            const double* __restrict mr = Mr + j * p;
+            const double* __restrict am = W + j * p;
             for (int l = 0; l < p; ++l) {
                 om[l] += y * mm[l];
-                orad[l] += ay * w[l];
+                spread[l] += ay * mr[l];
+                size[l] += ay * am[l];
             }
         }
-        for (int l = 0; l < p; ++l) orad[l] = radius_up(orad[l], k, factor);
+        for (int l = 0; l < p; ++l) Or[i * p + l] = radius_up(spread[l] + g * size[l], k, factor);
     }
 }
 
@@ -364,20 +367,21 @@ inline void times_vector(int n, int k, const double* __restrict Am, const double
                          const double* __restrict vm, const double* __restrict vr, double* __restrict om,
                          double* __restrict orad) {
     const double g = gamma(k), factor = safety(k);
-    double av[max_vector], w[max_vector];
+    double av[max_vector], mv[max_vector];
     for (int j = 0; j < k; ++j) {
-        av[j] = std::fabs(vm[j]) + vr[j];   // |v| over the interval
-        w[j] = vr[j] + g * std::fabs(vm[j]);  // spread plus the rounding of Am vm
+        mv[j] = std::fabs(vm[j]);
+        av[j] = mv[j] + vr[j];  // |v| over the interval
     }
     for (int i = 0; i < n; ++i) {
-        double s = 0.0, r = 0.0;
+        double s = 0.0, spread = 0.0, size = 0.0;
         for (int j = 0; j < k; ++j) {
-            const double a = Am[i * k + j];
+            const double a = Am[i * k + j], aa = std::fabs(a);
             s += a * vm[j];
-            r += std::fabs(a) * w[j] + Ar[i * k + j] * av[j];
+            spread += aa * vr[j] + Ar[i * k + j] * av[j];
+            size += aa * mv[j];
         }
         om[i] = s;
-        orad[i] = radius_up(r, k, factor);
+        orad[i] = radius_up(spread + g * size, k, factor);
     }
 }
 
