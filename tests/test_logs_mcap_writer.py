@@ -19,6 +19,7 @@ import pytest
 from mcap.reader import NonSeekingReader, make_reader
 from mcap.records import Chunk, Footer, MessageIndex, SummaryOffset
 from mcap.stream_reader import StreamReader
+from mcap.writer import Writer
 from mcap_ros2.decoder import DecoderFactory
 
 from cdprkit.logs import PoseLogWriter
@@ -110,8 +111,8 @@ def check_mcap(data: bytes):
     offsets = [r for r in records if isinstance(r, SummaryOffset)]
     assert {o.group_opcode for o in offsets} >= {0x03, 0x04, 0x0B} | ({0x08} if summary.chunk_indexes else set())
     for o in offsets:
-        assert data[o.group_start] == o.group_opcode
-        assert footer.summary_start <= o.group_start < o.group_start + o.group_length <= footer.summary_offset_start
+        assert o.group_length == 0 or data[o.group_start] == o.group_opcode  # mcap's writer lists empty groups too
+        assert footer.summary_start <= o.group_start <= o.group_start + o.group_length <= footer.summary_offset_start
     return seeking
 
 
@@ -288,6 +289,24 @@ def test_write_samples_writes_what_the_per_sample_path_writes(tmp_path, ipanema3
     for g, w in zip(got, want):
         assert g == w
     assert batch.read_bytes() == single.read_bytes()  # same chunks too
+    # The same messages written by mcap's own writer read back the same, summary included.
+    reference = io.BytesIO()
+    with open(batch, "rb") as f:
+        summary = make_reader(f).get_summary()
+    writer = Writer(reference)
+    writer.start(profile="ros2" if format == "ros2" else "", library="mcap")
+    ids = {}
+    for channel in summary.channels.values():
+        schema = summary.schemas[channel.schema_id]
+        ids[channel.topic] = writer.register_channel(channel.topic, channel.message_encoding,
+                                                     writer.register_schema(schema.name, schema.encoding, schema.data))  # fmt: skip
+    for topic, log_time, publish_time, data in want:
+        writer.add_message(ids[topic], log_time, data, publish_time)
+    writer.finish()
+    assert check_mcap(reference.getvalue()) == got
+    reference_summary = make_reader(io.BytesIO(reference.getvalue())).get_summary()
+    for key in ("message_count", "channel_message_counts", "message_start_time", "message_end_time", "channel_count"):
+        assert getattr(reference_summary.statistics, key) == getattr(summary.statistics, key)
     # and what they hold, decoded independently
     topics = Counter(m[0] for m in got)
     assert topics["/cdpr/fk_status"] == n and topics["/cdpr/platform_pose"] == out.poses == topics["/tf"]
