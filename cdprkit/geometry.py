@@ -6,6 +6,7 @@ keep any per-solve scratch data to themselves.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -162,7 +163,7 @@ class Geometry:
         del data["description"], data["source"]
         return data
 
-    @property
+    @functools.cached_property  # the geometry is frozen; solvers look their caches up by it per call
     def sha256(self) -> str:
         """Content hash of the canonical numbers: the key of everything computed from this robot."""
         text = json.dumps(self.canonical_numbers(), sort_keys=True, separators=(",", ":"))

@@ -18,7 +18,6 @@ docs/user-guide.md for the measured effect.
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -243,11 +242,6 @@ def _arrays(result) -> dict:
         "enclosure_width": result.enclosure_width,
         "reason": np.asarray(result.reason, dtype=object),
     }
-
-
-def _number(value) -> float | None:
-    value = float(value)
-    return value if math.isfinite(value) else None
 
 
 class _Chunk(NamedTuple):

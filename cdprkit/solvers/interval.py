@@ -13,6 +13,7 @@ from ..reference_points import ReferencePoints, choose_reference_points, points_
 from .results import DEFAULT_ACCURACY, Solution, SolveResult
 
 _MODELS: dict[str, tuple[ReferencePoints, object]] = {}
+_WORKSPACE_BOXES: dict[tuple[str, int], np.ndarray] = {}
 _LOCK = threading.Lock()
 
 
@@ -44,8 +45,17 @@ def search_box(geometry: Geometry, region=None, split: int = 4) -> np.ndarray:
     reference-point coordinates (rows x, y, z of P_1, then of P_2, ...), returned as is.
     """
     reference, model = interval_model(geometry)
-    if region is None:
-        region = geometry.workspace
+    if region is None:  # the workspace's box, enclosed once per geometry (64 rotation sub-boxes)
+        key = (geometry.sha256, split)
+        with _LOCK:
+            box = _WORKSPACE_BOXES.get(key)
+        if box is None:
+            w = geometry.workspace
+            box = model.pose_region_box(w.position_min, w.position_max, w.rotation_min, w.rotation_max, split)
+            box.setflags(write=False)
+            with _LOCK:
+                _WORKSPACE_BOXES[key] = box
+        return box
     if isinstance(region, Workspace):
         return model.pose_region_box(
             region.position_min, region.position_max, region.rotation_min, region.rotation_max, split
