@@ -242,3 +242,18 @@ def test_batch_matches_single_solves_and_threads():
         np.testing.assert_array_equal(a.solutions[0].box, b.solutions[0].box)
         np.testing.assert_array_equal(a.solutions[0].box, c.solutions[0].box)
         assert a.boxes == b.boxes == c.boxes
+
+
+def test_injectivity_is_never_claimed_on_a_box_holding_two_poses_with_the_same_lengths():
+    """The uniqueness test used with a length tolerance (full column rank of the interval Jacobian)
+    must fail on any box that holds two solutions: here the mirror robot's two poses."""
+    geometry = mirror_robot()
+    reference, model = interval_model(geometry)
+    position, angles = np.array([0.1, 0.2, 1.4]), np.radians([5, -3, 10])
+    a = cdprkit.pose_to_points(reference, position, cdprkit.rotation_xyz(angles)).ravel()
+    b = cdprkit.pose_to_points(reference, position * [1, 1, -1] + [0, 0, 4], cdprkit.rotation_xyz(angles * [-1, -1, 1])).ravel()
+    both = np.stack([np.minimum(a, b) - 1e-3, np.maximum(a, b) + 1e-3], axis=1)
+    for point in (a, b, 0.5 * (a + b)):
+        assert not model.injective(both, point)
+    # a small box around one of them is fine
+    assert model.injective(np.stack([a - 1e-3, a + 1e-3], axis=1), a)

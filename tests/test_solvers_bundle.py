@@ -129,3 +129,32 @@ def test_bench_cli_writes_json_and_refuses_to_overwrite(ipanema3_bundle, tmp_pat
     assert again.exit_code == 1 and "already exists" in again.output
     bad = CliRunner().invoke(cli, ["bench", str(ipanema3_bundle.path), "--methods", "fast"])
     assert bad.exit_code == 2 and "unknown method" in bad.output
+
+
+def test_noisy_lengths_with_a_tolerance_are_certified_in_one_box(ipanema3_bundle):
+    """Lengths with 0.1 mm noise and a 0.5 mm tolerance: the poses that fit spread over millimetres,
+    wider than the calibrated box, so the square subsystem's parametric test cannot hold. certified
+    proves uniqueness by injectivity of all the equations on a box around the fit (one box, no
+    branching), and the enclosure holds every pose that fits: the true one and perturbed ones."""
+    import dataclasses
+
+    from cdprkit.reference_points import pose_to_points
+
+    tight = dataclasses.replace(ipanema3_bundle, bound=np.full_like(ipanema3_bundle.bound, 7e-4))
+    positions, rotations, lengths = region_poses(tight, 10, seed=5)
+    rng = np.random.default_rng(5)
+    noisy = lengths + rng.normal(0, 1e-4, lengths.shape)
+    tol = 5e-4
+    start = pose_to_points(tight.reference, positions, rotations) + 3e-4  # a guess inside the bound
+    result = tight.solve_many(noisy, start_points=start, tolerance=tol, max_time_s=5.0)
+    assert (result.status == "unique").all(), result.counts()
+    assert (result.boxes == 1).all()
+    box = result.position_box
+    for k in range(len(noisy)):
+        # poses near the true one whose exact lengths are within the tolerance of the noisy ones
+        p = positions[k] + rng.uniform(-6e-4, 6e-4, (4000, 3))
+        r = cdprkit.rotation_xyz(rng.uniform(-6e-4, 6e-4, (4000, 3))) @ rotations[k]
+        fits = np.all(np.abs(tight.geometry.inverse_kinematics(p, r) - noisy[k]) <= tol, axis=1)
+        inside = np.all((box[k, :, 0] <= p) & (p <= box[k, :, 1]), axis=1)
+        assert fits.sum() > 10 and inside[fits].all()
+        assert np.all((box[k, :, 0] <= positions[k]) & (positions[k] <= box[k, :, 1]))

@@ -416,6 +416,17 @@ NB_MODULE(_core, mod) {
              nb::arg("lengths"), nb::arg("tolerance"), nb::arg("box"),
              "Krawczyk operator K(X) on the square subsystem chosen at the box midpoint: (K, strictly "
              "inside, rows). Strictly inside proves exactly one zero of the subsystem in the box.")
+        .def("injective",
+             [](const FKModel& md, Matrix box, Vector point) {
+                 Box x = box_argument(box, md.n, "box");
+                 if (point.shape(0) != static_cast<std::size_t>(md.n)) throw std::invalid_argument("point must have 3f values");
+                 cdprkit::Problem pb(md, std::vector<Interval>(md.M), std::vector<Interval>(md.M));
+                 return cdprkit::injective_on(pb, x, point.data());
+             },
+             nb::arg("box"), nb::arg("point"),
+             "Whether all the equations together are proven injective on a box (3f, 2) (full column rank "
+             "of the interval Jacobian, preconditioned at `point`): then no two points of the box have the "
+             "same cable lengths and platform distances.")
         .def("solve",
              [](const FKModel& md, Vector lengths, Matrix region, nb::dict options) {
                  check_lengths(md, lengths);

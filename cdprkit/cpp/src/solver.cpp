@@ -136,7 +136,7 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         if (proves(around(2.0 * rho))) rho *= 2.0;
         Box domain = around(rho);
         proves(domain);  // K of the chosen domain (the last try may have failed)
-        return finish(rows, Y, xt, domain, K);
+        return finish(rows, Y, xt, domain, K, true);
     }
     return {};
 }
@@ -149,9 +149,20 @@ Proof Prover::prove_domain(const double* xt_in, const Box& x, const std::vector<
     if (rows_hint) rows = *rows_hint;
     else if (!choose_square_rows(pb_, xt.data(), rows)) return {};
     if (!preconditioner(pb_, rows, xt.data(), Y.data())) return {};
-    Box K = krawczyk(pb_, rows, pb_.targets, x, xt.data(), Y.data());
-    if (!interior_of(K, x)) return {};
-    return finish(rows, Y, xt, x, K);
+    double b_radius[max_unknowns];
+    Box K = krawczyk(pb_, rows, pb_.targets, x, xt.data(), Y.data(), b_radius);
+    if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true);
+    // The parametric test cannot hold when a length tolerance spreads the subsystem's zeros (the
+    // width of b) over about the box or more; injectivity of all the equations on x still proves
+    // at most one pose per length vector. Only for such tolerance-sized boxes (elsewhere branch
+    // and bound gives tighter enclosures), and only a decided outcome (a solution, or none) counts.
+    bool tolerance_sized = true;
+    for (int i = 0; i < n; ++i) tolerance_sized = tolerance_sized && x[i].width() <= 16.0 * b_radius[i];
+    if (tolerance_sized && injective_on(pb_, x, xt.data())) {
+        Proof p = finish(rows, Y, xt, x, K, false);
+        if (p.kind != Proof::unknown) return p;
+    }
+    return {};
 }
 
 namespace {
@@ -176,10 +187,11 @@ Box refine(const Problem& pb, const std::vector<int>& rows, const std::vector<In
 }  // namespace
 
 bool Prover::least_squares_targets(const std::vector<int>& rows, const std::vector<double>& start,
-                                   std::vector<Interval>& narrow) {
+                                   std::vector<Interval>& narrow, std::vector<double>& x) {
     const FKModel& md = *pb_.model;
     const int n = md.n, M = md.M;
-    std::vector<double> x(start), w(M);
+    x = start;
+    std::vector<double> w(M);
     double g[max_unknowns], H[max_unknowns * max_unknowns], step[max_unknowns];
     int piv[max_unknowns];
     for (int e = 0; e < M; ++e) w[e] = 1.0 / std::max(pb_.targets[e].rad(), 1e-300);
@@ -215,13 +227,14 @@ bool Prover::least_squares_targets(const std::vector<int>& rows, const std::vect
 }
 
 Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
-                     const Box& domain, const Box& K) {
+                     const Box& domain, const Box& K, bool parametric) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
     Proof out;
     out.domain = domain;
-    // Every solution of the full system in the domain is a zero of the subsystem: enclose them all,
-    // down to near the width that the targets' own spread allows (K is never narrower than b).
+    // Every solution of the full system in the domain is a zero of the subsystem, and every such
+    // zero lies in K (whether or not K proved anything): enclose them all, down to near the width
+    // that the targets' own spread allows (K is never narrower than b).
     const double noise = 1e-13 * (1.0 + linalg::norm_inf(n, xt.data()));
     auto near_floor = [&](const Box& b, const double* b_radius) {
         for (int i = 0; i < n; ++i)
@@ -231,9 +244,10 @@ Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y,
     Box E = refine(pb_, rows, pb_.targets, intersect(domain, K), Y, 40, near_floor);
     // Existence: a point x_ls that fits every equation as well as possible (weighted least squares,
     // weights 1 / radius of each target) gives narrowed targets N_rows = g_rows(x_ls), inside the
-    // targets. The proof on the domain holds for every target value, so the subsystem has a zero
-    // for N in the domain, and it lies in E; Krawczyk with N narrows E to E0 around it, until the
-    // other equations and the handedness hold on all of E0: that zero is then a solution.
+    // targets. After a parametric proof on the domain the subsystem has a zero for N in it, in E;
+    // otherwise Krawczyk with N must show that zero on the domain first (K0). Krawczyk with N then
+    // narrows the enclosure to E0 around it, until the other equations and the handedness hold on
+    // all of E0: that zero is then a solution.
     std::vector<char> in_rows(md.M, 0);
     for (int r : rows) in_rows[r] = 1;
     auto fits_the_rest = [&](const Box& b, const double* = nullptr) {
@@ -244,28 +258,44 @@ Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y,
     bool exists = false;
     if (!is_empty(E)) {
         std::vector<Interval> narrow = pb_.nominal;
-        if (least_squares_targets(rows, xt, narrow)) {
+        std::vector<double> fit;
+        if (least_squares_targets(rows, xt, narrow, fit)) {
+            Box start = E;
+            bool zero = true;
+            if (!parametric) {  // a small box around the fit, inside the domain, that K0 maps into itself
+                zero = false;
+                const double scale = 1.0 + linalg::norm_inf(n, fit.data());
+                for (double rho = 1e-9 * scale; rho <= 1e-3 * scale && !zero; rho *= 100.0) {
+                    Box D0(n);
+                    for (int i = 0; i < n; ++i) D0[i] = Interval(fit[i]) + Interval(-rho, rho);
+                    if (!subset_of(D0, domain)) break;
+                    Box K0 = krawczyk(pb_, rows, narrow, D0, fit.data(), Y.data());
+                    zero = interior_of(K0, D0);
+                    start = intersect(D0, K0);
+                }
+            }
             // Refined only until the check passes (or stops improving): E0 is the witness, not the result.
-            out.nominal = refine(pb_, rows, narrow, E, Y, 40, fits_the_rest);
-            exists = !is_empty(out.nominal) && fits_the_rest(out.nominal);
+            out.nominal = refine(pb_, rows, narrow, start, Y, 40, fits_the_rest);
+            exists = zero && !is_empty(out.nominal) && fits_the_rest(out.nominal);
         }
     }
-    if (exists) {  // E holds a solution, so no filter can empty it
+    if (exists && parametric) {  // E holds a solution, so no filter can empty it
         out.box = E;
         out.kind = Proof::solution;
         return out;
     }
-    // Filters: the equations outside the subsystem and the handedness condition.
+    // Filters: the equations outside the subsystem and the handedness condition (after a
+    // non-parametric proof they are what makes the enclosure narrower than the subsystem's).
     Box Ef = E;
     hc4_fix_.contract(Ef);
     orient_.contract(Ef);
     if (is_empty(Ef) || is_empty(E)) {
-        out.kind = Proof::empty;
-        out.box = Box(md.n, Interval::empty());
+        out.kind = exists ? Proof::unknown : Proof::empty;  // a proven solution cannot be filtered out
+        out.box = exists ? E : Box(md.n, Interval::empty());
         return out;
     }
     out.box = Ef;
-    out.kind = Proof::unknown;
+    out.kind = exists ? Proof::solution : Proof::unknown;
     return out;
 }
 
@@ -376,10 +406,11 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
             if (subset_of(x, d)) return true;
         return false;
     };
+    Box searched = region;  // the box the statuses are about (the fast path may enlarge it)
     auto accept = [&](Proof& p) {
         ++result.proofs;
         done.push_back(p.domain);
-        if (p.kind == Proof::empty || disjoint(p.box, region)) return;
+        if (p.kind == Proof::empty || disjoint(p.box, searched)) return;
         for (Record& r : records) {
             if (subset_of(p.box, r.sol.domain) || subset_of(r.sol.box, p.domain)) {  // same solution
                 r.sol.box = intersect(r.sol.box, p.box);
@@ -391,7 +422,7 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
         Record rec;
         rec.sol.box = p.box;
         rec.sol.domain = p.domain;
-        rec.sol.proven = p.kind == Proof::solution && subset_of(p.nominal, region);
+        rec.sol.proven = p.kind == Proof::solution && subset_of(p.nominal, searched);
         rec.nominal = p.nominal;
         records.push_back(std::move(rec));
     };
@@ -401,8 +432,28 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
         std::vector<double> xt(n);
         for (int i = 0; i < n; ++i) xt[i] = region[i].mid();
         std::vector<int> rows;  // the square subsystem Newton used serves the proof as well
-        if (prover.newton(xt, &rows) && contains(region, xt.data())) {
-            Proof p = prover.prove_domain(xt.data(), region, &rows);
+        if (prover.newton(xt, &rows)) {
+            Proof p;
+            if (contains(region, xt.data())) p = prover.prove_domain(xt.data(), region, &rows);
+            if (p.kind != Proof::solution) {
+                // With a length tolerance the poses it allows can spread beyond the region and the
+                // Newton point (a fit of noisy lengths) can lie outside it: try boxes around the
+                // Newton point that hold the region, twice as wide each time; such a box, when
+                // proven, is what the statuses are about.
+                double r = 0.0;
+                for (int i = 0; i < n; ++i) r = std::max(r, std::max(xt[i] - region[i].lo, region[i].hi - xt[i]));
+                for (r *= 1.5; r <= 0.5 * prove_width; r *= 2.0) {
+                    Box around(n);
+                    for (int i = 0; i < n; ++i) around[i] = Interval(xt[i]) + Interval(-r, r);
+                    Proof q = prover.prove_domain(xt.data(), around, &rows);
+                    if (q.kind == Proof::failed) break;  // wider boxes only get harder to prove
+                    if (q.kind == Proof::solution || p.kind == Proof::failed) {
+                        p = std::move(q);
+                        searched = around;
+                    }
+                    if (p.kind == Proof::solution) break;
+                }
+            }
             if (p.kind != Proof::failed) {
                 accept(p);  // the domain is the whole region: nothing is left to search
                 decided = true;

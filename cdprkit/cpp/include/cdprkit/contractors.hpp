@@ -266,6 +266,48 @@ inline bool gauss_seidel(const Problem& pb, const std::vector<int>& rows, const 
     return strict;
 }
 
+// Whether g (all M equations) is injective on the box X: true when every matrix in the interval
+// Jacobian J(X) has full column rank, tested as ||I - Z J(X)||_inf < 1 with Z a left inverse of
+// J(xt) (least squares, plain double; any Z would do). Then two points of X with the same g
+// differ by d with A d = 0 for some A in J(X) (mean value theorem, row by row), so d = 0: for
+// every exact length vector there is at most one pose in X. This is what a length tolerance
+// leaves provable when the square subsystem's parametric Krawczyk test cannot hold (its poses
+// spread further than the box).
+inline bool injective_on(const Problem& pb, const Box& X, const double* xt) {
+    const FKModel& md = *pb.model;
+    const int n = md.n, M = md.M;
+    if (M > midrad::max_vector) return false;
+    std::vector<double> J(M * n), H(n * n, 0.0), Hinv(n * n), Z(n * M), Jm(M * n), Jr(M * n), W(M * n);
+    std::vector<Interval> G(n);
+    for (int e = 0; e < M; ++e) {
+        equation_gradient(md, e, xt, J.data() + e * n);
+        equation_gradient(md, e, X.data(), G.data());
+        for (int j = 0; j < n; ++j) midrad::split(G[j], Jm[e * n + j], Jr[e * n + j]);
+    }
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j)
+            for (int e = 0; e < M; ++e) H[i * n + j] += J[e * n + i] * J[e * n + j];
+    if (!linalg::inverse(n, H.data(), Hinv.data(), 1e-300)) return false;
+    for (int i = 0; i < n; ++i)  // Z = (J^T J)^-1 J^T
+        for (int e = 0; e < M; ++e) {
+            double z = 0.0;
+            for (int k = 0; k < n; ++k) z += Hinv[i * n + k] * J[e * n + k];
+            Z[i * M + e] = z;
+        }
+    double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns];
+    double Bm[max_unknowns * max_unknowns], Br[max_unknowns * max_unknowns];
+    midrad::point_times(n, M, n, Z.data(), Jm.data(), Jr.data(), Am, Ar, W.data());
+    midrad::identity_minus(n, Am, Ar, Bm, Br);
+    if (!midrad::finite(n * n, Bm) || !midrad::finite(n * n, Br)) return false;
+    const double factor = midrad::safety(2 * n);  // sums of 2n terms
+    for (int i = 0; i < n; ++i) {  // row sums of |I - Z J(X)|, rounded up
+        double s = 0.0;
+        for (int j = 0; j < n; ++j) s += std::fabs(Bm[i * n + j]) + Br[i * n + j];
+        if (!(midrad::radius_up(s, n, factor) < 1.0)) return false;
+    }
+    return true;
+}
+
 // The linearisation point of an interval Newton step on x: its midpoint xt, the square subsystem
 // chosen there and the preconditioner Y (inverse of the subsystem's Jacobian at xt).
 inline bool newton_setup(const Problem& pb, const Box& x, std::vector<double>& xt, std::vector<int>& rows,

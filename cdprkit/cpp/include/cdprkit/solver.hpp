@@ -135,11 +135,14 @@ class Prover {
     bool newton(std::vector<double>& x, std::vector<int>* rows_used = nullptr);
 
   private:
+    // narrow[rows] := g_rows at the weighted least-squares fit `fit` of all equations (from start).
     bool least_squares_targets(const std::vector<int>& rows, const std::vector<double>& start,
-                               std::vector<Interval>& narrow);
+                               std::vector<Interval>& narrow, std::vector<double>& fit);
     // Enclosures and the existence test on a proven uniqueness domain; K = Krawczyk image of it.
+    // parametric: K proved the subsystem's uniqueness for every target value (else injectivity of
+    // all equations proved at most one pose per length vector, and existence is checked apart).
     Proof finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
-                 const Box& domain, const Box& K);
+                 const Box& domain, const Box& K, bool parametric);
     const Problem& pb_;
     const SolverParams& params_;
     HC4 hc4_;
