@@ -122,13 +122,13 @@ def points_to_pose(reference: ReferencePoints, points) -> tuple[np.ndarray, np.n
     points = np.asarray(points, dtype=float)
     body = reference.points
     body_mean, world_mean = body.mean(axis=0), points.mean(axis=-2)
-    cov = np.einsum("ki,...kj->...ij", body - body_mean, points - world_mean[..., None, :])
+    cov = (body - body_mean).T @ (points - world_mean[..., None, :])  # (..., 3, 3)
     u, _, vt = np.linalg.svd(cov)
-    d = np.sign(np.linalg.det(np.einsum("...ij,...jk->...ik", u, vt)))
-    flip = np.ones(points.shape[:-2] + (3,))
-    flip[..., 2] = d
-    rotation = np.einsum("...ji,...j,...kj->...ik", vt, flip, u)
-    position = world_mean - np.einsum("...ij,j->...i", rotation, body_mean)
+    v, ut = np.swapaxes(vt, -1, -2), np.swapaxes(u, -1, -2)
+    # R = V diag(1, 1, d) U^T with d = sign det(V U^T): a proper rotation even for a reflection
+    v[..., :, 2] *= np.sign(np.linalg.det(v @ ut))[..., None]
+    rotation = v @ ut
+    position = world_mean - rotation @ body_mean
     return position, rotation
 
 

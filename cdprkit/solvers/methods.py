@@ -229,7 +229,8 @@ def _interval_arrays(geometry, reference, lengths, regions, params, threads) -> 
     _, model = interval_model(geometry)
     raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions), params, int(threads))
     k = len(lengths)
-    status = np.asarray(_core.STATUS_NAMES, dtype=object)[raw["status"].astype(int)]
+    codes = raw["status"].astype(int)
+    status = np.asarray(_core.STATUS_NAMES, dtype=object)[codes]
     out = {
         "status": status,
         "reason": np.asarray(raw["reason"], dtype=object),
@@ -241,7 +242,8 @@ def _interval_arrays(geometry, reference, lengths, regions, params, threads) -> 
         "width": np.full(k, np.nan),
         "position_box": np.full((k, 3, 2), np.nan),
     }
-    has = np.flatnonzero((raw["solutions"] > 0) & np.isin(status, ("unique", "multiple", "undecided")))
+    with_pose = [_core.STATUS_NAMES.index(name) for name in ("unique", "multiple", "undecided")]
+    has = np.flatnonzero((raw["solutions"] > 0) & np.isin(codes, with_pose))
     if len(has):
         mids = raw["box"][has].mean(axis=2)
         pos, rot = points_to_pose(reference, mids.reshape(len(has), -1, 3))
