@@ -11,6 +11,32 @@ def inverse_kinematics(
 # ---- interval core (cdprkit/cpp/include/cdprkit/*.hpp, cdprkit/cpp/src/solver.cpp) ----
 
 def interval_op(op: str, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]: ...
+def midrad_product(Y: NDArray[np.float64], M: NDArray[np.float64]) -> NDArray[np.float64]: ...
+def midrad_times_vector(A: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+STATUS_NAMES: tuple[str, str, str, str, str]
+
+class Network:
+    def __init__(
+        self,
+        inputs: int,
+        outputs: int,
+        groups: int,
+        squared: bool,
+        activation: str,
+        widths: list[int],
+        weights: list[NDArray[np.float64]],
+        biases: list[NDArray[np.float64]],
+        low: NDArray[np.float64],
+        high: NDArray[np.float64],
+        mean: NDArray[np.float64],
+        std: NDArray[np.float64],
+        parent: list[NDArray[np.int64]],
+        last: list[NDArray[np.int64]],
+        skip: NDArray[np.float64],
+        residual_scale: NDArray[np.float64],
+    ) -> None: ...
+    def predict(self, lengths: NDArray[np.float64], threads: int = 1) -> NDArray[np.float64]: ...
 
 class IntervalModel:
     num_cables: int
@@ -48,7 +74,11 @@ class IntervalModel:
     def krawczyk(
         self, lengths: NDArray[np.float64], tolerance: float, box: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], bool, list[int]]: ...
+    def injective(self, box: NDArray[np.float64], point: NDArray[np.float64]) -> bool: ...
     def solve(self, lengths: NDArray[np.float64], region: NDArray[np.float64], options: dict = ...) -> dict: ...
     def solve_batch(
         self, lengths: NDArray[np.float64], regions: NDArray[np.float64], options: dict = ..., threads: int = 1
     ) -> list[dict]: ...
+    def solve_batch_arrays(
+        self, lengths: NDArray[np.float64], regions: NDArray[np.float64], options: dict = ..., threads: int = 1
+    ) -> dict: ...
