@@ -178,3 +178,33 @@ def test_codac_agrees_on_none(name, seed):
         assert codac_excludes(geometry, reference, lengths, region)
         # and codac does not exclude the true lengths (the check can fail)
         assert not codac_excludes(geometry, reference, lengths - np.eye(geometry.num_cables)[3] * 0.01, region, max_boxes=300)
+
+
+def test_codac_confirms_injectivity_behind_a_tolerance_proof():
+    """With noisy lengths and a 0.5 mm tolerance, certified proves uniqueness by injectivity of all
+    the equations on its domain (docs/interval.md). codac recomputes the interval Jacobian of all
+    M equations over that domain with its own arithmetic and differentiation, and checks
+    ||I - Z J(Y)||_inf < 1 for a least-squares left inverse Z of its midpoint Jacobian."""
+    geometry = cdprkit.Geometry.from_yaml(GEOMETRIES / "ipanema3.yaml")
+    reference, model = interval_model(geometry)
+    system = System(geometry, reference)
+    n, M = 3 * reference.count, geometry.num_cables + len(reference.pairs)
+    positions, angles = cdprkit.sample_poses(geometry.workspace.centred_box(np.array([2.0, 2.0, 1.0]), 5), 3, seed=4)
+    rng = np.random.default_rng(4)
+    for p, a in zip(positions, angles):
+        R = cdprkit.rotation_xyz(a)
+        lengths = geometry.inverse_kinematics(p, R) + rng.normal(0, 1e-4, geometry.num_cables)
+        points = cdprkit.pose_to_points(reference, p, R).ravel() + 3e-4
+        region = np.stack([points - 7e-4, points + 7e-4], axis=1)
+        result = model.solve(lengths, region, {"fast_proof": True, "tolerance": 5e-4})
+        assert result["status"] == "unique" and result["boxes"] == 1, result["reason"]
+        domain = result["solutions"][0]["domain"]
+        Y = box_of(domain)
+        J = system.diff(Y, range(M))
+        Jmid = to_numpy(J.mid())
+        Z = Matrix(np.linalg.pinv(Jmid).tolist())
+        B = Matrix.eye(n, n) - Z * J
+        norm = max(sum(B[i, j].mag() for j in range(n)) for i in range(n))
+        assert norm < 0.99, norm
+        # the domain is wider than a parametric proof could use: the tolerance spreads the poses
+        assert np.max(domain[:, 1] - domain[:, 0]) > 2 * 7e-4
