@@ -242,8 +242,9 @@ def _interval_arrays(geometry, reference, lengths, regions, params, threads) -> 
         "width": np.full(k, np.nan),
         "position_box": np.full((k, 3, 2), np.nan),
     }
-    with_pose = [_core.STATUS_NAMES.index(name) for name in ("unique", "multiple", "undecided")]
-    has = np.flatnonzero((raw["solutions"] > 0) & np.isin(codes, with_pose))
+    names = _core.STATUS_NAMES
+    with_pose = (codes == names.index("unique")) | (codes == names.index("multiple")) | (codes == names.index("undecided"))
+    has = np.flatnonzero((raw["solutions"] > 0) & with_pose)
     if len(has):
         mids = raw["box"][has].mean(axis=2)
         pos, rot = points_to_pose(reference, mids.reshape(len(has), -1, 3))
