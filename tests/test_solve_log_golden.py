@@ -1,0 +1,90 @@
+"""A whole `solve_log` foxglove run (JSON input, reader + pipeline + writer) against a digest of
+the messages it wrote before the I/O was sped up: any change to what is written fails here.
+
+The solver is a stub (a fixed function of the lengths), so the digest depends on cdprkit/logs
+alone, not on the trained network or the interval solver. If the output is changed on purpose,
+regenerate DIGEST with this file's `messages_digest` and say why in the commit.
+"""
+
+import hashlib
+import json
+import struct
+from types import SimpleNamespace
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from cdprkit.logs import solve_log
+from cdprkit.logs.schemas import JOINT_STATE
+from cdprkit.rotations import rotation_xyz
+
+DIGEST = "d49562cd46742bb3ab50f1b3926462a18530f7a24f24ebe33fac1d33ba0cda50"
+N = 2500
+
+
+class StubBundle:
+    """What solve_log needs of a bundle; solve_many is deterministic in the lengths."""
+
+    def __init__(self, geometry):
+        self.geometry = geometry
+
+    def solve_many(self, lengths, method, tolerance=None, threads=1, **_):
+        n = len(lengths)
+        none = lengths[:, 6] > 9.6  # some samples without a pose
+        position = (lengths[:, :3] - 7.0) * 0.37
+        rotation = rotation_xyz((lengths[:, 3:6] - 7.0) * 0.21)
+        position[none], rotation[none] = np.nan, np.nan
+        residual = lengths[:, 0] * 1.3e-9  # small: repr writes them in exponent form
+        residual[none] = np.nan
+        return SimpleNamespace(
+            status=np.where(none, "none", "unique").tolist(), position=position, rotation=rotation,
+            boxes=1 + (lengths[:, 2] * 10).astype(np.int64) % 4, iterations=None, time_s=lengths[:, 7] * 1.7e-5,
+            max_residual=residual, enclosure_width=np.where(none, np.inf, lengths[:, 1] * 3.1e-11),
+            reason=[""] * n,
+        )  # fmt: skip
+
+
+def write_input(path, geometry):
+    """N JSON joint states (json.dumps' default separators), with a bad message every so often."""
+    rng = np.random.default_rng(11)
+    names = list(geometry.cable_names)
+    with open(path, "wb") as f:
+        writer = Writer(f, chunk_size=200_000)
+        writer.start()
+        channel = writer.register_channel("/cdpr/joint_states", "json", writer.register_schema(JOINT_STATE, "jsonschema", b"{}"))
+        for i in range(N):
+            position = rng.uniform(5.0, 10.0, len(names)).tolist()
+            n = list(names)
+            if i % 97 == 5:
+                position[2] = None  # NaN
+            elif i % 89 == 7:
+                position[4] = -1.0
+            elif i % 101 == 9:
+                n, position = n[:2] + n[3:], position[:2] + position[3:]
+            elif i % 13 == 0:
+                position[i % 8] = round(position[i % 8], 2)  # a short number
+            stamp = {"sec": 1_704_067_200 + i // 1000, "nanosec": (i % 1000) * 1_000_000}
+            data = json.dumps({"header": {"stamp": stamp, "frame_id": ""}, "name": n, "position": position}).encode()
+            if i % 211 == 17:
+                data = b'{"name": [broken'
+            t = 1_704_067_200 * 10**9 + i * 1_000_000
+            writer.add_message(channel, t, data, t)
+        writer.finish()
+
+
+def messages_digest(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            h.update(channel.topic.encode() + b"\0" + struct.pack("<QQI", message.log_time, message.publish_time, len(message.data)))
+            h.update(message.data)
+    return h.hexdigest()
+
+
+def test_solve_log_foxglove_output_is_unchanged(tmp_path, ipanema3):
+    log, out = tmp_path / "in.mcap", tmp_path / "out.mcap"
+    write_input(log, ipanema3)
+    summary = solve_log(StubBundle(ipanema3), log, out, chunk=700, tracking=False)
+    assert summary.format == "foxglove" and summary.samples == N and 0 < summary.poses < N
+    assert messages_digest(out) == DIGEST
