@@ -323,10 +323,12 @@ CDPRKIT_INLINE void split(const Interval& x, double& m, double& r) {
 // An interval containing m +- r.
 CDPRKIT_INLINE Interval join(double m, double r) { return Interval::outward(m - r, m + r); }
 
-// Plain double loops that gain from wider vector units: on x86-64 GCC and clang also compile an
-// AVX2 version and pick one at load time. Either way no FMA is formed (-ffp-contract=off) and the
+// Plain double loops that gain from wider vector units: on x86-64 Linux with glibc (which has the
+// ifunc loader support this needs; macOS and musl do not) GCC and clang also compile an AVX2
+// version and pick one at load time. Either way no FMA is formed (-ffp-contract=off) and the
 // error bounds above hold for any order of the sums.
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(CDPRKIT_NO_TARGET_CLONES)
+#if defined(__x86_64__) && defined(__linux__) && defined(__GLIBC__) && (defined(__GNUC__) || defined(__clang__)) && \
+    !defined(CDPRKIT_NO_TARGET_CLONES)
 #define CDPRKIT_VECTOR_KERNEL __attribute__((target_clones("avx2", "default")))
 #else
 #define CDPRKIT_VECTOR_KERNEL

@@ -14,6 +14,8 @@
 #include <thread>
 #include <vector>
 
+#include "cdprkit/interval.hpp"  // CDPRKIT_VECTOR_KERNEL
+
 namespace cdprkit {
 
 struct Network {
@@ -80,10 +82,8 @@ struct Network {
     }
 
     // One sample: lengths (m) -> outputs (3 f). scratch is reused between calls of one thread.
-    // (AVX2 where the CPU has it: the products are most of the time.)
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-    __attribute__((target_clones("avx2", "default")))
-#endif
+    // (AVX2 where the CPU has it: the products are most of the time; see interval.hpp.)
+    CDPRKIT_VECTOR_KERNEL
     void evaluate(const double* lengths, double* out, std::vector<double>& scratch) const {
         int widest = 0;
         for (int w : widths) widest = std::max(widest, w);
