@@ -3,12 +3,15 @@ the messages it wrote before the I/O was sped up: any change to what is written 
 
 The solver is a stub (a fixed function of the lengths), so the digest depends on cdprkit/logs
 alone, not on the trained network or the interval solver. If the output is changed on purpose,
-regenerate DIGEST with this file's `messages_digest` and say why in the commit.
+regenerate DIGEST (`python tests/test_solve_log_golden.py DIR` prints it) and say why in the commit.
 """
 
 import hashlib
 import json
 import struct
+import subprocess
+import sys
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -82,9 +85,24 @@ def messages_digest(path) -> str:
     return h.hexdigest()
 
 
-def test_solve_log_foxglove_output_is_unchanged(tmp_path, ipanema3):
-    log, out = tmp_path / "in.mcap", tmp_path / "out.mcap"
-    write_input(log, ipanema3)
-    summary = solve_log(StubBundle(ipanema3), log, out, chunk=700, tracking=False)
+def golden_digest(folder) -> str:
+    from cdprkit import Geometry
+
+    geometry = Geometry.from_yaml(Path(__file__).resolve().parent.parent / "geometries" / "ipanema3.yaml")
+    log, out = Path(folder) / "in.mcap", Path(folder) / "out.mcap"
+    write_input(log, geometry)
+    summary = solve_log(StubBundle(geometry), log, out, chunk=700, tracking=False)
     assert summary.format == "foxglove" and summary.samples == N and 0 < summary.poses < N
-    assert messages_digest(out) == DIGEST
+    return messages_digest(out)
+
+
+def test_solve_log_foxglove_output_is_unchanged(tmp_path):
+    # In a fresh interpreter: earlier tests (codac's import) leave this process's numpy computing
+    # the stub's numbers with other roundings, which would change them (not how they are written).
+    run = subprocess.run([sys.executable, __file__, str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == DIGEST
+
+
+if __name__ == "__main__":
+    print(golden_digest(sys.argv[1]))
