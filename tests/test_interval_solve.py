@@ -115,15 +115,20 @@ def test_length_tolerance_still_encloses_the_true_pose():
 
 
 def test_large_tolerance_or_limits_never_lose_the_pose():
-    """A 1 mm tolerance is beyond what Krawczyk proves here, and the search is cut short: the
-    result is undecided, yet the returned boxes still enclose the true pose."""
+    """A 1 mm tolerance is beyond what the parametric Krawczyk test proves here; injectivity on a
+    box around the Newton point proves it (unique, an enclosure of millimetres). A search cut
+    short by a limit is undecided, yet its boxes still enclose the true pose."""
     geometry = load("ipanema3")
     reference, _ = interval_model(geometry)
     positions, angles, rotations, lengths = poses(geometry, 2, seed=23)
     boxes = local_boxes(geometry, positions, angles, 0.05, 2.0)
     for l, box, p, R in zip(lengths, boxes, positions, rotations):
         points = cdprkit.pose_to_points(reference, p, R).ravel()
-        for options in ({"tolerance": 1e-3, "max_time_s": 0.3}, {"max_boxes": 5}):
+        result = cdprkit.solve(geometry, l, region=box, tolerance=1e-3, max_time_s=5.0)
+        assert result.status == "unique", result.reason
+        assert inside(result.solutions[0].box, points) and inside(result.solutions[0].position_box, p)
+        assert 1e-3 < result.solutions[0].width < 0.05
+        for options in ({"tolerance": 1e-3, "max_boxes": 1}, {"max_boxes": 5}):
             result = cdprkit.solve(geometry, l, region=box, **options)
             assert result.status == "undecided" and "limit" in result.reason
             assert result.solutions and any(inside(s.box, points) for s in result.solutions)
@@ -257,3 +262,24 @@ def test_injectivity_is_never_claimed_on_a_box_holding_two_poses_with_the_same_l
         assert not model.injective(both, point)
     # a small box around one of them is fine
     assert model.injective(np.stack([a - 1e-3, a + 1e-3], axis=1), a)
+
+
+def test_noisy_lengths_with_a_tolerance_over_a_whole_region():
+    """0.1 mm noise, 0.5 mm tolerance, no network: the branch and bound reaches boxes around the
+    solution set and proves it by injectivity (unique), with every fitting pose enclosed."""
+    geometry = load("ipanema3")
+    ws = geometry.workspace.centred_box(np.array([2.0, 2.0, 1.0]), 5)
+    positions, angles = cdprkit.sample_poses(ws, 3, seed=0)
+    rotations = cdprkit.rotation_xyz(angles)
+    rng = np.random.default_rng(1)
+    noisy = geometry.inverse_kinematics(positions, rotations) + rng.normal(0, 1e-4, (3, geometry.num_cables))
+    for l, p, R in zip(noisy, positions, rotations):
+        result = cdprkit.solve(geometry, l, region=ws, tolerance=5e-4, max_time_s=20)
+        assert result.status == "unique", result.reason
+        box = result.solutions[0].position_box
+        near = p + rng.uniform(-6e-4, 6e-4, (4000, 3))
+        turned = cdprkit.rotation_xyz(rng.uniform(-6e-4, 6e-4, (4000, 3))) @ R
+        fits = np.all(np.abs(geometry.inverse_kinematics(near, turned) - l) <= 5e-4, axis=1)
+        assert fits.sum() > 10
+        assert np.all((box[:, 0] <= near[fits]) & (near[fits] <= box[:, 1]))
+        assert np.all((box[:, 0] <= p) & (p <= box[:, 1]))

@@ -55,7 +55,11 @@ int SmearBisector::choose(const Box& x) {
 // ---- prover -----------------------------------------------------------------------------------------
 
 Prover::Prover(const Problem& pb, const SolverParams& params)
-    : pb_(pb), params_(params), hc4_(pb), hc4_fix_(hc4_, params.hc4_ratio, params.hc4_max_iter), orient_(pb) {}
+    : pb_(pb), params_(params), hc4_(pb), hc4_fix_(hc4_, params.hc4_ratio, params.hc4_max_iter), orient_(pb) {
+    double size = std::numeric_limits<double>::infinity();  // the platform size: closest reference points
+    for (const Interval& t : pb.model->pair_targets) size = std::min(size, std::sqrt(t.lo));
+    around_limit_ = 0.5 * params.prove_size * size;
+}
 
 bool Prover::newton(std::vector<double>& x, std::vector<int>* rows_used) {
     const FKModel& md = *pb_.model;
@@ -93,7 +97,25 @@ Proof Prover::prove(const Box& x, const Box& region, const std::vector<Box>& kno
         if (contains(k, xt.data())) return {};
     double radius = 0.0;
     for (int i = 0; i < n; ++i) radius = std::max(radius, std::max(xt[i] - x[i].lo, x[i].hi - xt[i]));
-    return prove_at(xt.data(), radius, region);
+    Proof p = prove_at(xt.data(), radius, region);
+    if (p.kind == Proof::failed) p = prove_around(xt.data(), x);
+    return p;
+}
+
+Proof Prover::prove_around(const double* xt, const Box& x, const std::vector<int>* rows) {
+    const int n = pb_.model->n;
+    double r = 0.0;
+    for (int i = 0; i < n; ++i) r = std::max(r, std::max(xt[i] - x[i].lo, x[i].hi - xt[i]));
+    Proof best;
+    for (r *= 1.5; r <= around_limit_; r *= 2.0) {
+        Box around(n);
+        for (int i = 0; i < n; ++i) around[i] = Interval(xt[i]) + Interval(-r, r);
+        Proof q = prove_domain(xt, around, rows);
+        if (q.kind == Proof::failed) break;  // wider boxes only get harder to prove
+        if (q.kind == Proof::solution || best.kind == Proof::failed) best = std::move(q);
+        if (best.kind == Proof::solution) break;
+    }
+    return best;
 }
 
 Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
@@ -437,21 +459,12 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
             if (contains(region, xt.data())) p = prover.prove_domain(xt.data(), region, &rows);
             if (p.kind != Proof::solution) {
                 // With a length tolerance the poses it allows can spread beyond the region and the
-                // Newton point (a fit of noisy lengths) can lie outside it: try boxes around the
-                // Newton point that hold the region, twice as wide each time; such a box, when
-                // proven, is what the statuses are about.
-                double r = 0.0;
-                for (int i = 0; i < n; ++i) r = std::max(r, std::max(xt[i] - region[i].lo, region[i].hi - xt[i]));
-                for (r *= 1.5; r <= 0.5 * prove_width; r *= 2.0) {
-                    Box around(n);
-                    for (int i = 0; i < n; ++i) around[i] = Interval(xt[i]) + Interval(-r, r);
-                    Proof q = prover.prove_domain(xt.data(), around, &rows);
-                    if (q.kind == Proof::failed) break;  // wider boxes only get harder to prove
-                    if (q.kind == Proof::solution || p.kind == Proof::failed) {
-                        p = std::move(q);
-                        searched = around;
-                    }
-                    if (p.kind == Proof::solution) break;
+                // Newton point (a fit of noisy lengths) can lie outside it: a box around the
+                // Newton point that holds the region, when proven, is what the statuses are about.
+                Proof q = prover.prove_around(xt.data(), region, &rows);
+                if (q.kind == Proof::solution || (p.kind == Proof::failed && q.kind != Proof::failed)) {
+                    p = std::move(q);
+                    searched = p.domain;
                 }
             }
             if (p.kind != Proof::failed) {

@@ -130,6 +130,10 @@ class Prover {
     // interior, i.e. unless the whole of x is a uniqueness domain.
     // rows: the square subsystem to use (chosen at xt when null).
     Proof prove_domain(const double* xt, const Box& x, const std::vector<int>* rows = nullptr);
+    // Proofs on boxes around xt that hold x, 1.5x, 3x, ... the farthest distance from xt to x, up
+    // to half the prove size: for a length tolerance whose poses spread beyond x. The first
+    // solution wins; a box shown empty is returned unless a wider one holds a solution.
+    Proof prove_around(const double* xt, const Box& x, const std::vector<int>* rows = nullptr);
     // Point Newton iterations on a square subsystem (chosen at the start, returned in rows_used);
     // false when they do not converge.
     bool newton(std::vector<double>& x, std::vector<int>* rows_used = nullptr);
@@ -148,6 +152,7 @@ class Prover {
     HC4 hc4_;
     FixPoint hc4_fix_;
     OrientationFilter orient_;
+    double around_limit_ = 0.0;  // largest half-width prove_around tries
 };
 
 // ---- entry points ------------------------------------------------------------------------------------
