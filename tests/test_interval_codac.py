@@ -7,6 +7,8 @@ its own enclosure. For `none` results codac's forward-backward contractor (CtcIn
 equations, iterated with bisection, must empty the search box.
 """
 
+import ctypes
+import ctypes.util
 from pathlib import Path
 
 import numpy as np
@@ -16,8 +18,25 @@ import cdprkit
 from cdprkit import Workspace
 from cdprkit.solvers import interval_model
 
+_LIBM = ctypes.CDLL(ctypes.util.find_library("m"))
+_BEFORE = _LIBM.fegetround()
 codac = pytest.importorskip("codac")
 from codac import AnalyticFunction, CtcInverse, Interval, IntervalMatrix, IntervalVector, Matrix, Vector, VectorVar, sqr  # noqa: E402
+
+# Importing codac switches the whole process's FPU to rounding upwards (its interval library
+# relies on that). Give it that mode during its tests only, and round to nearest everywhere else,
+# so that numpy in the other test modules computes what it computes without codac.
+_CODAC_MODE = _LIBM.fegetround()
+_LIBM.fesetround(_BEFORE)
+
+
+@pytest.fixture(autouse=True)
+def codac_rounding():
+    _LIBM.fesetround(_CODAC_MODE)
+    try:
+        yield
+    finally:
+        _LIBM.fesetround(_BEFORE)
 
 GEOMETRIES = Path(__file__).resolve().parent.parent / "geometries"
 
