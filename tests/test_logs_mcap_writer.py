@@ -205,6 +205,63 @@ def test_json_rows_are_json_dumps_byte_for_byte():
         json_rows({"a": [1, 2]}, 3)
 
 
+def _edge_floats(rng, n):
+    """Floats where float_texts' two writers meet (1e-4 and 1e16, exponent form or not), random bit
+    patterns, short and 17-digit numbers, zeros, NaN and infinities."""
+    edges = np.array([1e-4, 1e16, 1e15, 1e-5, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308])
+    with np.errstate(over="ignore"):  # the largest double's next is inf
+        around = np.concatenate([edges, np.nextafter(edges, 0), np.nextafter(edges, np.inf), 10.0 ** np.arange(-25, 25)])
+    bits = rng.integers(0, 2**63, n, dtype=np.int64).view(np.float64)
+    scaled = rng.uniform(-1, 1, n) * 10.0 ** rng.integers(-8, 20, n)
+    short = np.round(rng.uniform(-100, 100, n), rng.integers(0, 6, n)[0])
+    return np.concatenate([around, -around, bits, scaled, short, [0.0, -0.0, np.nan, np.inf, -np.inf]])
+
+
+def test_float_texts_are_repr_byte_for_byte(monkeypatch):
+    from cdprkit.logs import jsonrows
+
+    assert jsonrows._FAST == (jsonrows.orjson is not None)  # orjson, when installed, passed its check
+    values = _edge_floats(np.random.default_rng(3), 20_000)[:60_000]
+    want = [(repr(v) if math.isfinite(v) else "null") for v in values.tolist()]
+    assert jsonrows.float_texts(values, as_str=True) == want
+    assert jsonrows.float_texts(values.reshape(-1, 5)[:, ::2]) == [t.encode() for t in np.array(want).reshape(-1, 5)[:, ::2].ravel()]
+    assert jsonrows.float_texts(values[:0]) == [] and jsonrows.float_texts([7.5]) == [b"7.5"]
+    assert jsonrows.int_texts(np.array([[0, -3], [2**40, 7]])) == [b"0", b"-3", b"1099511627776", b"7"]
+    monkeypatch.setattr(jsonrows, "_FAST", False)  # without orjson: repr for every number
+    assert jsonrows.float_texts(values, as_str=True) == want and jsonrows.float_texts(values[:0]) == []
+
+
+def test_slots_tables_join_to_what_fill_writes():
+    from cdprkit.logs.jsonrows import SLOT, Slots
+
+    slots = Slots('{"a":' + SLOT + ',"b":[' + SLOT + "," + SLOT + "]}" + SLOT)
+    rows = [("1", "2.5", "x", ""), ("-0.0", "null", "3", "\u00e9")]
+    table = slots.table(2)
+    table[:, 1::2] = np.array([[v.encode() for v in row] for row in rows], dtype=object)
+    assert Slots.join(table) == [slots.fill(row) for row in rows]
+    assert Slots.join(slots.table(0)) == []
+
+
+def test_foxglove_output_is_the_same_without_orjson(tmp_path, ipanema3, monkeypatch):
+    """write_samples with orjson and with repr alone, on numbers of every notation."""
+    from cdprkit.logs import jsonrows
+
+    rng = np.random.default_rng(8)
+    log_times, stamps, positions, quaternions, rotations, status = sample_chunk(300, 9, ipanema3)
+    scale = 10.0 ** rng.integers(-9, 18, (300, 1))  # platform points in the scene: huge, tiny, normal
+    positions = positions * scale
+    status["solve_time_us"] = np.ma.masked_array(_edge_floats(rng, 300)[-300:], mask=status["solve_time_us"].mask)
+    files = []
+    for fast in (True, False):
+        monkeypatch.setattr(jsonrows, "_FAST", fast and jsonrows.orjson is not None)
+        files.append(tmp_path / f"fast{fast}.mcap")
+        with PoseLogWriter(files[-1], ipanema3, format="foxglove") as out:
+            out.write_samples(log_times, stamps, positions, quaternions, rotations, status)
+    assert files[0].read_bytes() == files[1].read_bytes()
+    texts = b"".join(m[3] for m in check_mcap(files[0].read_bytes()))
+    assert b"e-" in texts and b"e+" in texts  # both exponent forms were written
+
+
 def _finite(v):
     if isinstance(v, float):
         return v if math.isfinite(v) else None

@@ -1,8 +1,13 @@
 """JSON objects from columns, byte for byte what `json.dumps(row, separators=(",", ":"))` gives.
 
 `json.dumps` of one small status dict costs ~4.4 us; `cdprkit solve` writes one per sample. Here
-each column is rendered once for all rows (numbers by `repr` over `tolist()`, as json does;
-strings escaped once per distinct value), and each row is one `str.join` of its pieces.
+each column is rendered once for all rows (numbers by `float_texts`; strings escaped once per
+distinct value), and each row is one `str.join` of its pieces.
+
+`float_texts` writes a whole array of floats at once, byte for byte what `repr` (and so
+`json.dumps`) writes: Python's `repr` costs ~0.5 us a 17-digit number, and the foxglove output
+has ~34 numbers a sample. orjson (Ryu: the same shortest round-trip digits as `repr`, at ~0.05 us)
+writes them where its notation is also `repr`'s, 1e-4 <= |x| < 1e16; `repr` writes the others.
 
 A column is a sequence of N values, or a numpy array. Values: str, int, float, bool, None
 (written `null`), or anything `json.dumps` takes. NaN and infinities are written `null`, as
@@ -18,6 +23,11 @@ from itertools import repeat
 from json.encoder import encode_basestring_ascii as _quote  # json.dumps' own (C) string escaping
 
 import numpy as np
+
+try:
+    import orjson
+except ImportError:  # optional: without it, float_texts uses repr for every number (slower, same bytes)
+    orjson = None
 
 
 SLOT = "\x00"  # never in json.dumps output (it escapes control characters), so safe as a marker
@@ -40,6 +50,73 @@ class Slots:
         slots = self._slots
         slots[1::2] = values
         return "".join(slots).encode()
+
+    def table(self, n: int) -> np.ndarray:
+        """An (n, 2 * count + 1) object array for `join`: the constant pieces (bytes) in the even
+        columns; the caller puts slot j's texts (bytes) in column 2 * j + 1."""
+        if not hasattr(self, "_bytes"):
+            self._bytes = np.array([p.encode() for p in self.pieces], dtype=object)
+        table = np.empty((n, 2 * self.count + 1), dtype=object)
+        table[:, 0::2] = self._bytes
+        return table
+
+    @staticmethod
+    def join(table: np.ndarray) -> list[bytes]:
+        """One message per row of a filled `table`: the same bytes as `fill` of that row's slots."""
+        return list(map(b"".join, table.tolist()))
+
+
+def _repr_or_null(v: float) -> str:
+    return float.__repr__(v) if math.isfinite(v) else "null"
+
+
+def _float_json(a: np.ndarray) -> bytes:
+    """The numbers of a float64 array (C order, at least one) as JSON, comma-separated, no brackets."""
+    return orjson.dumps(a, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1]  # NaN and infinities: null
+
+
+def float_texts(values, as_str: bool = False) -> list:
+    """The JSON text of each number of `values` (flattened, float64), as bytes (str with as_str):
+    byte for byte `float.__repr__`, and `null` for NaN and infinities."""
+    a = np.ascontiguousarray(values, dtype=np.float64).ravel()
+    if not _FAST:
+        texts = list(map(_repr_or_null, a.tolist()))
+        return texts if as_str else [t.encode() for t in texts]
+    if not len(a):
+        return []
+    text = _float_json(a)
+    texts = text.decode().split(",") if as_str else text.split(b",")
+    mag = np.abs(a)
+    # Where repr writes an exponent (and orjson a different one, or none): repr.
+    other = np.flatnonzero(((mag < 1e-4) & (a != 0) | (mag >= 1e16)) & (mag != np.inf))
+    if len(other):
+        reprs = map(float.__repr__, a[other].tolist())
+        for i, r in zip(other.tolist(), reprs if as_str else map(str.encode, reprs)):
+            texts[i] = r
+    return texts
+
+
+def int_texts(values) -> list[bytes]:
+    """The decimal text of each integer of `values` (flattened), as bytes."""
+    return " ".join(map(str, np.asarray(values).ravel().tolist())).encode().split()
+
+
+def _check_fast() -> bool:
+    """orjson's float notation, checked against repr once: a version that wrote numbers
+    differently would silently change the output, so it is used only if it agrees."""
+    if orjson is None:
+        return False
+    probe = np.array([0.1, 1 / 3, -2.5, 1e-4, 1.0000000000000002e-4, 9.999999999999999e-5, 1e15 + 0.5,
+                      9999999999999998.0, 1e16, 123456.789, 0.0, -0.0, 5e-324, 2.0**-20, 1.7976931348623157e308,
+                      float("nan"), float("inf"), 10.853432056850464, 7.332e-09])  # fmt: skip
+    try:
+        return float_texts(probe) == [_repr_or_null(v).encode() for v in probe.tolist()]
+    except Exception:
+        return False
+
+
+_FAST = True  # for the check itself
+_FAST = _check_fast()
 
 
 def json_rows(columns: dict, n: int, lead: list[str] | None = None) -> list[str]:
@@ -80,10 +157,7 @@ def _texts(prefix: str, values) -> list[str]:
     if isinstance(values, np.ndarray):
         kind = values.dtype.kind
         if kind == "f":
-            texts = list(map(prefix.__add__, map(float.__repr__, values.astype(np.float64, copy=False).tolist())))
-            for i in np.flatnonzero(~np.isfinite(values)).tolist():
-                texts[i] = prefix + "null"
-            return texts
+            return list(map(prefix.__add__, float_texts(values, as_str=True)))
         if kind in "iu":
             return list(map(prefix.__add__, map(str, values.tolist())))
         if kind == "b":

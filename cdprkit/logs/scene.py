@@ -8,7 +8,7 @@ import json
 import numpy as np
 
 from ..geometry import Geometry
-from .jsonrows import SLOT, Slots
+from .jsonrows import SLOT, Slots, float_texts, int_texts
 
 CABLE_COLOR = {"r": 1.0, "g": 0.6, "b": 0.1, "a": 1.0}
 PLATFORM_COLOR = {"r": 0.2, "g": 0.5, "b": 0.9, "a": 0.5}
@@ -163,9 +163,13 @@ class SceneRenderer:
     def render_many(self, secs, nsecs, positions, rotations) -> list[bytes]:
         """One SceneUpdate per pose: secs, nsecs (N,), positions (N, 3), rotations (N, 3, 3)."""
         world = (np.asarray(rotations, dtype=float) @ self.platform_points.T).transpose(0, 2, 1) + np.asarray(positions)[:, None, :]
-        texts = list(map(float.__repr__, world.ravel().tolist()))  # the bulk of the cost: ~0.5 us a number
-        fill, k = self._template.fill, 3 * self.m
-        out = []
-        for i, (sec, nsec) in enumerate(zip(map(str, np.asarray(secs).tolist()), map(str, np.asarray(nsecs).tolist()))):
-            out.append(fill((sec, nsec, *texts[i * k : i * k + k], sec, nsec)))
-        return out
+        n, k = len(world), 3 * self.m
+        if not n:
+            return []
+        # Slots: sec, nsec, the k moving point coordinates, sec, nsec. The numbers are the bulk of
+        # the cost: all of the batch's in one float_texts call.
+        table = self._template.table(n)
+        table[:, 1] = table[:, 2 * k + 5] = int_texts(secs)
+        table[:, 3] = table[:, 2 * k + 7] = int_texts(nsecs)
+        table[:, 5 : 2 * k + 5 : 2] = np.array(float_texts(world), dtype=object).reshape(n, k)
+        return Slots.join(table)

@@ -24,7 +24,7 @@ from ..rotations import quaternion_from_rotation, rotation_from_quaternion
 from . import schemas
 from .atomic import AtomicOutput
 from .cdr import PoseStampedEncoder, TFMessageEncoder
-from .jsonrows import SLOT, Slots, json_safe, json_rows
+from .jsonrows import SLOT, Slots, float_texts, int_texts, json_safe, json_rows
 from .mcap_writer import McapWriter
 from .scene import SceneRenderer
 
@@ -227,13 +227,14 @@ class PoseLogWriter:
             per_pose = [(self._pose, self._pose_encoder.encode_many(secs, nanosecs, values)),
                         (self._tf, self._tf_encoder.encode_many(secs, nanosecs, values))]  # fmt: skip
         else:
-            texts = list(map(float.__repr__, values.ravel().tolist()))  # one repr per number, for both messages
-            pose_fill, tf_fill = self._pose_template.fill, self._tf_template.fill
-            poses, tfs = [], []
-            for i, (sec, nsec) in enumerate(zip(map(str, secs.tolist()), map(str, nanosecs.tolist()))):
-                v = (sec, nsec, *texts[7 * i : 7 * i + 7])
-                poses.append(pose_fill(v))
-                tfs.append(tf_fill(v))
+            # Slots sec, nsec, x y z qx qy qz qw: texts made once for both messages, a table per template.
+            slots = np.empty((p, 9), dtype=object)
+            slots[:, 0], slots[:, 1] = int_texts(secs), int_texts(nanosecs)
+            slots[:, 2:] = np.array(float_texts(values), dtype=object).reshape(p, 7)
+            tables = [self._pose_template.table(p), self._tf_template.table(p)]
+            for table in tables:
+                table[:, 1::2] = slots
+            poses, tfs = map(Slots.join, tables)
             R = rotation_from_quaternion(q) if rotations is None else np.asarray(rotations, dtype=np.float64)[rows]
             scenes = self._scene_renderer.render_many(secs, nanosecs, positions[rows], R) if p else []
             per_pose = [(self._pose, poses), (self._tf, tfs), (self._scene, scenes)]
