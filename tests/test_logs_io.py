@@ -514,6 +514,64 @@ def test_batched_decoding_gives_what_message_by_message_decoding_gives(tmp_path,
     assert batched[20].stamp == (3, 20) and batched[21].stamp == (3, 21) and batched[20].log_time == 120
 
 
+def test_json_reading_with_orjson_reads_what_json_alone_reads(tmp_path, ipanema3, monkeypatch):
+    """orjson where it agrees with json.loads, json where it does not (NaN, 1e400, integers past
+    64 bits, non-string names, other encodings, broken messages): the same samples and problems."""
+    from mcap.writer import Writer
+
+    from cdprkit.logs import reader
+
+    names = cables(ipanema3)
+    # Numbers that parse exactly: earlier tests (codac's import) can leave this process rounding
+    # upwards, where json's and orjson's parsers may differ in the last bit of inexact ones.
+    good = [5.0 + 0.125 * k for k in range(8)]
+    big, bigger = str(2**70), str(2**70 + 1)  # past 64 bits: exact as a double, and not
+
+    def message(stamp='{"sec": 3, "nanosec": 1}', position=None, name=None):
+        position = position or ", ".join(map(repr, good))
+        name = name or ", ".join(json.dumps(n) for n in names)
+        return f'{{"header": {{"stamp": {stamp}}}, "name": [{name}], "position": [{position}]}}'.encode()
+
+    odd = [
+        message(position="NaN, " + ", ".join(map(repr, good[1:]))),
+        message(position="1e400, " + ", ".join(map(repr, good[1:]))),
+        message(position=big + ", " + ", ".join(map(repr, good[1:]))),
+        message(stamp='{"sec": ' + bigger + ', "nanosec": 1}'),
+        message(stamp='{"sec": 3.5, "nsec": 2}'),
+        message(name=", ".join(json.dumps(n) for n in names[:-1]) + ", " + bigger),
+        message(position="null, " + ", ".join(map(repr, good[1:]))),
+        message().decode().encode("utf-16"),
+        b"\xef\xbb\xbf" + message(),  # UTF-8 with a byte order mark
+        b'{"name": [broken',
+        b"[1, 2]",
+        message(stamp='{"sec": 3, "nanosec": 1}, "x": "\\ud800"'),  # a lone surrogate
+    ]
+    path = tmp_path / "odd.mcap"
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start()
+        channel = writer.register_channel("/joints", "json", writer.register_schema(JOINT_STATE, "jsonschema", b"{}"))
+        for i in range(60):
+            data = odd[i // 5] if i % 5 == 2 and i // 5 < len(odd) else message(stamp=f'{{"sec": 3, "nanosec": {i}}}')
+            writer.add_message(channel, 100 + i, data, 100 + i)
+        writer.finish()
+    fast = list(read_cable_lengths(path, ipanema3))
+    monkeypatch.setattr(reader, "orjson", None)
+    plain = list(read_cable_lengths(path, ipanema3))
+    assert len(fast) == len(plain) == 60
+    for a, b in zip(fast, plain):
+        assert (a.log_time, a.stamp, a.problem) == (b.log_time, b.stamp, b.problem)
+        assert type(a.stamp[0]) is int and type(a.stamp[1]) is int
+        np.testing.assert_array_equal(a.lengths, b.lengths)
+    problems = [s.problem for s in fast]
+    assert problems[2] == problems[32] == "invalid cable length(s): cable_1 = nan" and fast[7].lengths[0] == np.inf
+    assert fast[12].lengths[0] == 2**70 and fast[17].stamp == (2**70 + 1, 1) and fast[22].stamp == (3, 2)
+    assert problems[27] == f"missing cable(s) cable_8; unknown name(s) {bigger}"
+    assert problems[37] is None and problems[42] is None and problems[47].startswith("cannot decode message: Expecting")
+    assert problems[52].startswith("cannot decode message") and problems[57] is None
+    assert sum(p is None for p in problems) == 60 - 5
+
+
 def test_corrupt_bytes_in_a_chunk_are_reported(tmp_path, ipanema3, full_log):
     path, _ = full_log
     data = bytearray(path.read_bytes())

@@ -18,6 +18,11 @@ from typing import Iterator, NamedTuple
 
 import numpy as np
 
+try:
+    import orjson
+except ImportError:  # optional: json alone reads the same, slower
+    orjson = None
+
 from ..errors import LogError
 from ..geometry import Geometry
 from .cdr import JointStateDecoder
@@ -213,9 +218,9 @@ def _match(key: tuple, names: tuple[str, ...], index_of: dict[str, int]):
     if missing:
         parts.append(f"missing cable(s) {', '.join(missing)}")
     if unknown:
-        parts.append(f"unknown name(s) {', '.join(unknown)}")
+        parts.append(f"unknown name(s) {', '.join(map(str, unknown))}")  # a JSON name may be a number
     if duplicates:
-        parts.append(f"duplicate name(s) {', '.join(duplicates)}")
+        parts.append(f"duplicate name(s) {', '.join(map(str, duplicates))}")
     gather = None if missing else np.array([position[n] for n in names], dtype=np.intp)
     return gather, ("; ".join(parts) or None)
 
@@ -404,12 +409,13 @@ class _JsonDecoder(_Decoder):
         """Each message parsed as `__call__` does; those with the first one's names and as many
         positions as names are then converted to one array (the others take the slow path,
         which says what is wrong with them)."""
-        buffer, parse = run.buffer, self._parse
+        buffer, fields = run.buffer, self._fields
+        datas = [buffer[start : start + size] for start, size in zip(run.starts[index].tolist(), run.sizes[index].tolist())]
         ok = np.zeros(len(index), dtype=bool)
         stamps, positions, names = [], [], None
-        for j, (start, size) in enumerate(zip(run.starts[index].tolist(), run.sizes[index].tolist())):
+        for j, msg in enumerate(map(_loads_or_none, datas)):
             try:
-                stamp, msg_names, position = parse(buffer[start : start + size])
+                stamp, msg_names, position = fields(msg, datas[j], False)
             except Exception:
                 continue
             if names is None:
@@ -419,9 +425,9 @@ class _JsonDecoder(_Decoder):
             ok[j] = True
             stamps.append(stamp)
             positions.append(position)
-        if names is None:
+        if names is None or not all(type(n) is str for n in names):  # the names checked once, for all
             return None
-        try:
+        try:  # None (JSON null) becomes NaN here, as in _parse
             values = np.array(positions, dtype=np.float64).reshape(len(positions), len(names))
         except (TypeError, ValueError):  # a non-number somewhere: message by message
             return None
@@ -430,13 +436,42 @@ class _JsonDecoder(_Decoder):
     def __call__(self, record: RawMessage):
         return self._parse(record.data)
 
+    @classmethod
+    def _parse(cls, data: bytes):
+        stamp, names, position = cls._fields(_loads(data), data)
+        return stamp, names, [math.nan if v is None else v for v in position]
+
     @staticmethod
-    def _parse(data: bytes):
-        msg = json.loads(data)
+    def _fields(msg, data: bytes, check_names: bool = True):
+        """(stamp, names, position) of a parsed message (position may hold None); check_names=False
+        leaves checking that the names are strings to the caller."""
         stamp = msg.get("header", {}).get("stamp", {})
-        nanosec = stamp.get("nanosec", stamp.get("nsec", 0))
+        sec, nanosec = stamp.get("sec", 0), stamp.get("nanosec", stamp.get("nsec", 0))
         names, position = msg["name"], msg["position"]
         if not isinstance(names, list) or not isinstance(position, list):
             raise ValueError("'name' and 'position' must be lists")
-        position = [math.nan if v is None else v for v in position]
-        return (int(stamp.get("sec", 0)), int(nanosec)), names, position
+        if type(sec) is not int or type(nanosec) is not int or (check_names and not all(type(n) is str for n in names)):
+            # orjson reads integers past 64 bits as floats, json as ints: let json say what these are
+            msg = json.loads(data)
+            stamp = msg.get("header", {}).get("stamp", {})
+            sec, nanosec = stamp.get("sec", 0), stamp.get("nanosec", stamp.get("nsec", 0))
+            names = msg["name"]
+        return (int(sec), int(nanosec)), names, position
+
+
+def _loads(data: bytes):
+    """`json.loads(data)`: through orjson (~3x faster, the same values, floats included), and
+    json itself wherever orjson refuses (NaN, 1e400, other encodings, ...) and for its errors."""
+    if orjson is not None:
+        try:
+            return orjson.loads(data)
+        except Exception:
+            pass
+    return json.loads(data)
+
+
+def _loads_or_none(data: bytes):
+    try:
+        return _loads(data)
+    except Exception:
+        return None
