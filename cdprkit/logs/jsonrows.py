@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from itertools import repeat
 from json.encoder import encode_basestring_ascii as _quote  # json.dumps' own (C) string escaping
 
@@ -70,6 +71,10 @@ def _repr_or_null(v: float) -> str:
     return float.__repr__(v) if math.isfinite(v) else "null"
 
 
+_SHORT_EXPONENT = re.compile(rb"e-(\d)(?!\d)")
+_EXPONENT_SIGN = re.compile(rb"e(?=\d)")
+
+
 def _float_json(a: np.ndarray) -> bytes:
     """The numbers of a float64 array (C order, at least one) as JSON, comma-separated, no brackets."""
     return orjson.dumps(a, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1]  # NaN and infinities: null
@@ -87,12 +92,18 @@ def float_texts(values, as_str: bool = False) -> list:
     text = _float_json(a)
     texts = text.decode().split(",") if as_str else text.split(b",")
     mag = np.abs(a)
-    # Where repr writes an exponent (and orjson a different one, or none): repr.
+    # Where repr writes an exponent: orjson writes the same digits with an unsigned or one-digit
+    # exponent ("1e16", "2.5e-7": repr "1e+16", "2.5e-07"), mended here; from 1e-5 to 1e-4 it
+    # writes no exponent at all ("0.00003"), so repr writes those.
     other = np.flatnonzero(((mag < 1e-4) & (a != 0) | (mag >= 1e16)) & (mag != np.inf))
     if len(other):
-        reprs = map(float.__repr__, a[other].tolist())
-        for i, r in zip(other.tolist(), reprs if as_str else map(str.encode, reprs)):
-            texts[i] = r
+        fixed = _EXPONENT_SIGN.sub(rb"e+", _SHORT_EXPONENT.sub(rb"e-0\1", _float_json(a[other])))
+        fixed = fixed.decode().split(",") if as_str else fixed.split(b",")
+        for j in np.flatnonzero((mag[other] >= 1e-5) & (mag[other] < 1e-4)).tolist():
+            text = float.__repr__(float(a[other[j]]))
+            fixed[j] = text if as_str else text.encode()
+        for i, t in zip(other.tolist(), fixed):
+            texts[i] = t
     return texts
 
 
@@ -108,7 +119,7 @@ def _check_fast() -> bool:
         return False
     probe = np.array([0.1, 1 / 3, -2.5, 1e-4, 1.0000000000000002e-4, 9.999999999999999e-5, 1e15 + 0.5,
                       9999999999999998.0, 1e16, 123456.789, 0.0, -0.0, 5e-324, 2.0**-20, 1.7976931348623157e308,
-                      float("nan"), float("inf"), 10.853432056850464, 7.332e-09])  # fmt: skip
+                      float("nan"), float("inf"), 10.853432056850464, 7.332e-09, 2.5e-7, -3e-5, 1.5e300, 1e-100])  # fmt: skip
     try:
         return float_texts(probe) == [_repr_or_null(v).encode() for v in probe.tolist()]
     except Exception:
