@@ -142,16 +142,15 @@ class McapWriter:
         heads["sequence"] = 0
         heads["log_time"] = heads["publish_time"] = log_times
         ends = np.cumsum(sizes + MESSAGE_HEAD_SIZE)  # record ends, relative to the batch start
-        blob = heads.tobytes()
+        head_bytes = heads.view(np.dtype((np.void, MESSAGE_HEAD_SIZE))).tolist()  # one bytes each, in C
         first = 0
         while first < k:
             # Take messages until the chunk passes chunk_size (the message that crosses it included).
             before = int(ends[first - 1]) if first else 0
             room = self.chunk_size - self._size + before
             last = min(int(np.searchsorted(ends, room, side="right")) + 1, k)  # one past the segment
-            n = MESSAGE_HEAD_SIZE
             parts = [None] * (2 * (last - first))
-            parts[0::2] = [blob[i * n : i * n + n] for i in range(first, last)]
+            parts[0::2] = head_bytes[first:last]
             parts[1::2] = payloads[first:last]
             self._parts += parts
             starts = ends[first:last] - (sizes[first:last] + MESSAGE_HEAD_SIZE) - before + self._size

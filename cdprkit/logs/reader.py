@@ -325,6 +325,11 @@ class _Samples:
         log_times = run.log_times[index].tolist()
         k = 0  # next row of the batch
         log = self.log
+        if ok.all():  # the common case, without the per-message branch and indexing
+            for sample in map(Sample, log_times, stamps, lengths, problems):
+                log.messages_read += 1
+                yield sample
+            return
         for j, good in enumerate(ok.tolist()):
             if good:
                 log.messages_read += 1
