@@ -307,16 +307,19 @@ def test_bad_samples_get_a_problem_and_the_others_go_on(tmp_path, ipanema3):
     good = [5.0] * 8
     nan = good[:3] + [float("nan")] + good[4:]
     negative = good[:1] + [-0.5] + good[2:]
-    messages = [(names, good), (names, nan), (names, negative), (names[1:], good[1:]), (names, good[:7]), (names, good)]
+    infinite = good[:2] + [float("inf")] + good[3:]
+    messages = [(names, good), (names, nan), (names, negative), (names[1:], good[1:]), (names, good[:7]), (names, good),
+                (names, infinite)]  # fmt: skip
     path = write_joint_states(tmp_path / "a.mcap", messages)
     samples = list(read_cable_lengths(path, ipanema3))
-    assert len(samples) == 6
+    assert len(samples) == 7
     problems = [s.problem for s in samples]
     assert problems[0] is None and problems[5] is None
     assert problems[1] == "invalid cable length(s): cable_4 = nan"
     assert problems[2] == "invalid cable length(s): cable_2 = -0.5 < 0"
     assert problems[3] == "missing cable(s) cable_1" and np.isnan(samples[3].lengths[0]) and samples[3].lengths[1] == 5.0
     assert problems[4] == "7 positions for 8 names"
+    assert problems[6] == "invalid cable length(s): cable_3 = inf"
 
 
 def test_several_channels_need_a_topic(tmp_path, ipanema3):
@@ -564,12 +567,13 @@ def test_json_reading_with_orjson_reads_what_json_alone_reads(tmp_path, ipanema3
         assert type(a.stamp[0]) is int and type(a.stamp[1]) is int
         np.testing.assert_array_equal(a.lengths, b.lengths)
     problems = [s.problem for s in fast]
-    assert problems[2] == problems[32] == "invalid cable length(s): cable_1 = nan" and fast[7].lengths[0] == np.inf
+    assert problems[2] == problems[32] == "invalid cable length(s): cable_1 = nan"
+    assert fast[7].lengths[0] == np.inf and problems[7] == "invalid cable length(s): cable_1 = inf"
     assert fast[12].lengths[0] == 2**70 and fast[17].stamp == (2**70 + 1, 1) and fast[22].stamp == (3, 2)
     assert problems[27] == f"missing cable(s) cable_8; unknown name(s) {bigger}"
     assert problems[37] is None and problems[42] is None and problems[47].startswith("cannot decode message: Expecting")
     assert problems[52].startswith("cannot decode message") and problems[57] is None
-    assert sum(p is None for p in problems) == 60 - 5
+    assert sum(p is None for p in problems) == 60 - 6
 
 
 def test_corrupt_bytes_in_a_chunk_are_reported(tmp_path, ipanema3, full_log):

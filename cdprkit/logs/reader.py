@@ -234,8 +234,13 @@ def _partial(values: np.ndarray, key: tuple, index_of: dict[str, int], m: int) -
     return lengths
 
 
+def _usable(lengths: np.ndarray) -> np.ndarray:
+    """Per row (or for one vector): every length finite and >= 0 (NaN compares False)."""
+    return np.all((lengths >= 0) & (lengths < np.inf), axis=-1)
+
+
 def _value_problem(lengths: np.ndarray, names: tuple[str, ...]) -> str | None:
-    if np.all(lengths >= 0):  # False for NaN too
+    if _usable(lengths):
         return None
     bad = []
     for n, v in zip(names, lengths.tolist()):
@@ -320,7 +325,7 @@ class _Samples:
             lengths = np.array([_partial(row, key, self.index_of, self.m) for row in positions]).reshape(-1, self.m)
         problems = [problem] * len(lengths)
         if problem is None:
-            for r in np.flatnonzero(~np.all(lengths >= 0, axis=1)).tolist():  # False for NaN too
+            for r in np.flatnonzero(~_usable(lengths)).tolist():
                 problems[r] = _value_problem(lengths[r], self.names)
         log_times = run.log_times[index].tolist()
         k = 0  # next row of the batch
