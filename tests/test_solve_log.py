@@ -268,3 +268,18 @@ def test_time_limit_per_sample_makes_hard_samples_undecided(tmp_path, bundle_dir
     statuses = by_topic(decoded(tmp_path / "out.mcap"), "/cdpr/fk_status").values()
     assert len(statuses) == 4 and all(s["status"] in ("undecided", "none") for s in statuses)
     assert all(s["solve_time_us"] < 2e6 for s in statuses)
+
+
+def test_the_progress_callbacks_get_the_message_count_and_every_chunk(tmp_path, bundle):
+    """What the CLI's progress bar is fed: the total from the log's summary (so it can show an
+    ETA), then each chunk's size; a truncated log has no summary, so no total."""
+    log = tmp_path / "log.mcap"
+    simulate_log(bundle.geometry, log, samples=21, format="ros2", seed=2)
+    totals, chunks = [], []
+    solve_log(bundle, log, tmp_path / "out.mcap", chunk=8, progress=chunks.append, expect=totals.append)
+    assert totals == [21] and chunks == [8, 8, 5]
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(log.read_bytes()[:-200])  # the summary section is gone
+    totals.clear()
+    solve_log(bundle, cut, tmp_path / "cut-out.mcap", expect=totals.append)
+    assert totals == [None]

@@ -54,6 +54,11 @@ class ProgressBar:
     def __init__(self, total: int | None = None, unit: str = "samples"):
         self.total, self.unit, self._bar = total, unit, None
 
+    def expect(self, total: int | None) -> None:
+        """Set the total once it is known (before the first update: then the bar shows an ETA)."""
+        if self._bar is None:
+            self.total = total
+
     def update(self, n: int) -> None:
         if self._bar is None:
             from tqdm import tqdm

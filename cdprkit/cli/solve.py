@@ -65,7 +65,7 @@ def solve(bundle, input, output, method, topic, fmt, tolerance, max_time, thread
     try:
         summary = solve_log(
             loaded, input, output, method=method, topic=topic, format=fmt, tolerance=tolerance, force=force,
-            progress=bar.update if bar else None, threads=threads, chunk=chunk, tracking=tracking, max_time_s=max_time,
+            progress=bar.update if bar else None, expect=bar.expect if bar else None, threads=threads, chunk=chunk, tracking=tracking, max_time_s=max_time,
         )  # fmt: skip
     finally:
         if previous is not None:

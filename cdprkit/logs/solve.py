@@ -90,6 +90,7 @@ def solve_log(
     tolerance: float | None = None,
     force: bool = False,
     progress: Callable[[int], None] | None = None,
+    expect: Callable[[int | None], None] | None = None,
     threads: int = 2,
     chunk: int = DEFAULT_CHUNK,
     tracking: bool = True,
@@ -100,7 +101,8 @@ def solve_log(
     format: 'ros2' or 'foxglove'; None picks ros2 for a CDR input, foxglove for a JSON one.
     max_time_s: time limit of each interval search of one sample (the solver's own default, 60 s,
     when None); a sample that hits it is `undecided`. Widening runs one search per step.
-    progress(n) is called after each chunk with the number of samples it held. A truncated or
+    progress(n) is called after each chunk with the number of samples it held; expect(count) once
+    the input is open, with its message count from the summary (None without one). A truncated or
     corrupt input does not raise: the summary's `input_error` says where it broke (the output
     holds everything read before). Any other error removes the partial output and raises.
     """
@@ -119,6 +121,8 @@ def solve_log(
     if format is None:
         format = "ros2" if log.kind == "ros2" else "foxglove"
     summary = SolveLogSummary(input, output, method, format, log.topic)
+    if expect is not None:
+        expect(log.message_count)
     start = time.perf_counter()
     from ..solvers.methods import CERTIFYING
 
