@@ -188,15 +188,7 @@ def test_json_rows_are_json_dumps_byte_for_byte():
     }
     rows = json_rows(columns, n)
     for k in range(n):
-        row = {}
-        for key, values in columns.items():
-            if isinstance(values, np.ma.MaskedArray):
-                if values.mask[k]:
-                    continue
-                values = values.data
-            v = values[k]
-            v = v.item() if isinstance(v, np.generic) else v
-            row[key] = _finite(v)
+        row = {key: _finite(v) for key, v in column_row(columns, k).items()}
         assert rows[k] == json.dumps(row, separators=(",", ":"), allow_nan=False)
     lead = [f'"stamp":{{"sec":{k}}}' for k in range(3)]
     assert json_rows({}, 3, lead) == ['{"stamp":{"sec":0}}', '{"stamp":{"sec":1}}', '{"stamp":{"sec":2}}']
@@ -312,9 +304,11 @@ def sample_chunk(n, seed, geometry):
     return log_times, stamps, positions, quaternions, rotations, status
 
 
-def per_sample_status(status, k, stamp):
-    row = {"stamp": {"sec": int(stamp[0]), "nanosec": int(stamp[1])}}
-    for key, values in status.items():
+def column_row(columns, k):
+    """Row k of status columns as a plain dict, the way the per-sample path gets it: masked
+    entries left out, numpy scalars as Python ones."""
+    row = {}
+    for key, values in columns.items():
         if isinstance(values, np.ma.MaskedArray):
             if values.mask[k]:
                 continue
@@ -322,6 +316,10 @@ def per_sample_status(status, k, stamp):
         v = values[k]
         row[key] = v.item() if isinstance(v, np.generic) else v
     return row
+
+
+def per_sample_status(status, k, stamp):
+    return {"stamp": {"sec": int(stamp[0]), "nanosec": int(stamp[1])}, **column_row(status, k)}
 
 
 @pytest.mark.parametrize("format", ["ros2", "foxglove"])
