@@ -52,13 +52,19 @@ int SmearBisector::choose(const Box& x) {
     return best;
 }
 
+// The platform size: the smallest distance between two reference points (the unit of the
+// newton_size and prove_size options).
+static double platform_size(const FKModel& md) {
+    double size = std::numeric_limits<double>::infinity();
+    for (const Interval& t : md.pair_targets) size = std::min(size, std::sqrt(t.lo));
+    return size;
+}
+
 // ---- prover -----------------------------------------------------------------------------------------
 
 Prover::Prover(const Problem& pb, const SolverParams& params)
     : pb_(pb), params_(params), hc4_(pb), hc4_fix_(hc4_, params.hc4_ratio, params.hc4_max_iter), orient_(pb) {
-    double size = std::numeric_limits<double>::infinity();  // the platform size: closest reference points
-    for (const Interval& t : pb.model->pair_targets) size = std::min(size, std::sqrt(t.lo));
-    around_limit_ = 0.5 * params.prove_size * size;
+    around_limit_ = 0.5 * params.prove_size * platform_size(*pb.model);
 }
 
 bool Prover::newton(std::vector<double>& x, std::vector<int>* rows_used) {
@@ -405,8 +411,7 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
     OrientationFilter orient(pb);
     Compose consistency({&hc4, &orient});
     FixPoint hc4_fix(consistency, params.hc4_ratio, params.hc4_max_iter);
-    double size = std::numeric_limits<double>::infinity();
-    for (const Interval& t : md.pair_targets) size = std::min(size, std::sqrt(t.lo));
+    const double size = platform_size(md);
     NewtonGaussSeidel gs(pb, params.newton ? params.newton_size * size : -1.0);
     const double prove_width = params.prove_size * size;
     Compose step({&hc4_fix, &gs});
