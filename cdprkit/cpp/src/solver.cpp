@@ -336,11 +336,6 @@ Box pose_region_box(const FKModel& md, const double* pos_lo, const double* pos_h
 
 namespace {
 
-struct Record {
-    SolutionBox sol;
-    Box nominal;
-};
-
 // Merge boxes that touch (hull of each connected group).
 std::vector<Box> cluster(std::vector<Box> boxes) {
     std::vector<Box> groups;
@@ -374,164 +369,188 @@ SolveResult invalid(const std::string& why) {
     return r;
 }
 
-}  // namespace
-
-SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params) {
-    using clock = std::chrono::steady_clock;
-    const auto start = clock::now();
-    auto elapsed = [&] { return std::chrono::duration<double>(clock::now() - start).count(); };
-    const int n = md.n;
+// Why the lengths, region or options cannot be solved (empty when they can).
+std::string check_input(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params) {
     for (int i = 0; i < md.m; ++i) {
-        if (!std::isfinite(lengths[i])) return invalid("cable length " + std::to_string(i) + " is not finite");
-        if (lengths[i] < 0.0) return invalid("cable length " + std::to_string(i) + " is negative");
+        if (!std::isfinite(lengths[i])) return "cable length " + std::to_string(i) + " is not finite";
+        if (lengths[i] < 0.0) return "cable length " + std::to_string(i) + " is negative";
     }
-    if (static_cast<int>(region.size()) != n) return invalid("region must have 3f = " + std::to_string(n) + " intervals");
+    if (static_cast<int>(region.size()) != md.n) return "region must have 3f = " + std::to_string(md.n) + " intervals";
     for (const Interval& v : region)
         if (!(std::isfinite(v.lo) && std::isfinite(v.hi) && v.lo <= v.hi))
-            return invalid("region bounds must be finite with lower <= upper");
+            return "region bounds must be finite with lower <= upper";
     if (!(params.accuracy > 0.0) || !(params.tolerance >= 0.0) || !(params.min_tolerance >= 0.0) ||
         !std::isfinite(params.tolerance))
-        return invalid("accuracy must be > 0 and tolerances finite and >= 0");
+        return "accuracy must be > 0 and tolerances finite and >= 0";
+    return {};
+}
 
+// The targets of one solve: the lengths within the tolerance (and the nominal ones, for the
+// existence test), made exact for the real platform over the region.
+Problem make_problem(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params) {
     // Bound of |r| over the region (for the affine defect of C): r = P_1 - R b_1.
-    double pos_bound = 0.0;
-    {
-        Interval s(0.0), sb(0.0);
-        for (int d = 0; d < 3; ++d) {
-            s += sqr(Interval(region[d].mag()));
-            sb += sqr(Interval(md.body[d]));
-        }
-        pos_bound = (sqrt(s) + sqrt(sb)).hi;
+    Interval s(0.0), sb(0.0);
+    for (int d = 0; d < 3; ++d) {
+        s += sqr(Interval(region[d].mag()));
+        sb += sqr(Interval(md.body[d]));
     }
+    const double pos_bound = (sqrt(s) + sqrt(sb)).hi;
     const double eps = std::max(params.tolerance, params.min_tolerance);
-    Problem pb(md, make_targets(md, lengths, eps, params.min_tolerance, pos_bound),
-               make_targets(md, lengths, 0.0, 0.0, pos_bound));
+    return Problem(md, make_targets(md, lengths, eps, params.min_tolerance, pos_bound),
+                   make_targets(md, lengths, 0.0, 0.0, pos_bound));
+}
 
-    HC4 hc4(pb);
-    OrientationFilter orient(pb);
-    Compose consistency({&hc4, &orient});
-    FixPoint hc4_fix(consistency, params.hc4_ratio, params.hc4_max_iter);
-    const double size = platform_size(md);
-    NewtonGaussSeidel gs(pb, params.newton ? params.newton_size * size : -1.0);
-    const double prove_width = params.prove_size * size;
-    Compose step({&hc4_fix, &gs});
-    Contractor& contractor = step;
-    WidestBisector widest;
-    SmearBisector smear(pb);
-    Bisector& bisector = params.bisector == "smear" ? static_cast<Bisector&>(smear) : widest;
-    Buffer buffer(params.buffer != "fifo");
-    Prover prover(pb, params);
+// The strategy objects of one solve, built from the options (the only place that reads them).
+struct Strategies {
+    Strategies(const Problem& pb, const SolverParams& params)
+        : hc4(pb),
+          orient(pb),
+          consistency({&hc4, &orient}),
+          consistency_fix(consistency, params.hc4_ratio, params.hc4_max_iter),
+          newton(pb, params.newton ? params.newton_size * platform_size(*pb.model) : -1.0),
+          contractor({&consistency_fix, &newton}),
+          bisector(make_bisector(params.bisector, pb)),
+          buffer(Buffer::named(params.buffer)),
+          prover(pb, params) {}
+    Strategies(const Strategies&) = delete;  // the combinators point at the members
+    Strategies& operator=(const Strategies&) = delete;
 
-    SolveResult result;
-    std::vector<Box> done;  // domains whose solutions are all accounted for
-    std::vector<Record> records;
-    std::vector<Box> leaves;  // boxes at the accuracy, neither excluded nor proven
-    bool ambiguous = false, limit = false;
+    HC4 hc4;
+    OrientationFilter orient;
+    Compose consistency;
+    FixPoint consistency_fix;
+    NewtonGaussSeidel newton;
+    Compose contractor;  // FixPoint(HC4 o Orientation) o NewtonGaussSeidel
+    std::unique_ptr<Bisector> bisector;
+    Buffer buffer;
+    Prover prover;
+};
 
-    auto covered = [&](const Box& x) {
-        for (const Box& d : done)
-            if (subset_of(x, d)) return true;
-        return false;
-    };
-    Box searched = region;  // the box the statuses are about (the fast path may enlarge it)
-    auto accept = [&](Proof& p) {
-        ++result.proofs;
-        done.push_back(p.domain);
-        if (p.kind == Proof::empty || disjoint(p.box, searched)) return;
-        for (Record& r : records) {
-            if (subset_of(p.box, r.sol.domain) || subset_of(r.sol.box, p.domain)) {  // same solution
-                r.sol.box = intersect(r.sol.box, p.box);
-                return;
-            }
-        }
-        for (Record& r : records)
-            if (!disjoint(p.box, r.sol.box)) ambiguous = true;
-        Record rec;
-        rec.sol.box = p.box;
-        rec.sol.domain = p.domain;
-        rec.sol.proven = p.kind == Proof::solution && subset_of(p.nominal, searched);
-        rec.nominal = p.nominal;
-        records.push_back(std::move(rec));
-    };
-
-    bool decided = false;
-    if (params.fast_proof) {
-        std::vector<double> xt(n);
-        for (int i = 0; i < n; ++i) xt[i] = region[i].mid();
-        std::vector<int> rows;  // the square subsystem Newton used serves the proof as well
-        if (prover.newton(xt, &rows)) {
-            Proof p;
-            if (contains(region, xt.data())) p = prover.prove_domain(xt.data(), region, &rows);
-            if (p.kind != Proof::solution) {
-                // With a length tolerance the poses it allows can spread beyond the region and the
-                // Newton point (a fit of noisy lengths) can lie outside it: a box around the
-                // Newton point that holds the region, when proven, is what the statuses are about.
-                Proof q = prover.prove_around(xt.data(), region, &rows);
-                if (q.kind == Proof::solution || (p.kind == Proof::failed && q.kind != Proof::failed)) {
-                    p = std::move(q);
-                    searched = p.domain;
-                }
-            }
-            if (p.kind != Proof::failed) {
-                accept(p);  // the domain is the whole region: nothing is left to search
-                decided = true;
-                result.boxes = 1;
-            }
+// Before branching: Newton from the region's middle (a network guess), then one proof on the whole
+// region, else on a box around the Newton point that holds it. True when that decided the region.
+bool decide_at_once(Prover& prover, const Box& region, SolutionSet& solutions) {
+    const int n = static_cast<int>(region.size());
+    std::vector<double> xt(n);
+    for (int i = 0; i < n; ++i) xt[i] = region[i].mid();
+    std::vector<int> rows;  // the square subsystem Newton used serves the proof as well
+    if (!prover.newton(xt, &rows)) return false;
+    Proof p;
+    if (contains(region, xt.data())) p = prover.prove_domain(xt.data(), region, &rows);
+    if (p.kind != Proof::solution) {
+        // With a length tolerance the poses it allows can spread beyond the region and the Newton
+        // point (a fit of noisy lengths) can lie outside it: a box around the Newton point that
+        // holds the region, when proven, is what the statuses are about.
+        Proof q = prover.prove_around(xt.data(), region, &rows);
+        if (q.kind == Proof::solution || (p.kind == Proof::failed && q.kind != Proof::failed)) {
+            p = std::move(q);
+            solutions.search(p.domain);
         }
     }
+    if (p.kind == Proof::failed) return false;
+    solutions.accept(p);  // the domain holds the whole region: nothing is left to search
+    return true;
+}
+
+}  // namespace
+
+std::unique_ptr<Bisector> make_bisector(const std::string& name, const Problem& pb) {
+    if (name == "smear") return std::make_unique<SmearBisector>(pb);
+    return std::make_unique<WidestBisector>();
+}
+
+// ---- solution set -------------------------------------------------------------------------------------
+
+bool SolutionSet::covers(const Box& x) const {
+    for (const Box& d : domains_)
+        if (subset_of(x, d)) return true;
+    return false;
+}
+
+void SolutionSet::accept(const Proof& p) {
+    ++proofs_;
+    domains_.push_back(p.domain);
+    if (p.kind == Proof::empty || disjoint(p.box, searched_)) return;
+    for (SolutionBox& s : found_) {
+        if (subset_of(p.box, s.domain) || subset_of(s.box, p.domain)) {  // the same solution
+            s.box = intersect(s.box, p.box);
+            return;
+        }
+    }
+    for (const SolutionBox& s : found_)
+        if (!disjoint(p.box, s.box)) ambiguous_ = true;
+    SolutionBox s;
+    s.box = p.box;
+    s.domain = p.domain;
+    s.proven = p.kind == Proof::solution && subset_of(p.nominal, searched_);
+    found_.push_back(std::move(s));
+}
+
+// ---- branch and bound ---------------------------------------------------------------------------------
+
+void BranchAndBound::start(const Box& region) {
+    region_ = region;
     Box x0 = region;
-    if (!decided) contractor.contract(x0);
-    if (!decided && !is_empty(x0)) buffer.push(x0);
-    while (!buffer.empty()) {
-        if (result.boxes >= params.max_boxes) {
-            limit = true;
-            result.reason = "box limit reached (" + std::to_string(params.max_boxes) + " boxes)";
-            break;
-        }
-        if ((result.boxes & 31) == 0 && elapsed() > params.max_time_s) {
-            limit = true;
-            result.reason = "time limit reached (" + std::to_string(params.max_time_s) + " s)";
-            break;
-        }
-        Box x = buffer.pop();
-        ++result.boxes;
-        if (covered(x)) continue;
-        contractor.contract(x);
-        if (is_empty(x) || covered(x)) continue;
-        if (params.prove && max_width(x) <= prove_width) {
-            Proof p = prover.prove(x, region, done);
-            if (p.kind != Proof::failed) {
-                accept(p);
-                if (subset_of(x, p.domain)) continue;
-            }
-        }
-        if (max_width(x) < params.accuracy) {
-            leaves.push_back(x);
-            continue;
-        }
-        int j = bisector.choose(x);
-        double mid = x[j].mid();
-        Box left = x, right = std::move(x);
-        left[j].hi = mid;
-        right[j].lo = mid;
-        buffer.push(std::move(right));
-        buffer.push(std::move(left));
-    }
+    contractor_.contract(x0);
+    if (!is_empty(x0)) buffer_.push(std::move(x0));
+}
 
+bool BranchAndBound::next() {
+    if (buffer_.empty()) return false;
+    if (boxes_ >= limits_.max_boxes) {
+        stop_reason_ = "box limit reached (" + std::to_string(limits_.max_boxes) + " boxes)";
+        return false;
+    }
+    if ((boxes_ & 31) == 0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - limits_.start).count() > limits_.max_time_s) {
+        stop_reason_ = "time limit reached (" + std::to_string(limits_.max_time_s) + " s)";
+        return false;
+    }
+    Box x = buffer_.pop();
+    ++boxes_;
+    if (solutions_.covers(x)) return true;
+    contractor_.contract(x);
+    if (is_empty(x) || solutions_.covers(x)) return true;
+    if (max_width(x) <= prove_width_) {
+        Proof p = prover_.prove(x, region_, solutions_.domains());
+        if (p.kind != Proof::failed) {
+            solutions_.accept(p);
+            if (subset_of(x, p.domain)) return true;
+        }
+    }
+    if (max_width(x) < accuracy_) {
+        solutions_.keep(std::move(x));
+        return true;
+    }
+    int j = bisector_.choose(x);
+    double mid = x[j].mid();
+    Box left = x, right = std::move(x);
+    left[j].hi = mid;
+    right[j].lo = mid;
+    buffer_.push(std::move(right));
+    buffer_.push(std::move(left));
+    return true;
+}
+
+// ---- summary ------------------------------------------------------------------------------------------
+
+SolveResult summarize(const FKModel& md, const SolutionSet& solutions, std::vector<Box> unexplored,
+                      const std::string& stop_reason) {
+    SolveResult result;
+    result.proofs = solutions.proofs();
     // Leaves inside a domain found after them are accounted for. When a limit stopped the search,
     // the unexplored boxes join them: every solution in the region stays inside a returned box.
     std::vector<Box> open;
-    for (Box& b : leaves)
-        if (!covered(b)) open.push_back(std::move(b));
-    for (Box& b : buffer.items())
-        if (!covered(b)) open.push_back(std::move(b));
+    for (const Box& b : solutions.leaves())
+        if (!solutions.covers(b)) open.push_back(b);
+    for (Box& b : unexplored)
+        if (!solutions.covers(b)) open.push_back(std::move(b));
     if (open.size() > 4000) {  // too many to cluster: one hull encloses them all
         Box all = open[0];
         for (const Box& b : open) all = hull(all, b);
         open.assign(1, all);
     }
     std::vector<SolutionBox> proven, undecided;
-    for (Record& r : records) (r.sol.proven ? proven : undecided).push_back(r.sol);
+    for (const SolutionBox& s : solutions.found()) (s.proven ? proven : undecided).push_back(s);
     for (Box& b : cluster(std::move(open))) {
         SolutionBox s;
         s.box = b;
@@ -542,18 +561,43 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
     for (SolutionBox& s : undecided) result.solutions.push_back(std::move(s));
     for (SolutionBox& s : result.solutions) position_enclosure(md, s.box, s.position);
 
-    if (limit) {
+    if (!stop_reason.empty()) {
         result.status = Status::undecided;
-    } else if (!undecided.empty() || ambiguous) {
+        result.reason = stop_reason;
+    } else if (!undecided.empty() || solutions.ambiguous()) {
         result.status = Status::undecided;
-        result.reason = ambiguous ? "two proven solution boxes overlap"
-                                  : std::to_string(undecided.size()) + " box(es) could not be decided";
+        result.reason = solutions.ambiguous() ? "two proven solution boxes overlap"
+                                              : std::to_string(undecided.size()) + " box(es) could not be decided";
     } else if (proven.empty()) {
         result.status = Status::none;
     } else {
         result.status = proven.size() == 1 ? Status::unique : Status::multiple;
     }
-    result.time_s = elapsed();
+    return result;
+}
+
+// ---- entry points -------------------------------------------------------------------------------------
+
+SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params) {
+    Limits limits{params.max_boxes, params.max_time_s, std::chrono::steady_clock::now()};
+    std::string bad = check_input(md, lengths, region, params);
+    if (!bad.empty()) return invalid(bad);
+    Problem pb = make_problem(md, lengths, region, params);
+    Strategies s(pb, params);
+    SolutionSet solutions(region);
+    const double prove_width = params.prove ? params.prove_size * platform_size(md) : -1.0;
+    BranchAndBound search(s.contractor, *s.bisector, s.buffer, s.prover, solutions, prove_width, params.accuracy,
+                          limits);
+    long boxes = 1;  // the fast path decides in one box
+    if (!(params.fast_proof && decide_at_once(s.prover, region, solutions))) {
+        search.start(region);
+        while (search.next()) {
+        }
+        boxes = search.boxes();
+    }
+    SolveResult result = summarize(md, solutions, search.unexplored(), search.stop_reason());
+    result.boxes = boxes;
+    result.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - limits.start).count();
     return result;
 }
 

@@ -1,12 +1,15 @@
-// Branch-and-bound forward kinematics over the reference-point box (paper, section 3.2).
-//
-// The loop only sees strategy objects: a Contractor (HC4 fix point + orientation filter + interval
-// Newton), a Bisector, a Prover (existence and uniqueness by Krawczyk with epsilon inflation) and a
-// Buffer (LIFO by default). See docs/interval.md for what each status certifies.
+// Branch-and-bound forward kinematics over the reference-point box (paper, section 3.2), in the
+// IBEX style: a Problem (model + targets), and strategy objects that the loop only calls through
+// their interfaces: a Contractor (HC4 fix point + orientation filter + interval Newton), a Bisector,
+// a Buffer (LIFO by default) and a Prover (existence and uniqueness by Krawczyk). BranchAndBound
+// (start / next) feeds boxes from the buffer to them and hands proofs and undecided boxes to a
+// SolutionSet; summarize() turns the solution set into a status. See docs/interval.md for what
+// each status certifies.
 #pragma once
 
 #include <chrono>
 #include <deque>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -85,9 +88,14 @@ class SmearBisector : public Bisector {
     const Problem& pb_;
 };
 
+// "smear" or "widest" (anything else is widest): the one place that reads the option string.
+std::unique_ptr<Bisector> make_bisector(const std::string& name, const Problem& pb);
+
 class Buffer {
   public:
     explicit Buffer(bool lifo) : lifo_(lifo) {}
+    // "lifo" (depth first) or "fifo" (breadth first); anything else is LIFO.
+    static Buffer named(const std::string& name) { return Buffer(name != "fifo"); }
     void push(Box b) { items_.push_back(std::move(b)); }
     Box pop() {
         Box b;
@@ -154,6 +162,84 @@ class Prover {
     OrientationFilter orient_;
     double around_limit_ = 0.0;  // largest half-width prove_around tries
 };
+
+// ---- the search ------------------------------------------------------------------------------------
+
+// What the search has found (the solution side of IBEX's solver): the domains whose solutions are
+// accounted for (proofs, including domains shown to hold none), the solution boxes found in them,
+// and the boxes at the accuracy that could be neither excluded nor proven.
+class SolutionSet {
+  public:
+    explicit SolutionSet(Box searched) : searched_(std::move(searched)) {}
+    // The box the statuses are about: the region, or a proven domain around it (the fast path).
+    const Box& searched() const { return searched_; }
+    void search(Box searched) { searched_ = std::move(searched); }
+    // x lies inside a domain already accounted for: nothing in it is left to find.
+    bool covers(const Box& x) const;
+    // A proof's domain is accounted for; a solution in it is merged with the one it duplicates or
+    // recorded (proven when it exists inside the searched box). Two distinct enclosures that
+    // overlap make the result ambiguous.
+    void accept(const Proof& p);
+    // A box at the accuracy that could be neither excluded nor proven.
+    void keep(Box leaf) { leaves_.push_back(std::move(leaf)); }
+
+    const std::vector<Box>& domains() const { return domains_; }
+    const std::vector<SolutionBox>& found() const { return found_; }
+    const std::vector<Box>& leaves() const { return leaves_; }
+    bool ambiguous() const { return ambiguous_; }
+    long proofs() const { return proofs_; }
+
+  private:
+    Box searched_;
+    std::vector<Box> domains_;
+    std::vector<SolutionBox> found_;
+    std::vector<Box> leaves_;
+    bool ambiguous_ = false;
+    long proofs_ = 0;
+};
+
+struct Limits {
+    long max_boxes = 2000000;
+    double max_time_s = 60.0;
+    std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();  // of the solve
+};
+
+// The loop: start(region) contracts the region and buffers it; each next() takes one box from
+// the buffer, drops it when the solution set covers it, contracts it, tries the prover on small
+// boxes, and bisects it or keeps it as undecided at the accuracy. next() returns false when the
+// buffer is empty or a limit stopped the search (stop_reason() then says which).
+class BranchAndBound {
+  public:
+    // prove_width: boxes at most this wide go to the prover (negative: never).
+    BranchAndBound(Contractor& contractor, Bisector& bisector, Buffer& buffer, Prover& prover, SolutionSet& solutions,
+                   double prove_width, double accuracy, Limits limits)
+        : contractor_(contractor), bisector_(bisector), buffer_(buffer), prover_(prover), solutions_(solutions),
+          prove_width_(prove_width), accuracy_(accuracy), limits_(limits) {}
+    void start(const Box& region);
+    bool next();
+    long boxes() const { return boxes_; }          // boxes taken from the buffer
+    const std::string& stop_reason() const { return stop_reason_; }
+    // The boxes still in the buffer (after a limit): unexplored, so possibly holding solutions.
+    std::vector<Box> unexplored() { return {buffer_.items().begin(), buffer_.items().end()}; }
+
+  private:
+    Contractor& contractor_;
+    Bisector& bisector_;
+    Buffer& buffer_;
+    Prover& prover_;
+    SolutionSet& solutions_;
+    double prove_width_, accuracy_;
+    Limits limits_;
+    Box region_;
+    long boxes_ = 0;
+    std::string stop_reason_;
+};
+
+// The status of a finished search: every box of the solution set, proven first, then the undecided
+// ones (leaves and unexplored boxes not covered by a proof, merged where they touch), with the
+// position enclosures. stop_reason: why a limit stopped the search (empty if none did).
+SolveResult summarize(const FKModel& md, const SolutionSet& solutions, std::vector<Box> unexplored,
+                      const std::string& stop_reason);
 
 // ---- entry points ------------------------------------------------------------------------------------
 
