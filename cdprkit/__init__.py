@@ -1,11 +1,10 @@
 """cdprkit: certified forward kinematics for cable-driven parallel robots."""
 
-from importlib.metadata import PackageNotFoundError, version as _version
-
+from .util.version import __version__
 from .bundle import Bundle, load_bundle
 from .errors import BundleError, CdprkitError, GeometryError, PipelineError
-from .geometry import Geometry, Workspace, is_planar
-from .reference_points import (
+from .model.geometry import Geometry, Workspace, is_planar
+from .model.reference_points import (
     ReferencePoints,
     choose_reference_points,
     distance_residuals,
@@ -13,16 +12,12 @@ from .reference_points import (
     points_to_pose,
     pose_to_points,
 )
-from .rotations import angles_xyz, rotation_xyz
-from .sampling import sample_poses
-from .solvers import Solution, SolveResult, search_box, solve, solve_batch
-
-try:
-    __version__ = _version("cdprkit")
-except PackageNotFoundError:  # running from a checkout that was never installed
-    __version__ = "0+unknown"
+from .model.rotations import angles_xyz, rotation_xyz
+from .model.sampling import sample_poses
+from .fk import Solution, SolveResult, search_box, solve, solve_batch
 
 __all__ = [
+    "__version__",
     "Bundle",
     "BundleError",
     "PipelineError",

@@ -36,7 +36,7 @@ def other_robot() -> dict:
 
 
 def _quick_bundle(tmp_path_factory, geometry_path, name):
-    from cdprkit.pipeline import train_bundle
+    from cdprkit.train import train_bundle
 
     root = tmp_path_factory.mktemp(f"bundle-{name}")
     train_bundle(geometry_path, ROOT / "pipelines" / "quick.yaml", root / name, progress=False, threads=1)

@@ -13,7 +13,7 @@ import cdprkit
 from cdprkit.bundle import FORMAT_VERSION, manifest_self_hash
 from cdprkit.cli import cli
 from cdprkit.errors import BundleError
-from cdprkit.pipeline import train_bundle
+from cdprkit.train import train_bundle
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -131,7 +131,7 @@ def test_an_edited_manifest_value_is_refused(bundle):
 
 
 def test_geometry_not_matching_the_manifest_is_refused(bundle):
-    from cdprkit.pipeline.cache import sha256_file
+    from cdprkit.util.hashing import sha256_file
 
     geometry = bundle / "geometry.yaml"
     geometry.write_text(geometry.read_text().replace("8.1846559", "8.1846560"))

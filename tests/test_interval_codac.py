@@ -16,7 +16,7 @@ import pytest
 
 import cdprkit
 from cdprkit import Workspace
-from cdprkit.solvers import interval_model
+from cdprkit.fk import interval_model
 
 _LIBM = ctypes.CDLL(ctypes.util.find_library("m"))
 _BEFORE = _LIBM.fegetround()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import cdprkit
-from cdprkit.solvers import interval_model
+from cdprkit.fk import interval_model
 
 GEOMETRIES = Path(__file__).resolve().parent.parent / "geometries"
 TOL = 1e-9  # length tolerance of the targets in these tests (metres)

@@ -7,7 +7,7 @@ import pytest
 
 import cdprkit
 from cdprkit import Workspace
-from cdprkit.solvers import interval_model
+from cdprkit.fk import interval_model
 
 GEOMETRIES = Path(__file__).resolve().parent.parent / "geometries"
 ACCURACY = 1e-5

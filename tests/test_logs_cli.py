@@ -4,7 +4,7 @@ import numpy as np
 from click.testing import CliRunner
 
 from cdprkit.cli import cli
-from cdprkit.logs import read_cable_lengths
+from cdprkit.io import read_cable_lengths
 
 
 def run(*args):

@@ -10,11 +10,12 @@ from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer as Ros2Writer
 
 from cdprkit.errors import LogError
-from cdprkit.logs import CableLengthLog, PoseLogWriter, read_cable_lengths, simulate_log
-from cdprkit.logs.cdr import JointStateDecoder, JointStateEncoder, PoseStampedEncoder, TFMessageEncoder
-from cdprkit.logs.scene import platform_mesh
-from cdprkit.logs.schemas import JOINT_STATE, ROS2_MSGDEFS
-from cdprkit.rotations import angles_xyz, quaternion_from_rotation, rotation_from_quaternion, rotation_xyz
+from cdprkit.io import CableLengthLog, PoseLogWriter, read_cable_lengths
+from cdprkit.apps import simulate_log
+from cdprkit.io.cdr import JointStateDecoder, JointStateEncoder, PoseStampedEncoder, TFMessageEncoder
+from cdprkit.io.scene import platform_mesh
+from cdprkit.io.schemas import JOINT_STATE, ROS2_MSGDEFS
+from cdprkit.model.rotations import angles_xyz, quaternion_from_rotation, rotation_from_quaternion, rotation_xyz
 
 N = 400
 
@@ -415,7 +416,7 @@ def test_a_log_cut_inside_a_chunk_holding_its_channel_is_a_clean_error(tmp_path,
 
 
 def test_record_runs_hold_the_same_messages_as_single_records(tmp_path, full_log):
-    from cdprkit.logs.records import MessageRun, RawMessage, RecordReader
+    from cdprkit.io.records import MessageRun, RawMessage, RecordReader
 
     def flat(reader):
         out = []
@@ -494,7 +495,7 @@ def _write_rows(path, rows, fmt, chunk_size):
 
 @pytest.mark.parametrize("fmt, chunk_size", [("ros2", 1 << 20), ("ros2", 700), ("json", 1 << 20)])
 def test_batched_decoding_gives_what_message_by_message_decoding_gives(tmp_path, ipanema3, monkeypatch, fmt, chunk_size):
-    from cdprkit.logs.reader import _Samples
+    from cdprkit.io.reader import _Samples
 
     names = cables(ipanema3)
     path = tmp_path / "a.mcap"
@@ -522,7 +523,7 @@ def test_json_reading_with_orjson_reads_what_json_alone_reads(tmp_path, ipanema3
     64 bits, non-string names, other encodings, broken messages): the same samples and problems."""
     from mcap.writer import Writer
 
-    from cdprkit.logs import reader
+    from cdprkit.io import reader
 
     names = cables(ipanema3)
     # Numbers that parse exactly: earlier tests (codac's import) can leave this process rounding

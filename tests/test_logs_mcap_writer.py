@@ -22,11 +22,11 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import Writer
 from mcap_ros2.decoder import DecoderFactory
 
-from cdprkit.logs import PoseLogWriter
-from cdprkit.logs.cdr import PoseStampedEncoder, TFMessageEncoder
-from cdprkit.logs.jsonrows import json_rows
-from cdprkit.logs.mcap_writer import McapWriter
-from cdprkit.rotations import quaternion_from_rotation, rotation_xyz
+from cdprkit.io import PoseLogWriter
+from cdprkit.io.cdr import PoseStampedEncoder, TFMessageEncoder
+from cdprkit.io.jsonrows import json_rows
+from cdprkit.io.mcap_writer import McapWriter
+from cdprkit.model.rotations import quaternion_from_rotation, rotation_xyz
 
 
 def _decompress(compression, data, size):
@@ -210,7 +210,7 @@ def _edge_floats(rng, n):
 
 
 def test_float_texts_are_repr_byte_for_byte(monkeypatch):
-    from cdprkit.logs import jsonrows
+    from cdprkit.io import jsonrows
 
     assert jsonrows._FAST == (jsonrows.orjson is not None)  # orjson, when installed, passed its check
     values = _edge_floats(np.random.default_rng(3), 20_000)[:60_000]
@@ -224,7 +224,7 @@ def test_float_texts_are_repr_byte_for_byte(monkeypatch):
 
 
 def test_slots_tables_join_to_what_fill_writes():
-    from cdprkit.logs.jsonrows import SLOT, Slots
+    from cdprkit.io.jsonrows import SLOT, Slots
 
     slots = Slots('{"a":' + SLOT + ',"b":[' + SLOT + "," + SLOT + "]}" + SLOT)
     rows = [("1", "2.5", "x", ""), ("-0.0", "null", "3", "\u00e9")]
@@ -236,7 +236,7 @@ def test_slots_tables_join_to_what_fill_writes():
 
 def test_foxglove_output_is_the_same_without_orjson(tmp_path, ipanema3, monkeypatch):
     """write_samples with orjson and with repr alone, on numbers of every notation."""
-    from cdprkit.logs import jsonrows
+    from cdprkit.io import jsonrows
 
     rng = np.random.default_rng(8)
     log_times, stamps, positions, quaternions, rotations, status = sample_chunk(300, 9, ipanema3)

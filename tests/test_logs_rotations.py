@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cdprkit.rotations import quaternion_from_rotation, rotation_from_quaternion, rotation_xyz
+from cdprkit.model.rotations import quaternion_from_rotation, rotation_from_quaternion, rotation_xyz
 
 
 def test_round_trip_on_random_rotations():

@@ -9,7 +9,7 @@ import itertools
 import numpy as np
 import pytest
 
-from cdprkit.nn import NetworkSpec, NumpyNetwork, monomials, weight_names
+from cdprkit.fk.network import NetworkSpec, NumpyNetwork, monomials, weight_names
 
 
 def random_network(spec: NetworkSpec, seed: int) -> NumpyNetwork:

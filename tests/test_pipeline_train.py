@@ -12,7 +12,7 @@ from click.testing import CliRunner
 
 import cdprkit
 from cdprkit.cli import cli
-from cdprkit.pipeline import train_bundle
+from cdprkit.train import train_bundle
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK = ROOT / "pipelines" / "quick.yaml"
@@ -129,7 +129,7 @@ def test_an_interrupted_bundle_write_leaves_the_old_bundle(built, tmp_path, monk
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("cdprkit.lm.generate_c", interrupted)
+    monkeypatch.setattr("cdprkit.train.run.generate_c", interrupted)
     with pytest.raises(KeyboardInterrupt):
         train_bundle(robot, pipeline, out, cache=root / "bundles" / ".cache", progress=False)
     assert (out / "manifest.json").read_bytes() == before

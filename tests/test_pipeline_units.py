@@ -9,10 +9,11 @@ import pytest
 
 import cdprkit
 from cdprkit.errors import PipelineError
-from cdprkit.nn import NetworkSpec, NumpyNetwork, load_network, save_network, torch_model, torch_state_arrays
-from cdprkit.pipeline import stages as st
-from cdprkit.pipeline.params import defaults, load_pipeline, parse_pipeline
-from cdprkit.pipeline.run import stage_keys
+from cdprkit.fk.network import NetworkSpec, NumpyNetwork, load_network, save_network
+from cdprkit.train.torch_network import torch_model, torch_state_arrays
+from cdprkit.train import stages as st
+from cdprkit.train.params import defaults, load_pipeline, parse_pipeline
+from cdprkit.train.run import stage_keys
 
 ROOT = Path(__file__).resolve().parent.parent
 PIPELINES = ROOT / "pipelines"
@@ -172,7 +173,7 @@ def test_training_is_deterministic(ipanema3):
 # --- Levenberg-Marquardt ----------------------------------------------------------------------
 
 def test_lm_functions_solve_from_a_nearby_guess_and_reload(ipanema3, tmp_path):
-    from cdprkit.lm import build_lm_functions, generate_c, load_lm_functions, save_lm_functions
+    from cdprkit.fk.lm_casadi import build_lm_functions, generate_c, load_lm_functions, save_lm_functions
 
     functions = build_lm_functions(ipanema3, iterations=15)
     positions, angles = cdprkit.sample_poses(ipanema3.workspace, 5, seed=4)
@@ -186,7 +187,7 @@ def test_lm_functions_solve_from_a_nearby_guess_and_reload(ipanema3, tmp_path):
         x, norm, _ = loaded["lm_solve"](lengths[i], truth + 0.03)
         np.testing.assert_allclose(np.array(x).ravel(), truth, atol=1e-9)
         assert float(norm) < 1e-9
-    from cdprkit.lm import build_lm_function, load_lm_function
+    from cdprkit.fk.lm_casadi import build_lm_function, load_lm_function
 
     assert build_lm_function(ipanema3, iterations=3).name() == "lm_solve"
     assert load_lm_function(tmp_path, "jacobian").size_out(0) == (8, 6)

@@ -41,7 +41,7 @@ def test_choice_minimises_the_conversion_norm(geometry_dir):
         basis = geometry.platform_points[list(combo)]
         if abs(np.linalg.det((basis[1:] - basis[0]).T)) < 1e-9:
             continue
-        norm = np.abs(cdprkit.reference_points.conversion_matrix(geometry.platform_points, basis)).sum(axis=1).max()
+        norm = np.abs(cdprkit.model.reference_points.conversion_matrix(geometry.platform_points, basis)).sum(axis=1).max()
         assert chosen <= norm + 1e-9
 
 

@@ -16,9 +16,10 @@ from mcap_ros2.writer import Writer as Ros2Writer
 from cdprkit.bundle import load_bundle
 from cdprkit.cli import cli
 from cdprkit.errors import LogError
-from cdprkit.logs import read_cable_lengths, simulate_log, solve_log
-from cdprkit.logs.schemas import JOINT_STATE, ROS2_MSGDEFS
-from cdprkit.rotations import rotation_from_quaternion
+from cdprkit.io import read_cable_lengths
+from cdprkit.apps import simulate_log, solve_log
+from cdprkit.io.schemas import JOINT_STATE, ROS2_MSGDEFS
+from cdprkit.model.rotations import rotation_from_quaternion
 
 ROOT = Path(__file__).resolve().parent.parent
 GEOMETRIES = ROOT / "geometries"
@@ -28,7 +29,7 @@ N = 40
 
 @pytest.fixture(scope="session")
 def bundle_dir(tmp_path_factory):
-    from cdprkit.pipeline import train_bundle
+    from cdprkit.train import train_bundle
 
     folder = tmp_path_factory.mktemp("bundle")
     train_bundle(GEOMETRIES / "ipanema3.yaml", ROOT / "pipelines" / "quick.yaml", folder / "ipanema3", folder / ".cache",
@@ -243,17 +244,17 @@ def test_help_text():
 def test_sigterm_removes_the_partial_output(tmp_path, bundle_dir, bundle, monkeypatch):
     import signal
 
-    import cdprkit.logs
+    import cdprkit.apps
 
     log = tmp_path / "log.mcap"
     simulate_log(bundle.geometry, log, samples=6)
-    real = cdprkit.logs.solve_log
+    real = cdprkit.apps.solve_log
 
     def terminated_midway(*args, **kwargs):
         kwargs["chunk"], kwargs["progress"] = 2, lambda n: os.kill(os.getpid(), signal.SIGTERM)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(cdprkit.logs, "solve_log", terminated_midway)
+    monkeypatch.setattr(cdprkit.apps, "solve_log", terminated_midway)
     before = signal.getsignal(signal.SIGTERM)
     result = CliRunner().invoke(cli, ["solve", str(bundle_dir), str(log), "-o", str(tmp_path / "out.mcap")])
     assert result.exit_code == 128 + signal.SIGTERM

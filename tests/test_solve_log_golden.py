@@ -18,9 +18,9 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
-from cdprkit.logs import solve_log
-from cdprkit.logs.schemas import JOINT_STATE
-from cdprkit.rotations import rotation_xyz
+from cdprkit.apps import solve_log
+from cdprkit.io.schemas import JOINT_STATE
+from cdprkit.model.rotations import rotation_xyz
 
 DIGEST = "d49562cd46742bb3ab50f1b3926462a18530f7a24f24ebe33fac1d33ba0cda50"
 N = 2500

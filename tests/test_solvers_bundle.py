@@ -7,9 +7,9 @@ import pytest
 from click.testing import CliRunner
 
 import cdprkit
-from cdprkit.bench import format_table, run_bench
+from cdprkit.apps.bench import format_table, run_bench
 from cdprkit.cli import cli
-from cdprkit.solvers.methods import METHODS
+from cdprkit.fk.certified import METHODS
 
 CERTIFYING = ("certified", "nn-interval", "interval")
 
@@ -138,7 +138,7 @@ def test_noisy_lengths_with_a_tolerance_are_certified_in_one_box(ipanema3_bundle
     branching), and the enclosure holds every pose that fits: the true one and perturbed ones."""
     import dataclasses
 
-    from cdprkit.reference_points import pose_to_points
+    from cdprkit.model.reference_points import pose_to_points
 
     tight = dataclasses.replace(ipanema3_bundle, bound=np.full_like(ipanema3_bundle.bound, 7e-4))
     positions, rotations, lengths = region_poses(tight, 10, seed=5)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import cdprkit
-from cdprkit.solvers.lm import LMSolver, cache_dir, geometric_start
+from cdprkit.fk.lm import LMSolver, cache_dir, geometric_start
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .. import __version__
+from ..util.version import __version__
 from .bench import bench
 from .check import check
 from .ik import ik

@@ -37,9 +37,9 @@ def bench(bundle: str, poses: int, seed: int, methods: tuple[str, ...], json_pat
     a noisy machine. Times per pose are the solvers' own (compiled code; the network's batch time
     divided by the batch size); the Python call latency is shown beside them.
     """
-    from ..bench import format_table, plot, run_bench
+    from ..apps.bench import format_table, plot, run_bench
     from ..bundle import load_bundle
-    from ..logs.atomic import AtomicOutput
+    from ..util.atomic import AtomicFile
 
     loaded = load_bundle(bundle)
     # Opened before the long run, so an existing file is refused up front; renamed into place
@@ -48,7 +48,7 @@ def bench(bundle: str, poses: int, seed: int, methods: tuple[str, ...], json_pat
     try:
         for name, path in (("json", json_path), ("plot", plot_path)):
             if path:
-                outputs[name] = AtomicOutput(path, force)
+                outputs[name] = AtomicFile(path, force)
         report = run_bench(loaded, poses=poses, seed=seed, methods=methods,
                            progress=lambda m: click.echo(f"solving {poses} poses with {m} ...", err=True))
         click.echo(format_table(report))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from ..errors import GeometryError
-from ..reference_points import choose_reference_points
+from ..model.reference_points import choose_reference_points
 from .options import load_geometry
 
 

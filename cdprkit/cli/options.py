@@ -7,7 +7,7 @@ import functools
 import click
 
 from ..errors import CdprkitError
-from ..geometry import Geometry
+from ..model.geometry import Geometry
 
 
 def domain_errors(command):

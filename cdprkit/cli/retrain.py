@@ -30,7 +30,7 @@ def retrain(folder: str, geometries: str, pipeline: str | None, cache: str | Non
 
     Adding a robot is dropping its YAML into the geometries folder and running this command.
     """
-    from ..pipeline import retrain as run_retrain
+    from ..train import retrain as run_retrain
 
     outcome = run_retrain(folder, geometries, pipeline, cache, progress=progress, threads=threads, echo=lambda m: click.echo(m, err=True))
     click.echo("")

@@ -23,7 +23,7 @@ def simulate(geometry: str, output: str, samples: int, rate: float, noise: float
     Topics: /cdpr/joint_states (sensor_msgs/msg/JointState, lengths in `position`, cable names in
     `name`) and /cdpr/true_pose (the poses they came from). Solve it with `cdprkit solve`.
     """
-    from ..logs import simulate_log
+    from ..apps import simulate_log
 
     robot = load_geometry(geometry)
     bar = ProgressBar(samples)

@@ -57,7 +57,7 @@ def solve(bundle, input, output, method, topic, fmt, tolerance, max_time, thread
     written, then the exit code is 1. Formats: docs/logs.md.
     """
     from ..bundle import load_bundle
-    from ..logs import solve_log
+    from ..apps import solve_log
 
     loaded = load_bundle(bundle)
     bar = ProgressBar() if progress else None

@@ -31,7 +31,7 @@ def train(geometry: str, pipeline: str | None, output: str | None, cache: str | 
     Each stage runs only when what it reads (geometry numbers, its pipeline parameters, the
     cdprkit version, upstream results) changed; a rerun with nothing changed does no work.
     """
-    from ..pipeline import train_bundle
+    from ..train import train_bundle
 
     result = train_bundle(geometry, pipeline, output, cache, progress=progress, threads=threads, echo=lambda m: click.echo(m, err=True))
     click.echo(result.summary())

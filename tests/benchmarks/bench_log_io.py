@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def fake_results(n: int, rng):
     """Columns shaped like a certified solve's: 2 % invalid samples, 1 % without a pose."""
-    from cdprkit.rotations import quaternion_from_rotation, rotation_xyz
+    from cdprkit.model.rotations import quaternion_from_rotation, rotation_xyz
 
     invalid = rng.random(n) < 0.02
     no_pose = ~invalid & (rng.random(n) < 0.01)
@@ -61,7 +61,8 @@ def main() -> None:
     args = parser.parse_args()
 
     from cdprkit import Geometry
-    from cdprkit.logs import CableLengthLog, PoseLogWriter, simulate_log
+    from cdprkit.io import CableLengthLog, PoseLogWriter
+    from cdprkit.apps import simulate_log
 
     geometry = Geometry.from_yaml(args.geometry)
     n, chunk = args.samples, args.chunk

@@ -45,7 +45,8 @@ def main() -> None:
     args = parser.parse_args()
 
     from cdprkit.bundle import load_bundle
-    from cdprkit.logs import read_cable_lengths, simulate_log, solve_log
+    from cdprkit.io import read_cable_lengths
+    from cdprkit.apps import simulate_log, solve_log
 
     bundle = load_bundle(args.bundle)
     folder = Path(args.keep or tempfile.mkdtemp(prefix="bench-solve-"))

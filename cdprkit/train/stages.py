@@ -26,11 +26,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PipelineError
-from ..geometry import Geometry, Workspace
-from ..nn import NetworkSpec, load_network, save_network
-from ..reference_points import ReferencePoints, choose_reference_points, points_to_pose, pose_to_points
-from ..rotations import rotation_xyz
-from ..sampling import sample_poses
+from ..model.geometry import Geometry, Workspace
+from ..fk.network import NetworkSpec, load_network, save_network
+from ..model.reference_points import ReferencePoints, choose_reference_points, points_to_pose, pose_to_points
+from ..model.rotations import rotation_xyz
+from ..model.sampling import sample_poses
 
 SAMPLES_FILE = "samples.npz"
 REFERENCE_FILE = "reference_points.json"
@@ -118,19 +118,12 @@ def reference_to_json(reference: ReferencePoints) -> str:
     return json.dumps(reference.to_dict(), indent=1)  # JSON floats round-trip exactly
 
 
-def reference_from_dict(data: dict) -> ReferencePoints:
-    arrays = [np.array(data[k], dtype=float) for k in ("points", "conversion", "distances")]
-    for a in arrays:
-        a.flags.writeable = False
-    return ReferencePoints(tuple(int(i) for i in data["indices"]), *arrays, int(data["handedness"]))
-
-
 def write_reference(folder: Path, reference: ReferencePoints) -> None:
     (Path(folder) / REFERENCE_FILE).write_text(reference_to_json(reference))
 
 
 def read_reference(folder: Path) -> ReferencePoints:
-    return reference_from_dict(json.loads((Path(folder) / REFERENCE_FILE).read_text()))
+    return ReferencePoints.from_dict(json.loads((Path(folder) / REFERENCE_FILE).read_text()))
 
 
 # --- train ------------------------------------------------------------------------------------
@@ -151,7 +144,7 @@ def train(samples: dict, reference: ReferencePoints, params: dict, progress: boo
     """Train the networks on the training split; returns a `TrainingResult`."""
     import torch
 
-    from ..training import train_network
+    from .training import train_network
 
     if threads:
         torch.set_num_threads(threads)

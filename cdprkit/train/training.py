@@ -12,7 +12,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .nn import NetworkSpec, NumpyNetwork, features, monomial_matrix, torch_model, torch_state_arrays
+from ..fk.network import NetworkSpec, NumpyNetwork, features, monomial_matrix
+from .torch_network import torch_model, torch_state_arrays
 
 
 @dataclass

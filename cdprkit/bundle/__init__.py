@@ -25,11 +25,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import BundleError, CdprkitError
-from .geometry import Geometry
-from .nn import NumpyNetwork, load_network
-from .reference_points import ReferencePoints, points_to_pose
-from .rotations import angles_xyz
+from ..errors import BundleError, CdprkitError
+from ..fk.certified import solve_many
+from ..model.geometry import Geometry
+from ..fk.network import NumpyNetwork, load_network
+from ..model.reference_points import ReferencePoints, points_to_pose
+from ..model.rotations import angles_xyz
+from ..util.hashing import key_of, sha256_file, tree_checksums
+from ..util.version import __version__
 
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
@@ -39,14 +42,10 @@ MANIFEST_KEYS = ("format_version", "cdprkit_version", "geometry", "pipeline", "s
 
 
 def manifest_self_hash(manifest: dict) -> str:
-    from .pipeline.cache import key_of
-
     return key_of({k: v for k, v in manifest.items() if k != SELF_HASH})
 
 
 def write_manifest(folder: Path, manifest: dict) -> None:
-    from .pipeline.cache import tree_checksums
-
     manifest = dict(manifest)
     manifest["files"] = tree_checksums(folder, exclude=(MANIFEST,))
     manifest.pop(SELF_HASH, None)
@@ -113,8 +112,6 @@ class Bundle:
 
     def solve_many(self, lengths, method: str = "certified", **options):
         """Solve lengths (N, m) with one method; a BatchResult in input order (cdprkit.solvers.methods)."""
-        from .solvers.methods import solve_many
-
         return solve_many(self, lengths, method=method, **options)
 
     def solve(self, lengths, method: str = "certified", **options):
@@ -147,7 +144,7 @@ def read_manifest(path) -> dict:
     if version != FORMAT_VERSION:
         raise _fail(
             file,
-            f"bundle format {version!r}, but this cdprkit ({_version()}) reads format {FORMAT_VERSION}; "
+            f"bundle format {version!r}, but this cdprkit ({__version__}) reads format {FORMAT_VERSION}; "
             "rebuild the bundle with `cdprkit train` or `cdprkit retrain`",
         )
     missing = [k for k in MANIFEST_KEYS if k not in manifest]
@@ -161,8 +158,6 @@ def read_manifest(path) -> dict:
 
 
 def verify_files(folder: Path, manifest: dict) -> None:
-    from .pipeline.cache import sha256_file
-
     listed = manifest["files"]
     present = {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file()} - {MANIFEST}
     for name in sorted(listed):
@@ -189,10 +184,8 @@ def load_bundle(path) -> Bundle:
         raise _fail(folder / "geometry.yaml", f"invalid geometry: {exc}") from None
     if geometry.sha256 != manifest["geometry"].get("sha256"):
         raise _fail(folder / "geometry.yaml", "its canonical numbers do not match the manifest's geometry sha256")
-    from .pipeline.stages import reference_from_dict
-
     try:
-        reference = reference_from_dict(json.loads((folder / "reference_points.json").read_text()))
+        reference = ReferencePoints.from_dict(json.loads((folder / "reference_points.json").read_text()))
         network = load_network(folder / "network.safetensors")
     except Exception as exc:  # checksums matched, so this is a writer bug or a hand-made manifest
         raise _fail(folder, f"cannot read the bundle's arrays: {exc}") from None
@@ -203,12 +196,6 @@ def load_bundle(path) -> Bundle:
         raise _fail(folder / "network.safetensors", f"network takes {network.spec.inputs} lengths, the robot has {geometry.num_cables} cables")
     bound.flags.writeable = False
     return Bundle(folder, manifest, geometry, reference, network, bound)
-
-
-def _version() -> str:
-    from . import __version__
-
-    return __version__
 
 
 def _mm(value: float) -> str:

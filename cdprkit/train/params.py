@@ -20,7 +20,7 @@ from pathlib import Path
 
 
 from ..errors import PipelineError
-from ..yamlfile import Reporter, YamlFileError, parse_with_lines, read_text
+from ..model.yamlfile import Reporter, YamlFileError, parse_with_lines, read_text
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 STAGES = ("sample", "train", "calibrate", "bundle")

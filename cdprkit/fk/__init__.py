@@ -13,7 +13,7 @@ section 3.2). It finds every solution in the search region and says what it prov
 
 from __future__ import annotations
 
-from ..geometry import Geometry
+from ..model.geometry import Geometry
 from .interval import interval_model, search_box, solve_interval, solve_interval_batch
 from .results import DEFAULT_ACCURACY, STATUSES, Solution, SolveResult
 

@@ -15,7 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from .errors import GeometryError
+
+from .. import _core
+from ..errors import GeometryError
 from .yamlfile import Reporter, YamlFileError, parse_with_lines, read_text
 from .rotations import rotation_xyz
 
@@ -172,8 +174,6 @@ class Geometry:
     # --- kinematics ---------------------------------------------------------------------------
     def inverse_kinematics(self, position, rotation) -> np.ndarray:
         """Cable lengths l_i = ||a_i - r - R b_i||: (3,), (3,3) -> (m,); (N,3), (N,3,3) -> (N,m)."""
-        from . import _core
-
         position = np.asarray(position, dtype=float)
         rotation = np.asarray(rotation, dtype=float)
         single = position.ndim == 1

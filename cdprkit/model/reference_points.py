@@ -51,6 +51,14 @@ class ReferencePoints:
             "handedness": self.handedness,
         }
 
+    @classmethod
+    def from_dict(cls, data: dict) -> "ReferencePoints":
+        """The inverse of `to_dict` (read-only arrays)."""
+        arrays = [np.array(data[k], dtype=float) for k in ("points", "conversion", "distances")]
+        for a in arrays:
+            a.flags.writeable = False
+        return cls(tuple(int(i) for i in data["indices"]), *arrays, int(data["handedness"]))
+
 
 def affine_coordinates(basis: np.ndarray, point: np.ndarray) -> np.ndarray:
     """Coefficients c (sum 1) with point = sum_k c_k basis_k; exact when the point is in their span."""

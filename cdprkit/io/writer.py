@@ -7,7 +7,7 @@ Topics (both formats):
   /cdpr/fk_status      cdprkit.FkStatus (JSON), one per input sample, in both formats
 The pose's frame is the geometry's `frame`; the transform goes from it to `child_frame`
 ("platform" unless told otherwise). The file appears under its name only when the writer closes
-without an exception (see `AtomicOutput`).
+without an exception (see `AtomicFile`).
 """
 
 from __future__ import annotations
@@ -17,12 +17,12 @@ import math
 
 import numpy as np
 
-from .. import __version__
+from ..util.version import __version__
 from ..errors import LogError
-from ..geometry import Geometry
-from ..rotations import quaternion_from_rotation, rotation_from_quaternion
+from ..model.geometry import Geometry
+from ..model.rotations import quaternion_from_rotation, rotation_from_quaternion
 from . import schemas
-from .atomic import AtomicOutput
+from ..util.atomic import AtomicFile
 from .cdr import PoseStampedEncoder, TFMessageEncoder
 from .jsonrows import SLOT, Slots, float_texts, int_texts, json_safe, json_rows
 from .mcap_writer import McapWriter
@@ -64,11 +64,11 @@ def _json(value) -> bytes:
 
 
 class McapOutput:
-    """An MCAP writer (`McapWriter`, zstd chunks) on an `AtomicOutput`, with channel
+    """An MCAP writer (`McapWriter`, zstd chunks) on an `AtomicFile`, with channel
     registration by (topic, type)."""
 
     def __init__(self, path, force: bool, profile: str):
-        self.out = AtomicOutput(path, force)
+        self.out = AtomicFile(path, force, error=LogError)
         try:
             self.writer = McapWriter(self.out.file, profile=profile, library=LIBRARY)
         except BaseException:

@@ -11,11 +11,11 @@ from typing import Callable
 import numpy as np
 
 from ..errors import LogError
-from ..geometry import Geometry, Workspace
-from ..rotations import quaternion_from_rotation, rotation_xyz
-from . import schemas
-from .cdr import JointStateEncoder, PoseStampedEncoder
-from .writer import JOINT_STATES_TOPIC, TRUE_POSE_TOPIC, McapOutput
+from ..model.geometry import Geometry, Workspace
+from ..model.rotations import quaternion_from_rotation, rotation_xyz
+from ..io import schemas
+from ..io.cdr import JointStateEncoder, PoseStampedEncoder
+from ..io.writer import JOINT_STATES_TOPIC, TRUE_POSE_TOPIC, McapOutput
 
 SIM_FORMATS = ("ros2", "json")
 START_TIME_NS = 1_704_067_200 * 10**9  # 2024-01-01T00:00:00Z: a fixed epoch keeps logs reproducible

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from ..geometry import Geometry
+from ..model.geometry import Geometry
 from .jsonrows import SLOT, Slots, float_texts, int_texts
 
 CABLE_COLOR = {"r": 1.0, "g": 0.6, "b": 0.1, "a": 1.0}

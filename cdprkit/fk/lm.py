@@ -28,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..geometry import Geometry
-from ..rotations import rotation_xyz
+from ..model.geometry import Geometry
+from ..model.rotations import rotation_xyz
+from ..util.atomic import write_bytes
 
 STATUS_NAMES = {0: "converged", 1: "not_converged", 2: "not_converged", 3: "invalid_input"}
 DEFAULT_TOLERANCE = 1e-9  # metres of cable length: far below the paper's 1e-5 m accuracy
@@ -82,7 +83,7 @@ class LMSolver:
     """The compiled LM solver of one geometry. Thread-safe; `solve_batch` uses several threads."""
 
     def __init__(self, geometry: Geometry, compiler: str | None = None):
-        from ..lm import build_lm_functions
+        from .lm_casadi import build_lm_functions
 
         self.geometry = geometry
         self.m = geometry.num_cables
@@ -108,7 +109,7 @@ class LMSolver:
             generator.add(rj)
             generator.generate(tmp + os.sep)
             generated = Path(tmp, "cdprkit_lm_rj.c").read_text()
-        driver = resources.files("cdprkit.solvers").joinpath("lm_driver.c").read_text()
+        driver = resources.files("cdprkit.fk").joinpath("lm_driver.c").read_text()
         sizes = "".join(
             f"#define LM_SZ_{name.upper()} {max(1, int(getattr(rj, 'sz_' + name)()))}\n"
             for name in ("arg", "res", "iw", "w")
@@ -129,7 +130,8 @@ class LMSolver:
                 proc = subprocess.run(command + ["-o", str(out), str(src), "-lm"], capture_output=True, text=True)
                 if proc.returncode != 0:
                     raise RuntimeError(f"compiling the LM solver failed:\n{proc.stderr.strip()}")
-                os.replace(out, library)  # atomic: concurrent builds of the same key are harmless
+                # atomic: concurrent builds of the same key are harmless
+                write_bytes(library, out.read_bytes(), force=True)
         lib = ctypes.CDLL(str(library))
         dptr, iptr = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
         lib.cdprkit_lm_batch.argtypes = [ctypes.c_int, dptr, dptr, ctypes.c_int, ctypes.c_double,

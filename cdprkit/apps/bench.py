@@ -15,9 +15,9 @@ import time
 
 import numpy as np
 
-from .rotations import rotation_xyz
-from .sampling import sample_poses
-from .solvers.methods import METHODS
+from ..model.rotations import rotation_xyz
+from ..model.sampling import sample_poses
+from ..fk.certified import METHODS
 
 PAPER_TABLE = {  # Schmidt, Müller, Pott, Table 1 (i7-2600K, 1000 poses)
     "interval": {"avg_time_s": 0.292, "max_time_s": 0.764, "avg_boxes": 60690, "max_boxes": 173356},

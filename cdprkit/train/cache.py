@@ -8,66 +8,16 @@ every file; a reused entry is re-hashed, and a damaged one is recomputed.
 
 from __future__ import annotations
 
-import hashlib
 import json
-import os
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
+from ..util.atomic import replace_dir
+from ..util.hashing import tree_checksums
+
 STAGE_FILE = "stage.json"
-
-
-def sha256_file(path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def tree_checksums(folder, exclude: tuple[str, ...] = ()) -> dict[str, str]:
-    """sha256 of every regular file under folder, by POSIX relative path."""
-    folder = Path(folder)
-    sums = {}
-    for path in sorted(folder.rglob("*")):
-        rel = path.relative_to(folder).as_posix()
-        if path.is_file() and rel not in exclude:
-            sums[rel] = sha256_file(path)
-    return sums
-
-
-def key_of(payload: dict) -> str:
-    """sha256 of a JSON payload in canonical form (sorted keys, no spaces)."""
-    return hashlib.sha256(json.dumps(payload, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
-
-
-def replace_dir(source: Path, target: Path) -> None:
-    """Move the finished folder `source` to `target`, replacing a previous `target` folder.
-
-    POSIX cannot rename over a non-empty folder, so a previous target is first renamed aside
-    (still whole), then the new one takes its name, then the old one is deleted: at every moment
-    `target` is either the complete old folder, absent for an instant, or the complete new one.
-    """
-    source, target = Path(source), Path(target)
-    _normal_permissions(source)
-    old = None
-    if target.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-        os.replace(target, old / "x")
-    os.replace(source, target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-def _normal_permissions(folder: Path) -> None:
-    """mkdtemp makes 0700 folders (and some writers 0600 files); publish with the usual umask modes."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(folder, 0o777 & ~umask)
-    for path in folder.rglob("*"):
-        os.chmod(path, (0o777 if path.is_dir() else 0o666) & ~umask)
 
 
 class Cache:

@@ -24,7 +24,7 @@ except ImportError:  # optional: json alone reads the same, slower
     orjson = None
 
 from ..errors import LogError
-from ..geometry import Geometry
+from ..model.geometry import Geometry
 from .cdr import JointStateDecoder
 from .records import Break, MessageRun, RawMessage, RecordReader
 

@@ -27,10 +27,11 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from ..errors import LogError
-from ..reference_points import pose_to_points
-from ..rotations import quaternion_from_rotation
-from .reader import CableLengthLog
-from .writer import FORMATS, PoseLogWriter
+from ..fk.certified import CERTIFYING, METHODS
+from ..model.reference_points import pose_to_points
+from ..model.rotations import quaternion_from_rotation
+from ..io.reader import CableLengthLog
+from ..io.writer import FORMATS, PoseLogWriter
 
 TRACKING_METHODS = ("certified", "nn-interval")
 DEFAULT_CHUNK = 2000
@@ -106,8 +107,6 @@ def solve_log(
     corrupt input does not raise: the summary's `input_error` says where it broke (the output
     holds everything read before). Any other error removes the partial output and raises.
     """
-    from ..solvers.methods import METHODS
-
     if method not in METHODS:
         raise LogError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if format is not None and format not in FORMATS:
@@ -124,8 +123,6 @@ def solve_log(
     if expect is not None:
         expect(log.message_count)
     start = time.perf_counter()
-    from ..solvers.methods import CERTIFYING
-
     extra = {"max_time_s": float(max_time_s)} if max_time_s is not None and method in CERTIFYING else {}
     solver = _ChunkSolver(bundle, method, tolerance, threads, tracking and method in TRACKING_METHODS, extra)
     num_cables = bundle.geometry.num_cables

@@ -15,25 +15,22 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..bundle import FORMAT_VERSION, MANIFEST, load_bundle, read_manifest, write_manifest
 from ..errors import BundleError, CdprkitError, GeometryError, PipelineError
-from ..geometry import Geometry
+from ..fk.lm_casadi import build_lm_functions, generate_c, save_lm_functions
+from ..model.geometry import Geometry
 from . import stages as st
-from .cache import Cache, key_of, replace_dir
+from ..util.atomic import atomic_dir
+from ..util.hashing import key_of
+from ..util.version import __version__
+from .cache import Cache
 from .params import Pipeline, default_pipeline, load_pipeline
 
 DEFAULT_PIPELINE = Path("pipelines") / "default.yaml"
-
-
-def _version() -> str:
-    from .. import __version__
-
-    return __version__
 
 
 @dataclass
@@ -97,7 +94,7 @@ def stage_keys(geometry: Geometry, pipeline: Pipeline, geometry_text: str) -> tu
         payload = {
             "stage": stage.name,
             "stage_format": stage.format,
-            "cdprkit_version": _version(),
+            "cdprkit_version": __version__,
             "geometry": reads,
             "params": pipeline.params.get(stage.name, {}),
             "upstream": {name: keys[name] for name in stage.upstream},
@@ -204,11 +201,7 @@ def train_bundle(
 
 def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline: Pipeline, keys: dict, folders: dict, cache: Cache) -> dict:
     """Assemble the bundle in a temporary folder beside `output`, then rename it into place."""
-    from ..lm import build_lm_functions, generate_c, save_lm_functions
-
-    output.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{output.name}.tmp-", dir=output.parent))
-    try:
+    with atomic_dir(output) as tmp:
         (tmp / "geometry.yaml").write_text(geometry_text, encoding="utf-8")
         shutil.copy2(folders["conversion"] / st.REFERENCE_FILE, tmp / st.REFERENCE_FILE)
         shutil.copy2(folders["train"] / st.NETWORK_FILE, tmp / st.NETWORK_FILE)
@@ -232,7 +225,7 @@ def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline:
         errors = report["error"]
         manifest = {
             "format_version": FORMAT_VERSION,
-            "cdprkit_version": _version(),
+            "cdprkit_version": __version__,
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "geometry": {
                 "name": geometry.name,
@@ -275,10 +268,6 @@ def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline:
             "files": {},
         }
         write_manifest(tmp, manifest)
-        replace_dir(tmp, output)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return read_manifest(output)
 
 

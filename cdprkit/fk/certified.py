@@ -21,7 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..reference_points import points_to_pose
+from .. import _core
+from ..model.reference_points import points_to_pose
+from ..model.rotations import angles_xyz
 from .interval import _options, interval_model, search_box
 from .lm import LMSolver
 from .results import DEFAULT_ACCURACY
@@ -173,8 +175,6 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
         position[index], rotation[index] = guess_position, guess_rotation
         time_s[index] = nn_time
     elif method == "lm":
-        from ..rotations import angles_xyz
-
         start_x = np.hstack([guess_position, angles_xyz(guess_rotation)])
         out = lm_solver(geometry).solve_batch(rows, start_x, threads=threads)
         status[index] = [out.status_name(k) for k in range(len(index))]
@@ -224,8 +224,6 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
 
 def _interval_arrays(geometry, reference, lengths, regions, params, threads) -> dict:
     """Compiled batch solve, flattened to arrays (no per-sample Python objects on the hot path)."""
-    from .. import _core
-
     _, model = interval_model(geometry)
     raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions), params, int(threads))
     k = len(lengths)

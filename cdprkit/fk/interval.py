@@ -8,8 +8,8 @@ import threading
 import numpy as np
 
 from .. import _core
-from ..geometry import Geometry, Workspace
-from ..reference_points import ReferencePoints, choose_reference_points, points_to_pose
+from ..model.geometry import Geometry, Workspace
+from ..model.reference_points import ReferencePoints, choose_reference_points, points_to_pose
 from .results import DEFAULT_ACCURACY, Solution, SolveResult
 
 _MODELS: dict[str, tuple[ReferencePoints, object]] = {}
