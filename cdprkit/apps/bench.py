@@ -53,26 +53,35 @@ def _stat(values, reduce) -> float | None:
 
 
 def run_bench(bundle, poses: int = 1000, seed: int = 0, methods=METHODS, latency_poses: int = 50,
-              progress=None) -> dict:
-    """Solve `poses` test-region poses with each method; the JSON document `cdprkit bench` writes."""
+              progress=None, noise: float = 0.0, tolerance: float | None = None) -> dict:
+    """Solve `poses` test-region poses with each method; the JSON document `cdprkit bench` writes.
+
+    noise: standard deviation (metres) of Gaussian noise added to the lengths (seeded by `seed`);
+    tolerance: the length tolerance every method is given (None: the geometry's). Errors are then
+    against the true poses, which the noisy lengths only determine to about the noise."""
     geometry = bundle.geometry
     region = geometry.workspace.centred_box(*TEST_REGION)
     positions, angles = sample_poses(region, poses, seed)
     rotations = rotation_xyz(angles)
     lengths = geometry.inverse_kinematics(positions, rotations)
-    report = {"machine": machine(), "poses": poses, "seed": seed, "bundle": bundle.name, "methods": {}}
+    if noise > 0:
+        lengths = lengths + np.random.default_rng(seed).normal(0.0, noise, lengths.shape)
+    options = {} if tolerance is None else {"tolerance": tolerance}
+    report = {"machine": machine(), "poses": poses, "seed": seed, "bundle": bundle.name, "noise_m": noise,
+              "tolerance_m": tolerance, "methods": {}}
     for method in methods:
         if progress:
             progress(method)
-        bundle.solve_many(lengths[:2], method=method, threads=1)  # warm-up: compile, load, cache
-        result = bundle.solve_many(lengths, method=method, threads=1)
+        extra = options if method in ("certified", "nn-interval", "interval") else {}
+        bundle.solve_many(lengths[:2], method=method, threads=1, **extra)  # warm-up: compile, load, cache
+        result = bundle.solve_many(lengths, method=method, threads=1, **extra)
         ok = np.isin(result.status, SOLVED.get(method, ("unique", "multiple")))
         position_error = np.linalg.norm(result.position - positions, axis=1)
         angle_error = angle_error_deg(result.rotation, rotations)
         latency = []
         for k in range(min(latency_poses, poses)):
             start = time.perf_counter()
-            bundle.solve(lengths[k], method=method)
+            bundle.solve(lengths[k], method=method, **extra)
             latency.append(time.perf_counter() - start)
         entry = {
             "avg_time_s": float(result.time_s.mean()),
@@ -92,7 +101,7 @@ def run_bench(bundle, poses: int = 1000, seed: int = 0, methods=METHODS, latency
         report["methods"][method] = entry
     if "certified" in methods:  # batch throughput on every core
         start = time.perf_counter()
-        bundle.solve_many(lengths, method="certified", threads=os.cpu_count() or 1)
+        bundle.solve_many(lengths, method="certified", threads=os.cpu_count() or 1, **options)
         report["certified_throughput_poses_per_s"] = poses / (time.perf_counter() - start)
     return report
 
@@ -145,7 +154,15 @@ def format_table(report: dict) -> str:
         ratios.append(f"certified / lm time: {m['certified']['avg_time_s'] / m['lm']['avg_time_s']:.1f}x")
     if "certified_throughput_poses_per_s" in report:
         ratios.append(f"certified solve_many throughput: {report['certified_throughput_poses_per_s']:.0f} poses/s")
-    header_lines = [f"{report['poses']} poses, seed {report['seed']}, bundle {report['bundle']}", f"machine: {report['machine']}"]
+    noisy = ""
+    if report.get("noise_m"):
+        noisy = f", noise {report['noise_m'] * 1e3:g} mm"
+    if report.get("tolerance_m") is not None:
+        noisy += f", tolerance {report['tolerance_m'] * 1e3:g} mm"
+    statuses = [f"statuses {m}: " + ", ".join(f"{c} {n}" for n, c in entry["statuses"].items())
+                for m, entry in report["methods"].items()]
+    header_lines = [f"{report['poses']} poses, seed {report['seed']}, bundle {report['bundle']}{noisy}", f"machine: {report['machine']}"]
+    ratios += statuses
     return "\n".join(header_lines + [""] + out + [""] + ratios)
 
 

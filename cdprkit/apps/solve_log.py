@@ -27,7 +27,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from ..errors import LogError
-from ..fk.certified import CERTIFYING, METHODS
+from ..fk.certified import CERTIFYING, METHODS, estimate_tolerance
 from ..model.reference_points import pose_to_points
 from ..model.rotations import quaternion_from_rotation
 from ..io.reader import CableLengthLog
@@ -57,6 +57,9 @@ class SolveLogSummary:
     pose_seconds: float = 0.0  # sum of the per-pose solve times (solve_many's time_s), all threads
     tracked: int = 0
     input_error: str | None = None
+    tolerance: float | None = None  # the length tolerance used (metres; chosen by the log for "auto")
+    auto_tolerance: bool = False
+    over_tolerance: int = 0  # solved samples whose least-squares pose misses some length by more
 
     @property
     def rate(self) -> float:
@@ -71,6 +74,10 @@ class SolveLogSummary:
             f"{self.write_seconds:.2f} s while the solver thread took {self.solve_seconds:.2f} s; {self.tracked} "
             f"samples started from their neighbours' certified poses)",
         ]
+        if self.tolerance is not None:
+            chosen = " (auto: 4 x the noise level of the least-squares residuals)" if self.auto_tolerance else ""
+            lines.append(f"tolerance {self.tolerance * 1e3:.3f} mm{chosen}; {self.over_tolerance} samples needed more "
+                         f"than the tolerance (least-squares residual above it)")
         return "\n".join(lines)
 
 
@@ -88,7 +95,7 @@ def solve_log(
     method: str = "certified",
     topic: str | None = None,
     format: str | None = None,
-    tolerance: float | None = None,
+    tolerance: float | str | None = None,
     force: bool = False,
     progress: Callable[[int], None] | None = None,
     expect: Callable[[int | None], None] | None = None,
@@ -102,6 +109,8 @@ def solve_log(
     format: 'ros2' or 'foxglove'; None picks ros2 for a CDR input, foxglove for a JSON one.
     max_time_s: time limit of each interval search of one sample (the solver's own default, 60 s,
     when None); a sample that hits it is `undecided`. Widening runs one search per step.
+    tolerance: metres, None (the geometry's), or "auto": estimated from the first AUTO_SAMPLES
+    readable samples (`estimate_tolerance`), in a first pass over the log.
     progress(n) is called after each chunk with the number of samples it held; expect(count) once
     the input is open, with its message count from the summary (None without one). A truncated or
     corrupt input does not raise: the summary's `input_error` says where it broke (the output
@@ -120,6 +129,12 @@ def solve_log(
     if format is None:
         format = "ros2" if log.kind == "ros2" else "foxglove"
     summary = SolveLogSummary(input, output, method, format, log.topic)
+    if tolerance == "auto":
+        tolerance = _auto_tolerance(bundle, input, topic, threads)
+        summary.auto_tolerance = True
+    elif isinstance(tolerance, str):
+        raise LogError(f"tolerance must be a number of metres or 'auto', got {tolerance!r}")
+    summary.tolerance = None if tolerance is None else float(tolerance)
     if expect is not None:
         expect(log.message_count)
     start = time.perf_counter()
@@ -179,6 +194,21 @@ def solve_log(
     summary.tracked = solver.tracked
     summary.pose_seconds = solver.pose_seconds
     return summary
+
+
+AUTO_SAMPLES = 20_000
+
+
+def _auto_tolerance(bundle, input, topic, threads) -> float:
+    rows = []
+    for _, _, lengths, problem in CableLengthLog(input, bundle.geometry, topic):
+        if problem is None:
+            rows.append(lengths)
+            if len(rows) >= AUTO_SAMPLES:
+                break
+    if not rows:
+        raise LogError(f"{input}: no readable sample to estimate a tolerance from")
+    return estimate_tolerance(bundle, np.asarray(rows, dtype=float).reshape(len(rows), -1), threads=threads)
 
 
 class _ChunkSolver:
@@ -242,6 +272,7 @@ def _arrays(result) -> dict:
         "max_residual": result.max_residual,
         "enclosure_width": result.enclosure_width,
         "reason": np.asarray(result.reason, dtype=object),
+        "residuals": getattr(result, "residuals", None),
     }
 
 
@@ -309,6 +340,9 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
             columns["enclosure_width"] = column(result["enclosure_width"], np.float64)
         columns["start"] = column(np.where(tracked, "neighbours", "network"), object)
         summary.poses += len(posed)
+        if result.get("residuals") is not None and summary.tolerance is not None:
+            worst = np.max(np.abs(np.nan_to_num(result["residuals"], nan=0.0)), axis=1)
+            summary.over_tolerance += int(np.count_nonzero(worst > summary.tolerance))
     writer.write_samples(log_times, stamps, positions, quaternions, rotations, columns)
     counts = summary.counts
     for name, count in zip(*np.unique(status.astype(str), return_counts=True)):

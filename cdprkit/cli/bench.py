@@ -27,15 +27,22 @@ def _methods(ctx, param, value: str) -> tuple[str, ...]:
               help="Comma-separated methods to measure.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=str), help="Write the figures as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=str), help="Write a PNG bar chart of the times.")
+@click.option("--noise", default=0.0, show_default=True, type=click.FloatRange(min=0),
+              help="Gaussian noise (standard deviation, metres) added to the lengths.")
+@click.option("--tolerance", default=None, type=click.FloatRange(min=0),
+              help="Cable-length tolerance in metres for the interval methods (default: the geometry's).")
 @click.option("--force", is_flag=True, help="Replace existing --json / --plot files.")
 @domain_errors
-def bench(bundle: str, poses: int, seed: int, methods: tuple[str, ...], json_path, plot_path, force: bool) -> None:
+def bench(bundle: str, poses: int, seed: int, methods: tuple[str, ...], json_path, plot_path, noise: float,
+          tolerance, force: bool) -> None:
     """Reproduce the paper's Table 1 on BUNDLE.
 
     Poses are drawn in the paper's test region (4 x 4 x 3 m at the workspace centre, ±10° XYZ);
     every method solves the same poses to 1e-5 m in one run, so the ratios between methods hold on
     a noisy machine. Times per pose are the solvers' own (compiled code; the network's batch time
-    divided by the batch size); the Python call latency is shown beside them.
+    divided by the batch size); the Python call latency is shown beside them. --noise and
+    --tolerance make the lengths noisy and give the interval methods a tolerance (the status counts
+    are in the output and the JSON).
     """
     from ..apps.bench import format_table, plot, run_bench
     from ..bundle import load_bundle
@@ -49,7 +56,7 @@ def bench(bundle: str, poses: int, seed: int, methods: tuple[str, ...], json_pat
         for name, path in (("json", json_path), ("plot", plot_path)):
             if path:
                 outputs[name] = AtomicFile(path, force)
-        report = run_bench(loaded, poses=poses, seed=seed, methods=methods,
+        report = run_bench(loaded, poses=poses, seed=seed, methods=methods, noise=noise, tolerance=tolerance,
                            progress=lambda m: click.echo(f"solving {poses} poses with {m} ...", err=True))
         click.echo(format_table(report))
         if "json" in outputs:

@@ -25,6 +25,21 @@ def _terminate_cleanly():
 METHOD_CHOICES = ["certified", "nn-interval", "interval", "lm", "nn"]  # cdprkit.solvers.methods.METHODS
 
 
+class _Tolerance(click.ParamType):
+    name = "METRES|auto"
+
+    def convert(self, value, param, ctx):
+        if value is None or value == "auto" or isinstance(value, float):
+            return value
+        try:
+            number = float(value)
+        except ValueError:
+            self.fail(f"{value!r} is neither a number of metres nor 'auto'", param, ctx)
+        if not number >= 0 or number == float("inf"):
+            self.fail(f"{value!r} must be a finite number >= 0", param, ctx)
+        return number
+
+
 @click.command()
 @click.argument("bundle", type=click.Path(file_okay=False, path_type=str))
 @click.argument("input", type=click.Path(dir_okay=False, path_type=str))
@@ -35,7 +50,10 @@ METHOD_CHOICES = ["certified", "nn-interval", "interval", "lm", "nn"]  # cdprkit
     "--format", "fmt", default=None, type=click.Choice(["ros2", "foxglove"]),
     help="Output messages: ros2 (CDR) or foxglove (JSON, with a 3D scene). Default: ros2 for a CDR input, foxglove for JSON.",
 )  # fmt: skip
-@click.option("--tolerance", default=None, type=click.FloatRange(min=0), help="Cable-length tolerance in metres (default: the solver's).")
+@click.option(
+    "--tolerance", default=None, type=_Tolerance(),
+    help="Cable-length tolerance in metres, or 'auto' (4 x the noise level of a first pass's least-squares residuals); default: the geometry's.",
+)  # fmt: skip
 @click.option(
     "--max-time", "max_time", default=1.0, show_default=True, type=click.FloatRange(min=0, min_open=True),
     help="Time limit in seconds of each interval search of one sample (status undecided when hit).",

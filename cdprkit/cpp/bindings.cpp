@@ -107,6 +107,9 @@ cdprkit::SolverParams params_from(const nb::dict& options) {
         else if (k == "max_time_s") p.max_time_s = nb::cast<double>(value);
         else if (k == "region_split") p.region_split = nb::cast<int>(value);
         else if (k == "fast_proof") p.fast_proof = nb::cast<bool>(value);
+        else if (k == "enclose") p.enclose = nb::cast<bool>(value);
+        else if (k == "growth") p.growth = nb::cast<double>(value);
+        else if (k == "fit_only") p.fit_only = nb::cast<bool>(value);
         else throw std::invalid_argument("unknown solver option '" + k + "'");
     }
     if (p.bisector != "widest" && p.bisector != "smear")
@@ -122,6 +125,10 @@ nb::dict result_dict(const cdprkit::SolveResult& r) {
     d["boxes"] = r.boxes;
     d["proofs"] = r.proofs;
     d["time_s"] = r.time_s;
+    d["injective"] = r.injective;
+    if (!r.fit.empty()) d["fit"] = make_array(r.fit, {r.fit.size()});
+    d["searched"] = box_array(r.searched);
+    if (!r.pose_box.empty()) d["pose_box"] = box_array(r.pose_box);
     nb::list sols;
     for (const auto& s : r.solutions) {
         nb::dict e;
@@ -483,7 +490,7 @@ NB_MODULE(_core, mod) {
                      rs = cdprkit::solve_interval_batch(md, lengths.data(), count, boxes, p, threads);
                  }
                  std::vector<double> status(count), nboxes(count), time_s(count), nsol(count), box(count * n * 2, NAN),
-                     position(count * 6, NAN);
+                     position(count * 6, NAN), injective(count), fit(count * n, NAN), pose_box(count * 12, NAN);
                  nb::list reasons;
                  for (std::size_t i = 0; i < count; ++i) {
                      const cdprkit::SolveResult& r = rs[i];
@@ -492,6 +499,13 @@ NB_MODULE(_core, mod) {
                      time_s[i] = r.time_s;
                      nsol[i] = static_cast<double>(r.solutions.size());
                      reasons.append(r.reason);
+                     injective[i] = r.injective ? 1.0 : 0.0;
+                     for (std::size_t j = 0; j < r.fit.size() && j < n; ++j) fit[i * n + j] = r.fit[j];
+                     if (r.pose_box.size() == 6 && !cdprkit::is_empty(r.pose_box))
+                         for (int j = 0; j < 6; ++j) {
+                             pose_box[i * 12 + 2 * j] = r.pose_box[j].lo;
+                             pose_box[i * 12 + 2 * j + 1] = r.pose_box[j].hi;
+                         }
                      if (r.solutions.empty()) continue;
                      const cdprkit::SolutionBox& s = r.solutions[0];
                      for (std::size_t j = 0; j < n; ++j) {
@@ -511,11 +525,14 @@ NB_MODULE(_core, mod) {
                  d["box"] = make_array(box, {count, n, 2});
                  d["position"] = make_array(position, {count, 3, 2});
                  d["reason"] = reasons;
+                 d["injective"] = make_array(injective, {count});
+                 d["fit"] = make_array(fit, {count, n});
+                 d["pose_box"] = make_array(pose_box, {count, 6, 2});
                  return d;
              },
              nb::arg("lengths"), nb::arg("regions"), nb::arg("options") = nb::dict(), nb::arg("threads") = 1,
              "solve_batch with array results: status codes (index into STATUS_NAMES), boxes, time_s, the "
              "number of solution boxes, the first solution box (N, 3f, 2) and its position enclosure "
              "(N, 3, 2) (NaN without one), and the reasons (list of str).");
-    mod.attr("STATUS_NAMES") = nb::make_tuple("unique", "multiple", "none", "undecided", "invalid_input");
+    mod.attr("STATUS_NAMES") = nb::make_tuple("unique", "multiple", "none", "undecided", "invalid_input", "inconsistent");
 }

@@ -16,6 +16,7 @@ const char* status_name(Status s) {
         case Status::none: return "none";
         case Status::undecided: return "undecided";
         case Status::invalid_input: return "invalid_input";
+        case Status::inconsistent: return "inconsistent";
     }
     return "undecided";
 }
@@ -451,6 +452,35 @@ bool decide_at_once(Prover& prover, const Box& region, SolutionSet& solutions) {
     return true;
 }
 
+SolveResult solve_with_tolerance(const Problem& pb, const Box& region, const SolverParams& params,
+                                 const Limits& limits) {
+    ToleranceProver prover(pb, params);
+    ToleranceProver::Outcome o = prover.run(region);
+    SolveResult result;
+    result.boxes = 1;
+    result.fit = std::move(o.fit);
+    result.searched = o.searched;
+    result.injective = o.injective;
+    result.pose_box = o.pose;
+    if (o.kind == ToleranceProver::Outcome::empty) {
+        result.status = Status::inconsistent;
+    } else {
+        SolutionBox s;
+        s.box = o.box;
+        s.domain = o.box;
+        s.proven = o.kind == ToleranceProver::Outcome::witness;
+        if (o.pose.size() == 6)
+            for (int d = 0; d < 3; ++d) s.position[d] = o.pose[d];
+        else
+            position_enclosure(*pb.model, o.box, s.position);
+        result.status = s.proven ? Status::unique : Status::undecided;
+        if (!s.proven) result.reason = "no witness pose found (the least-squares pose misses the tolerance)";
+        result.solutions.push_back(std::move(s));
+    }
+    result.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - limits.start).count();
+    return result;
+}
+
 }  // namespace
 
 std::unique_ptr<Bisector> make_bisector(const std::string& name, const Problem& pb) {
@@ -572,8 +602,274 @@ SolveResult summarize(const FKModel& md, const SolutionSet& solutions, std::vect
         result.status = Status::none;
     } else {
         result.status = proven.size() == 1 ? Status::unique : Status::multiple;
+        result.injective = true;  // every proven box is a uniqueness domain
     }
     return result;
+}
+
+// ---- length tolerance: witness and enclosure ----------------------------------------------------------
+
+namespace {
+constexpr int pose_dim = 6;
+
+// Every k-subset of 0..m-1 (k <= m), in lexicographic order.
+std::vector<std::vector<int>> subsets(int m, int k) {
+    std::vector<std::vector<int>> out;
+    std::vector<int> c(k);
+    for (int i = 0; i < k; ++i) c[i] = i;
+    while (true) {
+        out.push_back(c);
+        int i = k - 1;
+        while (i >= 0 && c[i] == m - k + i) --i;
+        if (i < 0) return out;
+        ++c[i];
+        for (int j = i + 1; j < k; ++j) c[j] = c[j - 1] + 1;
+    }
+}
+}  // namespace
+
+ToleranceProver::ToleranceProver(const Problem& pb, const SolverParams& params)
+    : pb_(pb), params_(params), cables_(pose_cables(*pb.model)) {
+    const FKModel& md = *pb.model;
+    weights_.resize(md.m);
+    for (int i = 0; i < md.m; ++i) weights_[i] = 1.0 / std::max(pb.targets[i].rad(), 1e-300);
+}
+
+bool ToleranceProver::fit_pose(double* u, const double* scale) const {
+    const FKModel& md = *pb_.model;
+    const int m = md.m;
+    std::vector<double> g(m), J(m * pose_dim);
+    double H[pose_dim * pose_dim], step[pose_dim];
+    int piv[pose_dim];
+    double previous = std::numeric_limits<double>::infinity();
+    for (int it = 0; it < 12; ++it) {
+        pose_equations<double>(md, cables_, u, g.data(), J.data());
+        std::fill(H, H + pose_dim * pose_dim, 0.0);
+        std::fill(step, step + pose_dim, 0.0);
+        for (int i = 0; i < m; ++i) {
+            const double w = weights_[i] * (scale ? scale[i] : 1.0), w2 = w * w, r = g[i] - pb_.targets[i].mid();
+            for (int a = 0; a < pose_dim; ++a) {
+                step[a] += w2 * J[i * pose_dim + a] * r;
+                for (int b = 0; b < pose_dim; ++b) H[a * pose_dim + b] += w2 * J[i * pose_dim + a] * J[i * pose_dim + b];
+            }
+        }
+        if (!linalg::lu_factor(pose_dim, H, piv, 1e-300)) return false;
+        linalg::lu_solve(pose_dim, H, piv, step);
+        for (int a = 0; a < pose_dim; ++a) u[a] -= step[a];
+        const double s = linalg::norm_inf(pose_dim, step);
+        if (!std::isfinite(s)) return false;
+        if (!(s > 1e-15) || (s <= 1e-12 && s > 0.25 * previous)) break;
+        previous = s;
+    }
+    return true;
+}
+
+Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& injective) const {
+    const FKModel& md = *pb_.model;
+    const int m = md.m, n = pose_dim;
+    std::vector<Interval> g(m), J(m * n), gc(m), rhs(m);
+    std::vector<double> Jm(m * n), Jr(m * n), W(m * n), rm(m), rr(m);
+    double Am[n * n], Ar[n * n], Bm[n * n], Br[n * n], dm[n], dr[n], qm[n], qr[n], cm[n], cr[n], Wv[64];
+    double uc[n];
+    injective = false;
+    for (int it = 0; it < 30; ++it) {
+        const double before = sum_width(Y);
+        // Centre: the fit while it lies in Y (the mean-value form needs it there), else the middle.
+        for (int a = 0; a < n; ++a) uc[a] = contains(Y, fit) ? fit[a] : Y[a].mid();
+        Interval up[n];
+        for (int a = 0; a < n; ++a) up[a] = Interval(uc[a]);
+        pose_equations<Interval>(md, cables_, up, gc.data());
+        pose_equations<Interval>(md, cables_, Y.data(), g.data(), J.data());
+        for (int i = 0; i < m; ++i)  // the equations themselves over Y
+            if (g[i].disjoint(pb_.targets[i])) {
+                set_empty(Y);
+                return Y;
+            }
+        for (int i = 0; i < m; ++i) {
+            rhs[i] = pb_.targets[i] - gc[i];
+            midrad::split(rhs[i], rm[i], rr[i]);
+        }
+        for (int k = 0; k < m * n; ++k) midrad::split(J[k], Jm[k], Jr[k]);
+        for (int a = 0; a < n; ++a) midrad::split(Y[a] - Interval(uc[a]), dm[a], dr[a]);
+        if (!midrad::finite(m * n, Jm.data()) || !midrad::finite(m * n, Jr.data()) || !midrad::finite(m, rm.data()) ||
+            !midrad::finite(m, rr.data()) || !midrad::finite(n, dm) || !midrad::finite(n, dr))
+            return Y;
+        for (std::size_t z = 0; z < count; ++z) {
+            const double* Z = inverses_[z].data();
+            midrad::point_times(n, m, n, Z, Jm.data(), Jr.data(), Am, Ar, W.data());
+            midrad::identity_minus(n, Am, Ar, Bm, Br);
+            midrad::times_vector(n, n, Bm, Br, dm, dr, qm, qr);
+            midrad::point_times(n, m, 1, Z, rm.data(), rr.data(), cm, cr, Wv);
+            if (z == 0) {  // least squares: ||I - Z J(Y)|| < 1 proves g injective on Y
+                bool inj = midrad::finite(n * n, Bm) && midrad::finite(n * n, Br);
+                const double factor = midrad::safety(2 * n);
+                for (int a = 0; a < n && inj; ++a) {
+                    double row = 0.0;
+                    for (int b = 0; b < n; ++b) row += std::fabs(Bm[a * n + b]) + Br[a * n + b];
+                    inj = midrad::radius_up(row, n, factor) < 1.0;
+                }
+                injective = inj;
+            }
+            if (!midrad::finite(n, qm) || !midrad::finite(n, qr) || !midrad::finite(n, cm) || !midrad::finite(n, cr))
+                continue;
+            for (int a = 0; a < n; ++a) {
+                Interval k = (Interval(uc[a]) + midrad::join(cm[a], cr[a])) + midrad::join(qm[a], qr[a]);
+                Y[a] = intersect(Y[a], k);
+                if (Y[a].is_empty()) {
+                    set_empty(Y);
+                    return Y;
+                }
+            }
+        }
+        if (!(sum_width(Y) < 0.9 * before)) break;
+    }
+    return Y;
+}
+
+ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
+    const FKModel& md = *pb_.model;
+    const int m = md.m, n = md.n;
+    Outcome out;
+    // The guess: the middle of the region, as a pose; the fit starts there.
+    std::vector<double> x(n);
+    for (int i = 0; i < n; ++i) x[i] = region[i].mid();
+    double guess[pose_dim], u[pose_dim];
+    points_pose(md, x.data(), guess);
+    std::copy(guess, guess + pose_dim, u);
+    std::vector<double> J(m * pose_dim), g(m);
+    bool ok = fit_pose(u);
+    if (ok) {
+        pose_equations<double>(md, cables_, u, g.data(), J.data());
+        // Preconditioners at the fit: weighted least squares first, then each square subset.
+        std::vector<double> WJ(m * pose_dim), H(pose_dim * pose_dim, 0.0), Hinv(pose_dim * pose_dim);
+        for (int i = 0; i < m; ++i)
+            for (int a = 0; a < pose_dim; ++a) WJ[i * pose_dim + a] = weights_[i] * J[i * pose_dim + a];
+        for (int i = 0; i < m; ++i)
+            for (int a = 0; a < pose_dim; ++a)
+                for (int b = 0; b < pose_dim; ++b) H[a * pose_dim + b] += WJ[i * pose_dim + a] * WJ[i * pose_dim + b];
+        ok = linalg::inverse(pose_dim, H.data(), Hinv.data(), 1e-300);
+        if (ok) {
+            std::vector<double> Z(pose_dim * m, 0.0);
+            for (int a = 0; a < pose_dim; ++a)
+                for (int i = 0; i < m; ++i) {
+                    double z = 0.0;
+                    for (int b = 0; b < pose_dim; ++b) z += Hinv[a * pose_dim + b] * WJ[i * pose_dim + b];
+                    Z[a * m + i] = z * weights_[i];
+                }
+            inverses_.assign(1, Z);
+        }
+        // The linearised S's extent on a coordinate is min over left inverses y of sum |y_i| rad_i
+        // (linear programming duality), attained on square subsets: try them all when few.
+        // Each row of a left inverse only has to satisfy y J = e_a, so the rows with the smallest
+        // sum |y_i| rad_i over all subsets make one preconditioner (second); the subsets follow,
+        // for the inconsistency proof (an outlier cable is left out by some of them).
+        if (ok && m > pose_dim && m <= 9) {
+            std::vector<double> best(inverses_[0]), score(pose_dim);
+            for (int a = 0; a < pose_dim; ++a) {
+                score[a] = 0.0;
+                for (int i = 0; i < m; ++i) score[a] += std::fabs(best[a * m + i]) * pb_.targets[i].rad();
+            }
+            for (const std::vector<int>& rows : subsets(m, pose_dim)) {
+                double A[pose_dim * pose_dim], Ainv[pose_dim * pose_dim];
+                for (int r = 0; r < pose_dim; ++r)
+                    for (int b = 0; b < pose_dim; ++b) A[r * pose_dim + b] = J[rows[r] * pose_dim + b];
+                if (!linalg::inverse(pose_dim, A, Ainv)) continue;
+                std::vector<double> Z(pose_dim * m, 0.0);
+                for (int a = 0; a < pose_dim; ++a) {
+                    double sc = 0.0;
+                    for (int r = 0; r < pose_dim; ++r) {
+                        Z[a * m + rows[r]] = Ainv[a * pose_dim + r];
+                        sc += std::fabs(Ainv[a * pose_dim + r]) * pb_.targets[rows[r]].rad();
+                    }
+                    if (sc < score[a]) {
+                        score[a] = sc;
+                        std::copy(Z.begin() + a * m, Z.begin() + (a + 1) * m, best.begin() + a * m);
+                    }
+                }
+                inverses_.push_back(std::move(Z));
+            }
+            inverses_.insert(inverses_.begin() + 1, std::move(best));
+        }
+    }
+    if (!ok || inverses_.empty()) {  // nothing proven: the region itself encloses S
+        out.box = region;
+        return out;
+    }
+    out.fit.resize(n);
+    pose_points<double>(md, u, out.fit.data());
+    if (params_.fit_only) {
+        out.box = region;
+        return out;
+    }
+    double spread[pose_dim] = {0, 0, 0, 0, 0, 0};
+    for (int a = 0; a < pose_dim; ++a)
+        for (int i = 0; i < m; ++i) spread[a] += std::fabs(inverses_[0][a * m + i]) * pb_.targets[i].rad();
+    std::vector<Interval> gw(m);
+    auto fits_targets = [&](const double* v) {  // a witness once it lies in U
+        Interval vp[pose_dim];
+        for (int a = 0; a < pose_dim; ++a) vp[a] = Interval(v[a]);
+        pose_equations<Interval>(md, cables_, vp, gw.data());
+        for (int i = 0; i < m; ++i)
+            if (!gw[i].subset_of(pb_.targets[i])) return false;
+        return true;
+    };
+    double w[pose_dim];  // the witness candidate: the fit, or a fit closer to minimax
+    std::copy(u, u + pose_dim, w);
+    bool fits = fits_targets(w);
+    if (!fits) {
+        // Lawson reweighting towards the smallest largest residual (relative to each target):
+        // lengths that some pose fits within the tolerance but the least-squares one does not.
+        std::vector<double> scale(m, 1.0), g(m);
+        for (int it = 0; it < 8 && !fits; ++it) {
+            pose_equations<double>(md, cables_, w, g.data());
+            double top = 0.0;
+            for (int i = 0; i < m; ++i) {
+                scale[i] *= std::fabs(g[i] - pb_.targets[i].mid()) / std::max(pb_.targets[i].rad(), 1e-300);
+                top = std::max(top, scale[i]);
+            }
+            if (!(top > 0.0)) break;
+            for (int i = 0; i < m; ++i) scale[i] = std::max(scale[i] / top, 1e-3);
+            if (!fit_pose(w, scale.data())) break;
+            fits = fits_targets(w);
+        }
+        if (!fits) std::copy(u, u + pose_dim, w);
+    }
+    // Without a witness in sight the sample is likely inconsistent: every preconditioner then.
+    const std::size_t count = fits ? std::min<std::size_t>(2, inverses_.size()) : inverses_.size();
+    Box Y;
+    double grow = params_.growth;
+    for (int attempt = 0; attempt < 4; ++attempt, grow *= 2.0) {
+        Box U(pose_dim);
+        for (int a = 0; a < pose_dim; ++a) {
+            const double half = std::fabs(u[a] - guess[a]) + grow * spread[a];
+            U[a] = Interval(u[a]) + Interval(-half, half);
+        }
+        out.searched = U;
+        Y = enclose(U, u, count, out.injective);
+        if (is_empty(Y) || interior_of(Y, U)) break;  // S does not reach the boundary of U
+    }
+    const bool witness = fits && contains(out.searched, w);
+    if (is_empty(Y) && !witness) {
+        out.kind = Outcome::empty;
+        out.injective = false;
+        out.pose = Y;
+        out.box = Box(n, Interval::empty());
+        return out;
+    }
+    if (is_empty(Y)) {  // cannot happen (the witness lies in S, so in Y): claim nothing
+        out.box.assign(n, Interval());
+        pose_points<Interval>(md, out.searched.data(), out.box.data());
+        out.pose = out.searched;
+        out.injective = false;
+        return out;
+    }
+    pose_points<double>(md, w, out.fit.data());  // the witness, or the least-squares pose
+    out.kind = witness ? Outcome::witness : Outcome::unknown;
+    if (!witness) out.injective = false;
+    out.pose = Y;
+    out.box.assign(n, Interval());
+    pose_points<Interval>(md, Y.data(), out.box.data());
+    return out;
 }
 
 // ---- entry points -------------------------------------------------------------------------------------
@@ -583,6 +879,7 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
     std::string bad = check_input(md, lengths, region, params);
     if (!bad.empty()) return invalid(bad);
     Problem pb = make_problem(md, lengths, region, params);
+    if (params.enclose) return solve_with_tolerance(pb, region, params, limits);
     Strategies s(pb, params);
     SolutionSet solutions(region);
     const double prove_width = params.prove ? params.prove_size * platform_size(md) : -1.0;
@@ -597,6 +894,7 @@ SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& 
     }
     SolveResult result = summarize(md, solutions, search.unexplored(), search.stop_reason());
     result.boxes = boxes;
+    result.searched = solutions.searched();
     result.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - limits.start).count();
     return result;
 }

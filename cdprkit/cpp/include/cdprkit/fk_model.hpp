@@ -15,6 +15,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -305,6 +306,144 @@ inline void position_enclosure(const FKModel& md, const Box& x, Interval* r) {
         r[d] = x[d] + md.origin[0] * d1[d] + md.origin[1] * d2[d] + md.origin[2] * nw[d];
         r[d] = r[d] + Interval(-md.origin_defect, md.origin_defect);
     }
+}
+
+// ---- rigid poses: the cable equations over (position, XYZ angles) --------------------------------
+
+// Cable i's platform point in the reference-point form, for a rigid pose (r, R):
+// sum_k C_ik (r + R b_k) = s_i r + R q_i with s_i = sum_k C_ik, q_i = sum_k C_ik b_k (enclosed), so
+// g_i(u) = || s_i r + R(angles) q_i - a_i ||^2 is equation i of the model at that pose. u = (r, angles).
+struct PoseCables {
+    std::vector<Interval> s;  // m
+    std::vector<Interval> q;  // m x 3
+};
+
+inline PoseCables pose_cables(const FKModel& md) {
+    PoseCables pc;
+    pc.s.assign(md.m, Interval(0.0));
+    pc.q.assign(3 * md.m, Interval(0.0));
+    for (int i = 0; i < md.m; ++i)
+        for (const auto& t : md.terms[i]) {
+            pc.s[i] += Interval(t.second);
+            for (int d = 0; d < 3; ++d) pc.q[3 * i + d] += Interval(t.second) * Interval(md.body[3 * t.first + d]);
+        }
+    return pc;
+}
+
+namespace detail {
+inline double sin_of(double v) { return std::sin(v); }
+inline double cos_of(double v) { return std::cos(v); }
+inline Interval sin_of(const Interval& v) { return sin(v); }
+inline Interval cos_of(const Interval& v) { return cos(v); }
+
+// R = Rx(a) Ry(b) Rz(c) and its partial derivatives dR[k] (k = a, b, c), row-major 3 x 3.
+template <class T>
+void rotation_with_derivatives(const T* ang, T* R, T (*dR)[9]) {
+    T ca = cos_of(ang[0]), sa = sin_of(ang[0]), cb = cos_of(ang[1]), sb = sin_of(ang[1]);
+    T cc = cos_of(ang[2]), sc = sin_of(ang[2]);
+    const T z(0.0), one(1.0);
+    T X[9] = {one, z, z, z, ca, -sa, z, sa, ca}, Y[9] = {cb, z, sb, z, one, z, -sb, z, cb};
+    T Zm[9] = {cc, -sc, z, sc, cc, z, z, z, one};
+    T dX[9] = {z, z, z, z, -sa, -ca, z, ca, -sa}, dY[9] = {-sb, z, cb, z, z, z, -cb, z, -sb};
+    T dZ[9] = {-sc, -cc, z, cc, -sc, z, z, z, z};
+    auto mul = [](const T* A, const T* B, T* C) {
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) {
+                T v = A[3 * i] * B[j];
+                for (int k = 1; k < 3; ++k) v = v + A[3 * i + k] * B[3 * k + j];
+                C[3 * i + j] = v;
+            }
+    };
+    T XY[9], YZ[9];
+    mul(X, Y, XY);
+    mul(Y, Zm, YZ);
+    mul(XY, Zm, R);
+    if (!dR) return;
+    mul(dX, YZ, dR[0]);
+    T dXY[9];
+    mul(X, dY, dXY);
+    mul(dXY, Zm, dR[1]);
+    mul(XY, dZ, dR[2]);
+}
+}  // namespace detail
+
+// g_i(u) for every cable (m values) and, when J is given, the Jacobian dg/du (m x 6, row-major),
+// in double or over a box of poses (Interval): dg/dr = 2 s_i w_i, dg/da_k = 2 w_i . (dR_k q_i),
+// w_i = s_i r + R q_i - a_i.
+template <class T>
+void pose_equations(const FKModel& md, const PoseCables& pc, const T* u, T* g, T* J = nullptr) {
+    auto val = [](const Interval& v) -> T {
+        if constexpr (std::is_same_v<T, double>) return v.mid();
+        else return v;
+    };
+    T R[9], dR[3][9];
+    detail::rotation_with_derivatives(u + 3, R, J ? dR : nullptr);
+    for (int i = 0; i < md.m; ++i) {
+        T q[3], w[3];
+        const T s = val(pc.s[i]);
+        for (int d = 0; d < 3; ++d) q[d] = val(pc.q[3 * i + d]);
+        for (int d = 0; d < 3; ++d) {
+            T v = s * u[d] - T(md.anchors[3 * i + d]);
+            for (int k = 0; k < 3; ++k) v = v + R[3 * d + k] * q[k];
+            w[d] = v;
+        }
+        g[i] = square(w[0]) + square(w[1]) + square(w[2]);
+        if (!J) continue;
+        for (int d = 0; d < 3; ++d) J[i * 6 + d] = T(2.0) * s * w[d];
+        for (int a = 0; a < 3; ++a) {
+            T v = T(0.0);
+            for (int d = 0; d < 3; ++d) {
+                T row = dR[a][3 * d] * q[0] + dR[a][3 * d + 1] * q[1] + dR[a][3 * d + 2] * q[2];
+                v = v + w[d] * row;
+            }
+            J[i * 6 + 3 + a] = T(2.0) * v;
+        }
+    }
+}
+
+// Reference points P_k = r + R b_k (f x 3) of a pose, in double or over a box of poses.
+template <class T>
+void pose_points(const FKModel& md, const T* u, T* P) {
+    T R[9];
+    detail::rotation_with_derivatives<T>(u + 3, R, nullptr);
+    for (int k = 0; k < md.f; ++k)
+        for (int d = 0; d < 3; ++d) {
+            T v = u[d];
+            for (int j = 0; j < 3; ++j) v = v + R[3 * d + j] * T(md.body[3 * k + j]);
+            P[3 * k + d] = v;
+        }
+}
+
+// A pose (r, XYZ angles) near rigid reference points x (double; any pose near them will do as a
+// starting point): R from the frames (P2 - P1, P3 - P1, normal) and (b2 - b1, b3 - b1, normal).
+inline void points_pose(const FKModel& md, const double* x, double* u) {
+    auto frame = [](const double* p1, const double* p2, const double* p3, double F[9]) {
+        double e1[3], e2[3], e3[3];
+        for (int d = 0; d < 3; ++d) e1[d] = p2[d] - p1[d];
+        double n1 = std::sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+        for (double& v : e1) v /= n1;
+        for (int d = 0; d < 3; ++d) e2[d] = p3[d] - p1[d];
+        double dot = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2];
+        for (int d = 0; d < 3; ++d) e2[d] -= dot * e1[d];
+        double n2 = std::sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]);
+        for (double& v : e2) v /= n2;
+        e3[0] = e1[1] * e2[2] - e1[2] * e2[1];
+        e3[1] = e1[2] * e2[0] - e1[0] * e2[2];
+        e3[2] = e1[0] * e2[1] - e1[1] * e2[0];
+        for (int d = 0; d < 3; ++d) F[3 * d] = e1[d], F[3 * d + 1] = e2[d], F[3 * d + 2] = e3[d];  // columns
+    };
+    double W[9], B[9], R[9];
+    frame(x, x + 3, x + 6, W);
+    frame(md.body.data(), md.body.data() + 3, md.body.data() + 6, B);
+    for (int i = 0; i < 3; ++i)  // R = W B^T
+        for (int j = 0; j < 3; ++j) R[3 * i + j] = W[3 * i] * B[3 * j] + W[3 * i + 1] * B[3 * j + 1] + W[3 * i + 2] * B[3 * j + 2];
+    for (int d = 0; d < 3; ++d) {  // r = P1 - R b1
+        u[d] = x[d];
+        for (int j = 0; j < 3; ++j) u[d] -= R[3 * d + j] * md.body[j];
+    }
+    u[4] = std::asin(std::max(-1.0, std::min(1.0, R[2])));
+    u[3] = std::atan2(-R[5], R[8]);
+    u[5] = std::atan2(-R[1], R[0]);
 }
 
 }  // namespace cdprkit

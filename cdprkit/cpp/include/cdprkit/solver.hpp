@@ -19,7 +19,8 @@
 
 namespace cdprkit {
 
-enum class Status { unique, multiple, none, undecided, invalid_input };
+// inconsistent (enclose only): proven that no pose in the searched box fits within the tolerance.
+enum class Status { unique, multiple, none, undecided, invalid_input, inconsistent };
 const char* status_name(Status s);
 
 struct SolverParams {
@@ -44,6 +45,13 @@ struct SolverParams {
     // Before branching: Newton from the region's middle (a network guess), then one Krawczyk test
     // on the whole region. When it proves, the region is decided in one box (the certified method).
     bool fast_proof = false;
+    // Instead of the branch and bound (length tolerance, noisy lengths): a witness pose and a linear
+    // enclosure of every pose within the tolerance in the region grown by `growth` times the spread
+    // the tolerance allows (|Z| times the target radii at the least-squares fit); statuses unique,
+    // inconsistent or undecided, never a bisection (docs/interval.md).
+    bool enclose = false;
+    double growth = 1.0;
+    bool fit_only = false;  // enclose: only the least-squares pose (status undecided), for estimates
 };
 
 struct SolutionBox {
@@ -61,6 +69,12 @@ struct SolveResult {
     std::vector<SolutionBox> solutions;
     long boxes = 0;       // boxes taken from the buffer
     long proofs = 0;      // successful Krawczyk proofs (including rejected mirror/filtered ones)
+    // Proven: for every exact length vector within the tolerance at most one pose lies in each
+    // solution box (uniqueness domains, or injectivity of all equations on the enclosure).
+    bool injective = false;
+    std::vector<double> fit;  // enclose: the least-squares reference points (unproven), else empty
+    Box searched;             // the box the status is about (the region, or the grown one; enclose: the pose box)
+    Box pose_box;             // enclose: enclosure of every pose of S (position, XYZ angles), else empty
     double time_s = 0.0;  // measured inside the solver (steady_clock)
 };
 
@@ -161,6 +175,43 @@ class Prover {
     FixPoint hc4_fix_;
     OrientationFilter orient_;
     double around_limit_ = 0.0;  // largest half-width prove_around tries
+};
+
+// The enclose path (length tolerance): about S, the rigid poses u = (r, XYZ angles) in a searched
+// pose box U whose cable equations all lie in their targets (lengths within eps_i). A weighted
+// least-squares pose is a witness when its interval-evaluated equations lie in the targets: then S
+// is not empty. The enclosure is U contracted by linear (mean-value) forms of the cable equations
+// around that pose, g(u) - g(u0) in J(Y)(u - u0), each preconditioned by a left inverse Z of
+// J(u0) (least squares, and the inverses of the square subsets of 6 cables, whose intersection
+// approaches the linearised S's own extent), and by the interval equations themselves, in turns:
+// it holds all of S, and when it is empty S is (inconsistent). U is centred on the fit, holds the
+// pose of the region's middle (the guess) and reaches `growth` times the spread that the tolerance
+// allows (|Z| times the target radii) beyond it on every side; it grows again (twice as much, up to
+// three times) while the enclosure touches its boundary.
+class ToleranceProver {
+  public:
+    struct Outcome {
+        enum Kind { witness, empty, unknown } kind = unknown;
+        Box searched;                 // U (6 intervals: position, XYZ angles)
+        Box pose;                     // enclosure of S in U (6 intervals), empty for `empty`
+        Box box;                      // enclosure of the reference points of every pose in `pose`
+        std::vector<double> fit;      // reference points of the witness, else of the least-squares pose
+        bool injective = false;       // at most one pose in `pose` for every exact length vector
+    };
+    ToleranceProver(const Problem& pb, const SolverParams& params);
+    Outcome run(const Box& region);
+
+  private:
+    // Weighted Gauss-Newton in pose coordinates, in place; scale: extra weights per cable (or null).
+    bool fit_pose(double* u, const double* scale = nullptr) const;
+    // Contract Y (pose box) by the linear forms around u0 and the equations; empty when S misses Y.
+    // count: how many of the preconditioners to use.
+    Box enclose(Box Y, const double* u0, std::size_t count, bool& injective) const;
+    const Problem& pb_;
+    const SolverParams& params_;
+    PoseCables cables_;
+    std::vector<double> weights_;             // 1 / target radius, per cable
+    std::vector<std::vector<double>> inverses_;  // the preconditioners Z (6 x m), set at the fit
 };
 
 // ---- the search ------------------------------------------------------------------------------------

@@ -1,0 +1,112 @@
+"""Noisy lengths with a tolerance (certified, enclose path): a proven witness, an enclosure of every
+consistent pose, `inconsistent` for lengths that no nearby pose fits, and the automatic tolerance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import cdprkit
+from cdprkit.apps.simulate import Trajectory
+from cdprkit.fk.certified import estimate_tolerance
+
+
+def poses(bundle, n, seed):
+    ws = bundle.geometry.workspace
+    region = ws.centred_box(0.6 * (ws.position_max - ws.position_min), 8)
+    positions, angles = cdprkit.sample_poses(region, n, seed)
+    return positions, angles, bundle.geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
+
+
+def test_noisy_lengths_get_a_witness_and_an_enclosure_of_every_consistent_pose(ipanema3_bundle):
+    geometry = ipanema3_bundle.geometry
+    positions, angles, lengths = poses(ipanema3_bundle, 8, seed=2)
+    rng = np.random.default_rng(2)
+    tol = 2e-3
+    noisy = lengths + rng.uniform(-0.9 * tol, 0.9 * tol, lengths.shape)  # the true pose is in S
+    result = ipanema3_bundle.solve_many(noisy, tolerance=tol)
+    assert (result.status == "unique").all(), result.counts()
+    assert (result.boxes == 1).all() and result.tolerance == tol
+    # the witness: the reported pose's lengths (plain numpy, independent of the solver) fit
+    fitted = geometry.inverse_kinematics(result.position, result.rotation)
+    assert np.all(np.abs(fitted - noisy) <= tol)
+    assert np.allclose(result.residuals, fitted - noisy, atol=1e-12)
+    pbox, abox = result.position_box, result.angle_box
+    for k in range(len(noisy)):
+        assert np.all((pbox[k, :, 0] <= positions[k]) & (positions[k] <= pbox[k, :, 1]))
+        assert np.all((abox[k, :, 0] <= angles[k]) & (angles[k] <= abox[k, :, 1]))
+        # poses drawn in a box 1.6 times as wide as the enclosure: those whose lengths are within
+        # the tolerance all lie in the enclosure
+        box = np.concatenate([pbox[k], abox[k]])
+        centre, half = box.mean(axis=1), 0.8 * (box[:, 1] - box[:, 0])
+        u = rng.uniform(centre - half, centre + half, (300_000, 6))
+        p, a = u[:, :3], u[:, 3:]
+        fits = np.all(np.abs(geometry.inverse_kinematics(p, cdprkit.rotation_xyz(a)) - noisy[k]) <= tol, axis=1)
+        assert fits.sum() > 10
+        assert np.all((pbox[k, :, 0] <= p[fits]) & (p[fits] <= pbox[k, :, 1]))
+        assert np.all((abox[k, :, 0] <= a[fits]) & (a[fits] <= abox[k, :, 1]))
+        # the enclosure is about as wide as the consistent poses spread, not the whole search box
+        spread = p[fits].max(axis=0) - p[fits].min(axis=0)
+        assert np.all(pbox[k, :, 1] - pbox[k, :, 0] < 4 * spread)
+
+
+def test_lengths_within_the_tolerance_are_never_called_inconsistent(ipanema3_bundle):
+    positions, angles, lengths = poses(ipanema3_bundle, 40, seed=3)
+    rng = np.random.default_rng(3)
+    for tol in (2e-4, 3e-3):
+        noisy = lengths + tol * rng.choice([-0.999, 0.999], lengths.shape)  # at the edge of the tolerance
+        result = ipanema3_bundle.solve_many(noisy, tolerance=tol)
+        assert not (result.status == "inconsistent").any(), result.counts()
+        # the poses that fit are very few here (every length at the edge), so the least-squares
+        # pose (and its minimax reweighting) may miss them: undecided then, never a wrong proof,
+        # and the enclosure still holds the true pose
+        assert (result.status == "unique").mean() > 0.6
+        assert set(result.status) <= {"unique", "undecided"}
+        box = result.position_box
+        assert np.all((box[:, :, 0] <= positions) & (positions <= box[:, :, 1]))
+
+
+def test_an_outlier_cable_is_inconsistent_and_named(ipanema3_bundle):
+    _, _, lengths = poses(ipanema3_bundle, 16, seed=4)
+    rng = np.random.default_rng(4)
+    m = ipanema3_bundle.geometry.num_cables
+    noisy = lengths + rng.normal(0, 1e-4, lengths.shape)
+    cable = np.arange(len(noisy)) % m
+    noisy[np.arange(len(noisy)), cable] += 0.03  # a slipped cable: 30 mm
+    result = ipanema3_bundle.solve_many(noisy, tolerance=1e-3)
+    assert (result.status == "inconsistent").all(), result.counts()
+    assert (result.worst_cable == cable).all()
+    assert np.all(np.isfinite(result.residuals)) and np.all(np.isfinite(result.position))  # the unproven fit
+    assert not result[0].certified or result[0].status == "inconsistent"
+    assert result[0].worst_cable == 0 and result[0].residuals.shape == (m,)
+
+
+def test_compiled_statuses_and_fields_of_the_enclose_path(ipanema3_bundle):
+    from cdprkit import _core
+    from cdprkit.fk.interval import interval_model
+
+    geometry = ipanema3_bundle.geometry
+    reference, model = interval_model(geometry)
+    assert "inconsistent" in _core.STATUS_NAMES
+    _, _, lengths = poses(ipanema3_bundle, 1, seed=5)
+    guess = ipanema3_bundle.predict_points(lengths).reshape(-1)
+    region = np.stack([guess - 1e-3, guess + 1e-3], axis=1)
+    raw = model.solve(lengths[0] + 5e-4, region, {"enclose": True, "tolerance": 1e-3})
+    assert raw["status"] == "unique" and raw["searched"].shape == (6, 2) and raw["pose_box"].shape == (6, 2)
+    assert np.all(raw["searched"][:, 0] <= raw["pose_box"][:, 0]) and np.all(raw["pose_box"][:, 1] <= raw["searched"][:, 1])
+    assert raw["fit"].shape == (12,) and raw["boxes"] == 1
+    far = model.solve(lengths[0] + np.array([0.05] + [0.0] * 7), region, {"enclose": True, "tolerance": 1e-3})
+    assert far["status"] == "inconsistent" and far["solutions"] == []
+
+
+@pytest.mark.parametrize("sigma", [2e-4, 1e-3])
+def test_auto_tolerance_is_within_2x_of_4_sigma_on_a_simulated_log(ipanema3_bundle, sigma):
+    geometry = ipanema3_bundle.geometry
+    positions, angles = Trajectory.random(geometry.workspace, seed=1).at(np.arange(3000) / 1000.0)
+    lengths = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
+    noisy = lengths + np.random.default_rng(1).normal(0, sigma, lengths.shape)
+    estimate = estimate_tolerance(ipanema3_bundle, noisy)
+    assert 2 * sigma <= estimate <= 8 * sigma
+    result = ipanema3_bundle.solve_many(noisy[:200], tolerance="auto")
+    assert result.tolerance == pytest.approx(estimate_tolerance(ipanema3_bundle, noisy[:200]))
+    assert (result.status == "unique").mean() > 0.95
