@@ -110,3 +110,43 @@ def test_auto_tolerance_is_within_2x_of_4_sigma_on_a_simulated_log(ipanema3_bund
     result = ipanema3_bundle.solve_many(noisy[:200], tolerance="auto")
     assert result.tolerance == pytest.approx(estimate_tolerance(ipanema3_bundle, noisy[:200]))
     assert (result.status == "unique").mean() > 0.95
+
+
+def test_solve_cli_with_auto_tolerance_prints_and_uses_it(ipanema3_bundle, tmp_path):
+    from click.testing import CliRunner
+
+    from cdprkit.apps import simulate_log, solve_log
+    from cdprkit.cli import cli
+
+    sigma = 5e-4
+    log = tmp_path / "noisy.mcap"
+    simulate_log(ipanema3_bundle.geometry, log, samples=600, noise=sigma, seed=7)
+    summary = solve_log(ipanema3_bundle, log, tmp_path / "out.mcap", tolerance="auto")
+    assert summary.auto_tolerance and 2 * sigma <= summary.tolerance <= 8 * sigma
+    assert summary.counts.get("unique", 0) > 550 and 0 <= summary.over_tolerance < 30
+    assert "tolerance" in summary.describe() and "needed more" in summary.describe()
+    run = CliRunner().invoke(cli, ["solve", str(ipanema3_bundle.path), str(log), "-o", str(tmp_path / "cli.mcap"),
+                                   "--tolerance", "auto", "--no-progress"])
+    assert run.exit_code == 0, run.output
+    assert "(auto:" in run.output and f"{summary.tolerance * 1e3:.3f} mm" in run.output
+    bad = CliRunner().invoke(cli, ["solve", str(ipanema3_bundle.path), str(log), "-o", str(tmp_path / "x.mcap"),
+                                   "--tolerance", "loose"])
+    assert bad.exit_code == 2 and "neither a number" in bad.output
+
+
+def test_bench_cli_with_noise_and_tolerance(ipanema3_bundle, tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from cdprkit.cli import cli
+
+    out = tmp_path / "bench.json"
+    run = CliRunner().invoke(cli, ["bench", str(ipanema3_bundle.path), "--poses", "20", "--methods", "certified,nn",
+                                   "--noise", "0.0005", "--tolerance", "0.002", "--json", str(out)])
+    assert run.exit_code == 0, run.output
+    report = json.loads(out.read_text())
+    assert report["noise_m"] == 5e-4 and report["tolerance_m"] == 2e-3
+    certified = report["methods"]["certified"]
+    assert sum(certified["statuses"].values()) == 20 and certified["statuses"].get("unique", 0) >= 19
+    assert "statuses certified" in run.output and "noise 0.5 mm" in run.output

@@ -110,6 +110,7 @@ cdprkit::SolverParams params_from(const nb::dict& options) {
         else if (k == "enclose") p.enclose = nb::cast<bool>(value);
         else if (k == "growth") p.growth = nb::cast<double>(value);
         else if (k == "fit_only") p.fit_only = nb::cast<bool>(value);
+        else if (k == "enclose_ratio") p.enclose_ratio = nb::cast<double>(value);
         else throw std::invalid_argument("unknown solver option '" + k + "'");
     }
     if (p.bisector != "widest" && p.bisector != "smear")

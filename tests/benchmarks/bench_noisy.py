@@ -9,7 +9,8 @@ exact lengths (the reference throughput), Gaussian noise sigma = 0.1, 0.5, 1 and
 tolerance 2 mm, and an outlier log (sigma = 0.2 mm, tolerance 1 mm, one cable 20 mm off on every
 tenth sample) for the `inconsistent` status. Per log: statuses, samples hitting a time limit,
 throughput of `Bundle.solve_many` (chunks of 2000, wall time, network included) and its ratio to the
-exact-length throughput, the widest position enclosure (median, max), how often injectivity was
+exact-length throughput, the per-sample time (the solver's own, steady_clock, plus the network's
+share; on a loaded machine the maximum is mostly preemption), the widest position enclosure (median, max), how often injectivity was
 proven too, and the enclosure's tightness: for `--tight` unique samples, poses drawn uniformly in
 the enclosure's pose box (position x XYZ angles, which holds every consistent pose), those within the
 tolerance kept, and the enclosure width on each position coordinate divided by their spread (a
@@ -40,6 +41,10 @@ def solve(bundle, lengths, tolerance, threads):
     cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
     return {name: cat(name) for name in ("status", "position_box", "angle_box", "time_s", "injective", "worst_cable")} | {
         "reason": sum((list(p.reason) for p in parts), []), "rate": len(lengths) / wall}
+
+
+def times(t) -> str:
+    return f"{np.median(t) * 1e6:.0f} us, {np.percentile(t, 99) * 1e6:.0f} us, {t.max() * 1e3:.1f} ms"
 
 
 def tightness(geometry, lengths, tolerance, out, picks, rng, draws=400_000):
@@ -85,7 +90,8 @@ def main() -> None:
 
     print(f"bundle    {args.bundle} ({geometry.name}), {args.samples} samples a log, {args.threads} threads")
     print(f"machine   {platform.processor() or platform.machine()}, {platform.python_implementation()} {platform.python_version()}")
-    header = ("log", "tolerance", "statuses", "time limit", "samples/s", "vs exact", "max time", "width med/max", "injective", "tightness x/y/z (median, max)")
+    header = ("log", "tolerance", "statuses", "time limit", "samples/s", "vs exact", "time/sample median, p99, max",
+              "width med/max", "injective", "tightness x/y/z (median, max)")
     print(" | ".join(header))
     base = None
     for name, lengths, tol in logs:
@@ -103,7 +109,7 @@ def main() -> None:
             if len(r):
                 tight = " / ".join(f"{np.median(r[:, d]):.2f}, {r[:, d].max():.2f}" for d in range(3))
         row = (name, "-" if tol is None else f"{tol * 1e3:g} mm", statuses, str(limited), f"{out['rate']:.0f}",
-               f"{out['rate'] / base:.2f}", f"{out['time_s'].max() * 1e3:.2f} ms",
+               f"{out['rate'] / base:.2f}", times(out["time_s"]),
                f"{np.nanmedian(width[unique]) * 1e3:.3g} / {np.nanmax(width[unique]) * 1e3:.3g} mm" if len(unique) else "-",
                f"{out['injective'][unique].mean():.3f}" if len(unique) else "-", tight)
         print(" | ".join(row))
@@ -112,6 +118,23 @@ def main() -> None:
             flagged = inc[bad]
             named = out["worst_cable"][bad][flagged] == bad_cable[flagged]
             clean = np.setdiff1d(np.arange(len(lengths)), bad)
+            # CPU time of one compiled solve (thread_time around the call, Python call included):
+            # wall times on a loaded machine include preemption
+            from cdprkit.fk.interval import interval_model
+
+            _, model = interval_model(geometry)
+            rows = np.flatnonzero(inc)[:300]
+            guess = bundle.predict_points(lengths[rows]).reshape(len(rows), -1)
+            half = np.asarray(bundle.bound, dtype=float).reshape(-1)
+            cpu = []
+            for k, row in enumerate(rows):
+                region = np.stack([guess[k] - half, guess[k] + half], axis=1)
+                c0 = time.thread_time()
+                model.solve(lengths[row], region, {"tolerance": tol, "enclose": True})
+                cpu.append(time.thread_time() - c0)
+            cpu = np.array(cpu)
+            print(f"          inconsistent samples, CPU time a solve: median {np.median(cpu) * 1e6:.0f} us, "
+                  f"max {cpu.max() * 1e3:.2f} ms ({len(rows)} samples)")
             print(f"          outlier samples: {flagged.sum()} of {len(bad)} inconsistent, worst cable named right in "
                   f"{named.sum()} of them; inconsistent time max {out['time_s'][inc].max() * 1e3:.2f} ms; "
                   f"{inc[clean].sum()} of {len(clean)} clean samples inconsistent")

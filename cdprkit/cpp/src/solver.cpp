@@ -452,6 +452,7 @@ bool decide_at_once(Prover& prover, const Box& region, SolutionSet& solutions) {
     return true;
 }
 
+
 SolveResult solve_with_tolerance(const Problem& pb, const Box& region, const SolverParams& params,
                                  const Limits& limits) {
     ToleranceProver prover(pb, params);
@@ -613,7 +614,7 @@ namespace {
 constexpr int pose_dim = 6;
 
 // Every k-subset of 0..m-1 (k <= m), in lexicographic order.
-std::vector<std::vector<int>> subsets(int m, int k) {
+std::vector<std::vector<int>> make_subsets(int m, int k) {
     std::vector<std::vector<int>> out;
     std::vector<int> c(k);
     for (int i = 0; i < k; ++i) c[i] = i;
@@ -625,6 +626,53 @@ std::vector<std::vector<int>> subsets(int m, int k) {
         ++c[i];
         for (int j = i + 1; j < k; ++j) c[j] = c[j - 1] + 1;
     }
+}
+// The 6-subsets of m cables, computed once per m (thread-safe static initialisation).
+const std::vector<std::vector<int>>& pose_subsets(int m) {
+    static const std::vector<std::vector<std::vector<int>>> table = [] {
+        std::vector<std::vector<std::vector<int>>> t(10);
+        for (int k = pose_dim; k < 10; ++k) t[k] = make_subsets(k, pose_dim);
+        return t;
+    }();
+    return table[m];
+}
+
+// Inverse of a 6 x 6 matrix (Gauss-Jordan, partial pivoting, on the stack); false if near singular.
+bool invert6(const double* A, double* inv) {
+    constexpr int n = pose_dim;
+    double a[n * n];
+    std::copy(A, A + n * n, a);
+    std::fill(inv, inv + n * n, 0.0);
+    double scale = 0.0;
+    for (int i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (int i = 0; i < n * n; ++i) scale = std::max(scale, std::fabs(a[i]));
+    if (!(scale > 0.0) || !std::isfinite(scale)) return false;
+    for (int c = 0; c < n; ++c) {
+        int p = c;
+        for (int r = c + 1; r < n; ++r)
+            if (std::fabs(a[r * n + c]) > std::fabs(a[p * n + c])) p = r;
+        if (!(std::fabs(a[p * n + c]) > 1e-13 * scale)) return false;
+        if (p != c)
+            for (int j = 0; j < n; ++j) {
+                std::swap(a[p * n + j], a[c * n + j]);
+                std::swap(inv[p * n + j], inv[c * n + j]);
+            }
+        const double d = 1.0 / a[c * n + c];
+        for (int j = 0; j < n; ++j) {
+            a[c * n + j] *= d;
+            inv[c * n + j] *= d;
+        }
+        for (int r = 0; r < n; ++r) {
+            if (r == c) continue;
+            const double f = a[r * n + c];
+            if (f == 0.0) continue;
+            for (int j = 0; j < n; ++j) {
+                a[r * n + j] -= f * a[c * n + j];
+                inv[r * n + j] -= f * inv[c * n + j];
+            }
+        }
+    }
+    return true;
 }
 }  // namespace
 
@@ -672,13 +720,18 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
     double Am[n * n], Ar[n * n], Bm[n * n], Br[n * n], dm[n], dr[n], qm[n], qr[n], cm[n], cr[n], Wv[64];
     double uc[n];
     injective = false;
-    for (int it = 0; it < 30; ++it) {
+    bool on_fit = false;  // gc holds g at the fit
+    for (int it = 0; it < 12; ++it) {
         const double before = sum_width(Y);
         // Centre: the fit while it lies in Y (the mean-value form needs it there), else the middle.
-        for (int a = 0; a < n; ++a) uc[a] = contains(Y, fit) ? fit[a] : Y[a].mid();
-        Interval up[n];
-        for (int a = 0; a < n; ++a) up[a] = Interval(uc[a]);
-        pose_equations<Interval>(md, cables_, up, gc.data());
+        const bool fit_inside = contains(Y, fit);
+        for (int a = 0; a < n; ++a) uc[a] = fit_inside ? fit[a] : Y[a].mid();
+        if (!(fit_inside && on_fit)) {
+            Interval up[n];
+            for (int a = 0; a < n; ++a) up[a] = Interval(uc[a]);
+            pose_equations<Interval>(md, cables_, up, gc.data());
+            on_fit = fit_inside;
+        }
         pose_equations<Interval>(md, cables_, Y.data(), g.data(), J.data());
         for (int i = 0; i < m; ++i)  // the equations themselves over Y
             if (g[i].disjoint(pb_.targets[i])) {
@@ -695,7 +748,7 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
             !midrad::finite(m, rr.data()) || !midrad::finite(n, dm) || !midrad::finite(n, dr))
             return Y;
         for (std::size_t z = 0; z < count; ++z) {
-            const double* Z = inverses_[z].data();
+            const double* Z = inverses_.data() + z * n * m;
             midrad::point_times(n, m, n, Z, Jm.data(), Jr.data(), Am, Ar, W.data());
             midrad::identity_minus(n, Am, Ar, Bm, Br);
             midrad::times_vector(n, n, Bm, Br, dm, dr, qm, qr);
@@ -721,7 +774,7 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
                 }
             }
         }
-        if (!(sum_width(Y) < 0.9 * before)) break;
+        if (!(sum_width(Y) < params_.enclose_ratio * before)) break;
     }
     return Y;
 }
@@ -756,7 +809,8 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
                     for (int b = 0; b < pose_dim; ++b) z += Hinv[a * pose_dim + b] * WJ[i * pose_dim + b];
                     Z[a * m + i] = z * weights_[i];
                 }
-            inverses_.assign(1, Z);
+            inverses_.assign(Z.begin(), Z.end());
+            count_ = 1;
         }
         // The linearised S's extent on a coordinate is min over left inverses y of sum |y_i| rad_i
         // (linear programming duality), attained on square subsets: try them all when few.
@@ -764,17 +818,23 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
         // sum |y_i| rad_i over all subsets make one preconditioner (second); the subsets follow,
         // for the inconsistency proof (an outlier cable is left out by some of them).
         if (ok && m > pose_dim && m <= 9) {
-            std::vector<double> best(inverses_[0]), score(pose_dim);
+            const std::vector<std::vector<int>>& sets = pose_subsets(m);
+            const std::size_t size = pose_dim * m;
+            inverses_.resize((2 + sets.size()) * size, 0.0);
+            std::copy(inverses_.begin(), inverses_.begin() + size, inverses_.begin() + size);  // best := LS
+            double* best = inverses_.data() + size;
+            double score[pose_dim];
             for (int a = 0; a < pose_dim; ++a) {
                 score[a] = 0.0;
                 for (int i = 0; i < m; ++i) score[a] += std::fabs(best[a * m + i]) * pb_.targets[i].rad();
             }
-            for (const std::vector<int>& rows : subsets(m, pose_dim)) {
+            count_ = 2;
+            for (const std::vector<int>& rows : sets) {
                 double A[pose_dim * pose_dim], Ainv[pose_dim * pose_dim];
                 for (int r = 0; r < pose_dim; ++r)
                     for (int b = 0; b < pose_dim; ++b) A[r * pose_dim + b] = J[rows[r] * pose_dim + b];
-                if (!linalg::inverse(pose_dim, A, Ainv)) continue;
-                std::vector<double> Z(pose_dim * m, 0.0);
+                if (!invert6(A, Ainv)) continue;
+                double* Z = inverses_.data() + count_ * size;
                 for (int a = 0; a < pose_dim; ++a) {
                     double sc = 0.0;
                     for (int r = 0; r < pose_dim; ++r) {
@@ -783,15 +843,14 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
                     }
                     if (sc < score[a]) {
                         score[a] = sc;
-                        std::copy(Z.begin() + a * m, Z.begin() + (a + 1) * m, best.begin() + a * m);
+                        std::copy(Z + a * m, Z + (a + 1) * m, best + a * m);
                     }
                 }
-                inverses_.push_back(std::move(Z));
+                ++count_;
             }
-            inverses_.insert(inverses_.begin() + 1, std::move(best));
         }
     }
-    if (!ok || inverses_.empty()) {  // nothing proven: the region itself encloses S
+    if (!ok || count_ == 0) {  // nothing proven: the region itself encloses S
         out.box = region;
         return out;
     }
@@ -803,7 +862,7 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
     }
     double spread[pose_dim] = {0, 0, 0, 0, 0, 0};
     for (int a = 0; a < pose_dim; ++a)
-        for (int i = 0; i < m; ++i) spread[a] += std::fabs(inverses_[0][a * m + i]) * pb_.targets[i].rad();
+        for (int i = 0; i < m; ++i) spread[a] += std::fabs(inverses_[a * m + i]) * pb_.targets[i].rad();
     std::vector<Interval> gw(m);
     auto fits_targets = [&](const double* v) {  // a witness once it lies in U
         Interval vp[pose_dim];
@@ -835,10 +894,10 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
         if (!fits) std::copy(u, u + pose_dim, w);
     }
     // Without a witness in sight the sample is likely inconsistent: every preconditioner then.
-    const std::size_t count = fits ? std::min<std::size_t>(2, inverses_.size()) : inverses_.size();
+    const std::size_t count = fits ? std::min<std::size_t>(2, count_) : count_;
     Box Y;
     double grow = params_.growth;
-    for (int attempt = 0; attempt < 4; ++attempt, grow *= 2.0) {
+    for (int attempt = 0; attempt < (fits ? 4 : 2); ++attempt, grow *= 2.0) {
         Box U(pose_dim);
         for (int a = 0; a < pose_dim; ++a) {
             const double half = std::fabs(u[a] - guess[a]) + grow * spread[a];

@@ -50,7 +50,9 @@ struct SolverParams {
     // the tolerance allows (|Z| times the target radii at the least-squares fit); statuses unique,
     // inconsistent or undecided, never a bisection (docs/interval.md).
     bool enclose = false;
-    double growth = 1.0;
+    double growth = 1.5;
+    // enclose: the contraction is repeated while it leaves less than this of the box's width sum.
+    double enclose_ratio = 0.8;
     bool fit_only = false;  // enclose: only the least-squares pose (status undecided), for estimates
 };
 
@@ -211,7 +213,8 @@ class ToleranceProver {
     const SolverParams& params_;
     PoseCables cables_;
     std::vector<double> weights_;             // 1 / target radius, per cable
-    std::vector<std::vector<double>> inverses_;  // the preconditioners Z (6 x m), set at the fit
+    std::vector<double> inverses_;  // the preconditioners Z (6 x m each, one after the other), set at the fit
+    std::size_t count_ = 0;         // how many
 };
 
 // ---- the search ------------------------------------------------------------------------------------
