@@ -4,7 +4,8 @@ project(cdprkit LANGUAGES CXX)
 find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(nanobind CONFIG REQUIRED)
 
-nanobind_add_module(_core NB_STATIC NOMINSIZE cdprkit/cpp/bindings.cpp cdprkit/cpp/src/solver.cpp)
+nanobind_add_module(_core NB_STATIC NOMINSIZE cdprkit/cpp/bindings.cpp cdprkit/cpp/bindings_testing.cpp
+                     cdprkit/cpp/src/solver.cpp)
 target_compile_features(_core PRIVATE cxx_std_17)
 target_include_directories(_core PRIVATE cdprkit/cpp/include)
 # NOMINSIZE: nanobind would otherwise add -Os, which turns off the vectorisation the products rely on.

@@ -1,3 +1,6 @@
+import enum
+import types
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -8,33 +11,52 @@ def inverse_kinematics(
     rotations: NDArray[np.float64],
 ) -> NDArray[np.float64]: ...
 
+# ---- statuses (cdprkit/cpp/include/cdprkit/status.hpp) ----
+
+class Status(enum.Enum):
+    unique = 0
+    multiple = 1
+    none = 2
+    undecided = 3
+    invalid_input = 4
+
+STATUS_NAMES: tuple[str, ...]  # index = status code of solve_batch_arrays
+CERTIFYING_STATUSES: tuple[str, ...]
+STATUS_MEANINGS: dict[str, str]
+
 # ---- interval core (cdprkit/cpp/include/cdprkit/*.hpp, cdprkit/cpp/src/solver.cpp) ----
 
-def interval_op(op: str, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]: ...
-def midrad_product(Y: NDArray[np.float64], M: NDArray[np.float64]) -> NDArray[np.float64]: ...
-def midrad_times_vector(A: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]: ...
-
-STATUS_NAMES: tuple[str, str, str, str, str]
+class SolverParams:
+    FIELDS: tuple[str, ...]
+    accuracy: float
+    tolerance: float
+    min_tolerance: float
+    hc4_ratio: float
+    hc4_max_iter: int
+    newton: bool
+    newton_size: float
+    prove: bool
+    prove_size: float
+    newton_iterations: int
+    bisector: str  # "smear" or "widest"
+    buffer: str  # "lifo" or "fifo"
+    max_boxes: int
+    max_time_s: float
+    fast_proof: bool
+    def __init__(self) -> None: ...
 
 class Network:
     def __init__(
         self,
+        *,
         inputs: int,
         outputs: int,
         groups: int,
         squared: bool,
         activation: str,
         widths: list[int],
-        weights: list[NDArray[np.float64]],
-        biases: list[NDArray[np.float64]],
-        low: NDArray[np.float64],
-        high: NDArray[np.float64],
-        mean: NDArray[np.float64],
-        std: NDArray[np.float64],
-        parent: list[NDArray[np.int64]],
-        last: list[NDArray[np.int64]],
-        skip: NDArray[np.float64],
-        residual_scale: NDArray[np.float64],
+        arrays: dict[str, NDArray[np.float64]],
+        monomials: list[tuple[NDArray[np.int64], NDArray[np.int64]]] = ...,
     ) -> None: ...
     def predict(self, lengths: NDArray[np.float64], threads: int = 1) -> NDArray[np.float64]: ...
 
@@ -54,11 +76,6 @@ class IntervalModel:
         reference: NDArray[np.float64],
         handedness: int,
     ) -> None: ...
-    def equations(self, box: NDArray[np.float64]) -> NDArray[np.float64]: ...
-    def equations_at(self, x: NDArray[np.float64]) -> NDArray[np.float64]: ...
-    def jacobian(self, box: NDArray[np.float64]) -> NDArray[np.float64]: ...
-    def orientation(self, box: NDArray[np.float64]) -> tuple[float, float]: ...
-    def targets(self, lengths: NDArray[np.float64], tolerance: float) -> NDArray[np.float64]: ...
     def pose_region_box(
         self,
         position_min: NDArray[np.float64],
@@ -67,18 +84,38 @@ class IntervalModel:
         angles_max: NDArray[np.float64],
         split: int = 4,
     ) -> NDArray[np.float64]: ...
-    def position_enclosure(self, box: NDArray[np.float64]) -> NDArray[np.float64]: ...
-    def contract(
-        self, contractor: str, lengths: NDArray[np.float64], tolerance: float, box: NDArray[np.float64], ratio: float = 0.25
-    ) -> NDArray[np.float64]: ...
-    def krawczyk(
-        self, lengths: NDArray[np.float64], tolerance: float, box: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], bool, list[int]]: ...
-    def injective(self, box: NDArray[np.float64], point: NDArray[np.float64]) -> bool: ...
-    def solve(self, lengths: NDArray[np.float64], region: NDArray[np.float64], options: dict = ...) -> dict: ...
+    def solve(self, lengths: NDArray[np.float64], region: NDArray[np.float64], params: SolverParams) -> dict: ...
     def solve_batch(
-        self, lengths: NDArray[np.float64], regions: NDArray[np.float64], options: dict = ..., threads: int = 1
+        self, lengths: NDArray[np.float64], regions: NDArray[np.float64], params: SolverParams, threads: int = 1
     ) -> list[dict]: ...
     def solve_batch_arrays(
-        self, lengths: NDArray[np.float64], regions: NDArray[np.float64], options: dict = ..., threads: int = 1
+        self, lengths: NDArray[np.float64], regions: NDArray[np.float64], params: SolverParams, threads: int = 1
     ) -> dict: ...
+
+# ---- test-only hooks: the submodule _testing (cdprkit/cpp/bindings_testing.cpp) ----
+
+class _Testing(types.ModuleType):
+    def interval_op(self, op: str, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def midrad_product(self, Y: NDArray[np.float64], M: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def midrad_times_vector(self, A: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def equations(self, model: IntervalModel, box: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def equations_at(self, model: IntervalModel, x: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def jacobian(self, model: IntervalModel, box: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def orientation(self, model: IntervalModel, box: NDArray[np.float64]) -> tuple[float, float]: ...
+    def targets(self, model: IntervalModel, lengths: NDArray[np.float64], tolerance: float) -> NDArray[np.float64]: ...
+    def position_enclosure(self, model: IntervalModel, box: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def contract(
+        self,
+        model: IntervalModel,
+        contractor: str,
+        lengths: NDArray[np.float64],
+        tolerance: float,
+        box: NDArray[np.float64],
+        ratio: float = 0.25,
+    ) -> NDArray[np.float64]: ...
+    def krawczyk(
+        self, model: IntervalModel, lengths: NDArray[np.float64], tolerance: float, box: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], bool, list[int]]: ...
+    def injective(self, model: IntervalModel, box: NDArray[np.float64], point: NDArray[np.float64]) -> bool: ...
+
+_testing: _Testing

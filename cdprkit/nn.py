@@ -175,18 +175,14 @@ class NumpyNetwork:
             from . import _core
 
             spec, a = self.spec, self.arrays
-            layers = range(len(spec.hidden) + 1)
             steps = _monomial_steps(spec.inputs, spec.skip_degree) if spec.skip_degree else ()
-            flat = lambda name: np.ascontiguousarray(a[name], dtype=np.float64).reshape(-1)  # noqa: E731
             self._compiled = _core.Network(
-                spec.inputs, spec.outputs, spec.groups, spec.features == "squared", spec.activation, list(spec.widths),
-                [flat(f"layers.{j}.weight") for j in layers], [flat(f"layers.{j}.bias") for j in layers],
-                flat("input.low"), flat("input.high"), flat("output.mean"), flat("output.std"),
-                [np.ascontiguousarray(p, dtype=np.int64) for p, _ in steps],
-                [np.ascontiguousarray(q, dtype=np.int64) for _, q in steps],
-                flat("skip.weight") if spec.skip_degree else np.zeros(0),
-                flat("residual.scale") if spec.skip_degree else np.zeros(0),
-            )  # fmt: skip
+                inputs=spec.inputs, outputs=spec.outputs, groups=spec.groups, squared=spec.features == "squared",
+                activation=spec.activation, widths=list(spec.widths),
+                arrays={k: np.ascontiguousarray(a[k], dtype=np.float64) for k in weight_names(spec)},
+                monomials=[(np.ascontiguousarray(p, dtype=np.int64), np.ascontiguousarray(q, dtype=np.int64))
+                           for p, q in steps],
+            )
         return self._compiled
 
     def predict(self, lengths, threads: int = 1) -> np.ndarray:

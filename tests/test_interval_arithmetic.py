@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from cdprkit import _core
+from cdprkit._core import _testing
 
 INF = math.inf
 mpmath.mp.prec = 200
 
 
 def op(name, a, b=(0.0, 0.0)):
-    res = _core.interval_op(name, np.array([a], dtype=float), np.array([b], dtype=float))
+    res = _testing.interval_op(name, np.array([a], dtype=float), np.array([b], dtype=float))
     return float(res[0, 0]), float(res[0, 1])
 
 
@@ -157,7 +157,7 @@ def test_bulk_random_enclosures():
     raw = rng.standard_normal((n, 4)) * scale
     a = np.sort(raw[:, :2], axis=1)
     b = np.sort(raw[:, 2:], axis=1)
-    results = {name: _core.interval_op(name, a, b) for name in ("add", "sub", "mul", "div")}
+    results = {name: _testing.interval_op(name, a, b) for name in ("add", "sub", "mul", "div")}
     t = rng.uniform(size=(n, 2))
     checked = 0
     for i in range(n):
@@ -180,12 +180,12 @@ def test_rounding_is_outward_but_tight():
     y = rng.uniform(-10, 10, size=1000)
     pts = lambda v: np.stack([v, v], axis=1)  # noqa: E731
     for name, f in (("add", np.add), ("sub", np.subtract), ("mul", np.multiply), ("div", np.divide)):
-        r = _core.interval_op(name, pts(x), pts(y))
+        r = _testing.interval_op(name, pts(x), pts(y))
         near = f(x, y)
         np.testing.assert_array_equal(r[:, 0], np.nextafter(near, -np.inf))
         np.testing.assert_array_equal(r[:, 1], np.nextafter(near, np.inf))
     # exact zero factors stay exact
-    r = _core.interval_op("mul", np.array([[0.0, 0.0]]), np.array([[-3.0, 7.0]]))
+    r = _testing.interval_op("mul", np.array([[0.0, 0.0]]), np.array([[-3.0, 7.0]]))
     assert tuple(r[0]) == (0.0, 0.0)
 
 

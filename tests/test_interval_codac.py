@@ -17,6 +17,7 @@ import pytest
 import cdprkit
 from cdprkit import Workspace
 from cdprkit.solvers import interval_model
+from cdprkit.solvers.interval import solver_params
 
 _LIBM = ctypes.CDLL(ctypes.util.find_library("m"))
 _BEFORE = _LIBM.fegetround()
@@ -215,7 +216,7 @@ def test_codac_confirms_injectivity_behind_a_tolerance_proof():
         lengths = geometry.inverse_kinematics(p, R) + rng.normal(0, 1e-4, geometry.num_cables)
         points = cdprkit.pose_to_points(reference, p, R).ravel() + 3e-4
         region = np.stack([points - 7e-4, points + 7e-4], axis=1)
-        result = model.solve(lengths, region, {"fast_proof": True, "tolerance": 5e-4})
+        result = model.solve(lengths, region, solver_params({"fast_proof": True, "tolerance": 5e-4}))
         assert result["status"] == "unique" and result["boxes"] == 1, result["reason"]
         domain = result["solutions"][0]["domain"]
         Y = box_of(domain)

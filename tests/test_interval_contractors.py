@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import cdprkit
+from cdprkit._core import _testing
 from cdprkit.solvers import interval_model
 
 GEOMETRIES = Path(__file__).resolve().parent.parent / "geometries"
@@ -65,7 +66,7 @@ def test_equation_enclosures_contain_exact_values(robot):
     for trial in range(40):
         _, _, _, points = true_case(geometry, reference, trial)
         box = box_around(points, rng, 0.5)
-        enclosure = model.equations(box)
+        enclosure = _testing.equations(model, box)
         for corner in range(3):
             t = rng.uniform(size=points.shape) if corner == 2 else np.full(points.shape, float(corner))
             x = [Fraction(lo) + Fraction(ti) * (Fraction(hi) - Fraction(lo)) for (lo, hi), ti in zip(box, t)]
@@ -80,8 +81,8 @@ def test_true_pose_satisfies_the_targets(robot):
     geometry, reference, model = robot
     for seed in range(20):
         _, _, lengths, points = true_case(geometry, reference, seed)
-        values = model.equations_at(points)
-        targets = model.targets(lengths, TOL)
+        values = _testing.equations_at(model, points)
+        targets = _testing.targets(model, lengths, TOL)
         assert np.all((targets[:, 0] <= values) & (values <= targets[:, 1]))
 
 
@@ -96,7 +97,7 @@ def test_contractors_never_lose_the_true_solution(robot, which):
     for seed in range(60):
         _, _, lengths, points = true_case(geometry, reference, seed)
         box = box_around(points, rng, 0.05 * size if which in ("newton", "krawczyk") else 1.0)
-        out = model.contract(which, lengths, TOL, box)
+        out = _testing.contract(model, which, lengths, TOL, box)
         assert inside(out, points), (which, seed)
         assert np.all(out[:, 0] >= box[:, 0]) and np.all(out[:, 1] <= box[:, 1])  # a contraction
         shrunk += np.sum(out[:, 1] - out[:, 0]) < 0.99 * np.sum(box[:, 1] - box[:, 0])
@@ -108,7 +109,7 @@ def test_hc4_proves_infeasibility(robot):
     geometry, reference, model = robot
     _, _, lengths, points = true_case(geometry, reference, 3)
     box = np.stack([points - 0.01, points + 0.01], axis=1)
-    out = model.contract("hc4_fixpoint", lengths + 0.5, TOL, box)  # every cable 0.5 m too long
+    out = _testing.contract(model, "hc4_fixpoint", lengths + 0.5, TOL, box)  # every cable 0.5 m too long
     assert is_empty(out)
 
 
@@ -118,8 +119,8 @@ def test_fixpoint_contracts_at_least_as_much_as_one_pass(robot):
     for seed in range(10):
         _, _, lengths, points = true_case(geometry, reference, seed)
         box = box_around(points, rng, 1.0)
-        once = model.contract("hc4", lengths, TOL, box)
-        fixed = model.contract("hc4_fixpoint", lengths, TOL, box, ratio=0.01)
+        once = _testing.contract(model, "hc4", lengths, TOL, box)
+        fixed = _testing.contract(model, "hc4_fixpoint", lengths, TOL, box, ratio=0.01)
         assert np.all(fixed[:, 0] >= once[:, 0]) and np.all(fixed[:, 1] <= once[:, 1])
         assert inside(fixed, points)
 
@@ -130,10 +131,10 @@ def test_orientation_rejects_the_mirror_tetrahedron():
     _, _, lengths, points = true_case(geometry, reference, 1)
     mirror = points.reshape(4, 3) * np.array([1.0, 1.0, -1.0])  # reflection: same distances, opposite handedness
     box = np.stack([mirror.ravel() - 1e-3, mirror.ravel() + 1e-3], axis=1)
-    assert is_empty(model.contract("orientation", lengths, TOL, box))
+    assert is_empty(_testing.contract(model, "orientation", lengths, TOL, box))
     good = np.stack([points - 1e-3, points + 1e-3], axis=1)
-    np.testing.assert_array_equal(model.contract("orientation", lengths, TOL, good), good)
-    lo, hi = model.orientation(np.stack([points, points], axis=1))
+    np.testing.assert_array_equal(_testing.contract(model, "orientation", lengths, TOL, good), good)
+    lo, hi = _testing.orientation(model, np.stack([points, points], axis=1))
     det = abs(np.linalg.det((reference.points[1:] - reference.points[0]).T))
     assert lo <= det * (1 + 1e-12) and hi >= det * (1 - 1e-12)
 
@@ -145,7 +146,7 @@ def test_krawczyk_proves_existence_and_uniqueness(robot):
         _, _, lengths, points = true_case(geometry, reference, seed)
         half = rng.uniform(1e-5, 1e-3)
         box = np.stack([points - half, points + half], axis=1)
-        K, strict, rows = model.krawczyk(lengths, TOL, box)
+        K, strict, rows = _testing.krawczyk(model, lengths, TOL, box)
         assert strict, seed
         assert inside(K, points)
         assert len(rows) == model.num_unknowns and len(set(rows)) == len(rows)
@@ -157,9 +158,9 @@ def test_krawczyk_does_not_prove_a_box_without_solution():
     reference, model = interval_model(geometry)
     _, _, lengths, points = true_case(geometry, reference, 4)
     box = np.stack([points + 2e-3, points + 3e-3], axis=1)  # near but not containing the solution
-    K, strict, _ = model.krawczyk(lengths, TOL, box)
+    K, strict, _ = _testing.krawczyk(model, lengths, TOL, box)
     assert not strict
-    assert is_empty(model.contract("krawczyk", lengths, TOL, box)) or is_empty(model.contract("newton", lengths, TOL, box))
+    assert is_empty(_testing.contract(model, "krawczyk", lengths, TOL, box)) or is_empty(_testing.contract(model, "newton", lengths, TOL, box))
 
 
 def test_region_box_encloses_every_pose_of_the_region(robot):
@@ -181,6 +182,6 @@ def test_position_enclosure_contains_the_position(robot):
     geometry, reference, model = robot
     for seed in range(20):
         position, _, _, points = true_case(geometry, reference, seed)
-        enc = model.position_enclosure(np.stack([points - 1e-9, points + 1e-9], axis=1))
+        enc = _testing.position_enclosure(model, np.stack([points - 1e-9, points + 1e-9], axis=1))
         assert np.all((enc[:, 0] <= position) & (position <= enc[:, 1]))
         assert np.all(enc[:, 1] - enc[:, 0] < 1e-7)

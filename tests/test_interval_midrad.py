@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from cdprkit import _core
+from cdprkit._core import _testing
 
 EXAMPLES = settings(max_examples=200, deadline=None)
 
@@ -80,7 +80,7 @@ def test_point_times_interval_matrix_encloses_the_exact_range(mode, data, shape)
     Y = np.array([[data.draw(magnitudes) for _ in range(k)] for _ in range(n)], dtype=float).reshape(n, k)
     M = np.array([[data.draw(interval()) for _ in range(p)] for _ in range(k)], dtype=float).reshape(k, p, 2)
     with rounding(mode):
-        out = _core.midrad_product(Y, M)
+        out = _testing.midrad_product(Y, M)
     for i in range(n):
         for l in range(p):
             # A point row times an interval column: the range is the sum of the term ranges.
@@ -96,7 +96,7 @@ def test_interval_matrix_times_interval_vector_encloses_the_exact_range(mode, da
     A = np.array([[data.draw(interval()) for _ in range(k)] for _ in range(n)], dtype=float).reshape(n, k, 2)
     v = np.array([data.draw(interval()) for _ in range(k)], dtype=float).reshape(k, 2)
     with rounding(mode):
-        out = _core.midrad_times_vector(A, v)
+        out = _testing.midrad_times_vector(A, v)
     for i in range(n):
         terms = [exact_product_range(A[i, j], v[j]) for j in range(k)]
         assert encloses(out[i], sum(t[0] for t in terms), sum(t[1] for t in terms)), i
@@ -108,7 +108,7 @@ def test_products_are_tight_for_ordinary_values():
     Y = rng.uniform(-1, 1, (12, 12))
     mid = rng.uniform(-1, 1, (12, 12))
     rad = 1e-6 * rng.uniform(0, 1, (12, 12))
-    out = _core.midrad_product(Y, np.stack([mid - rad, mid + rad], axis=-1))
+    out = _testing.midrad_product(Y, np.stack([mid - rad, mid + rad], axis=-1))
     true_rad = np.abs(Y) @ rad
     got_rad = 0.5 * (out[..., 1] - out[..., 0])
     assert np.all(got_rad >= true_rad * (1 - 1e-12))
@@ -118,5 +118,5 @@ def test_products_are_tight_for_ordinary_values():
 
 def test_an_exact_zero_matrix_gives_an_exact_zero_product():
     """Point zeros have radius 0: no subnormal radius creeps in (it slowed every product down)."""
-    out = _core.midrad_product(np.ones((3, 3)), np.zeros((3, 3, 2)))
+    out = _testing.midrad_product(np.ones((3, 3)), np.zeros((3, 3, 2)))
     assert np.all(np.abs(out) <= 1e-300)

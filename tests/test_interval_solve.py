@@ -7,6 +7,7 @@ import pytest
 
 import cdprkit
 from cdprkit import Workspace
+from cdprkit._core import _testing
 from cdprkit.solvers import interval_model
 
 GEOMETRIES = Path(__file__).resolve().parent.parent / "geometries"
@@ -259,9 +260,9 @@ def test_injectivity_is_never_claimed_on_a_box_holding_two_poses_with_the_same_l
     b = cdprkit.pose_to_points(reference, position * [1, 1, -1] + [0, 0, 4], cdprkit.rotation_xyz(angles * [-1, -1, 1])).ravel()
     both = np.stack([np.minimum(a, b) - 1e-3, np.maximum(a, b) + 1e-3], axis=1)
     for point in (a, b, 0.5 * (a + b)):
-        assert not model.injective(both, point)
+        assert not _testing.injective(model, both, point)
     # a small box around one of them is fine
-    assert model.injective(np.stack([a - 1e-3, a + 1e-3], axis=1), a)
+    assert _testing.injective(model, np.stack([a - 1e-3, a + 1e-3], axis=1), a)
 
 
 def test_noisy_lengths_with_a_tolerance_over_a_whole_region():

@@ -1,119 +1,215 @@
 // Python bindings of the compiled core. Private module: the public API is re-exported by cdprkit.
+// Test-only hooks live in the submodule cdprkit._core._testing (bindings_testing.cpp).
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 
+#include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
-#include "cdprkit/contractors.hpp"
+#include "bindings_common.hpp"
 #include "cdprkit/fk_model.hpp"
 #include "cdprkit/interval.hpp"
 #include "cdprkit/kinematics.hpp"
 #include "cdprkit/network.hpp"
 #include "cdprkit/solver.hpp"
+#include "cdprkit/status.hpp"
 
 namespace nb = nanobind;
+using namespace cdprkit::bindings;
+using cdprkit::Box;
+using cdprkit::FKModel;
+using cdprkit::SolverParams;
 
-using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
-using Tensor3 = nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
+namespace {
+
 using Output = nb::ndarray<nb::numpy, double, nb::ndim<2>>;
+using Flat = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
+using Indices = nb::ndarray<const std::int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
-static Output inverse_kinematics(Matrix anchors, Matrix platform, Matrix positions, Tensor3 rotations) {
+Output inverse_kinematics(Matrix anchors, Matrix platform, Matrix positions, Tensor3 rotations) {
     const std::size_t m = anchors.shape(0), n = positions.shape(0);
     if (anchors.shape(1) != 3 || platform.shape(0) != m || platform.shape(1) != 3)
         throw std::invalid_argument("anchors and platform points must both be (m, 3)");
-    if (positions.shape(1) != 3 || rotations.shape(0) != n || rotations.shape(1) != 3 ||
-        rotations.shape(2) != 3)
+    if (positions.shape(1) != 3 || rotations.shape(0) != n || rotations.shape(1) != 3 || rotations.shape(2) != 3)
         throw std::invalid_argument("positions must be (n, 3) and rotations (n, 3, 3)");
     double* out = new double[n * m];
     nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<double*>(p); });
     {
         nb::gil_scoped_release release;
-        cdprkit::inverse_kinematics(anchors.data(), platform.data(), m, positions.data(),
-                                    rotations.data(), n, out);
+        cdprkit::inverse_kinematics(anchors.data(), platform.data(), m, positions.data(), rotations.data(), n, out);
     }
     return Output(out, {n, m}, owner);
 }
 
-// ---- interval core ----------------------------------------------------------------------------
+// ---- statuses: names, meanings and the certifying set, all from status_table --------------------
 
-namespace {
-
-using cdprkit::Box;
-using cdprkit::FKModel;
-using cdprkit::Interval;
-using Vector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
-using AnyArray = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
-using Owned = nb::ndarray<nb::numpy, double>;
-
-Owned make_array(const std::vector<double>& values, std::initializer_list<std::size_t> shape) {
-    double* out = new double[values.size() ? values.size() : 1];
-    std::copy(values.begin(), values.end(), out);
-    nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-    return Owned(out, shape.size(), shape.begin(), owner);
-}
-
-Owned box_array(const Box& b) {
-    std::vector<double> v;
-    for (const Interval& i : b) {
-        v.push_back(i.lo);
-        v.push_back(i.hi);
+void bind_statuses(nb::module_& mod) {
+    nb::enum_<cdprkit::Status> e(mod, "Status", "Solve status (cdprkit/cpp/include/cdprkit/status.hpp).");
+    nb::list names, certifying;
+    nb::dict meanings;
+    for (const cdprkit::StatusInfo& s : cdprkit::status_table) {
+        e.value(s.name, s.status, s.meaning);
+        names.append(s.name);
+        meanings[s.name] = s.meaning;
+        if (s.certifies) certifying.append(s.name);
     }
-    return make_array(v, {b.size(), 2});
+    mod.attr("STATUS_NAMES") = nb::tuple(names);             // index = status code
+    mod.attr("CERTIFYING_STATUSES") = nb::tuple(certifying);  // proven statements about the region
+    mod.attr("STATUS_MEANINGS") = meanings;
 }
 
-Box array_box(const double* data, std::size_t n) {
-    Box b(n);
-    for (std::size_t i = 0; i < n; ++i) b[i] = Interval(data[2 * i], data[2 * i + 1]);
-    return b;
+// ---- solver options: each field bound once; FIELDS lists them for Python's option checks --------
+
+template <class T>
+void field(nb::class_<SolverParams>& cls, nb::list& names, const char* name, T SolverParams::*member,
+           const char* doc) {
+    cls.def_rw(name, member, doc);
+    names.append(name);
 }
 
-Box box_argument(const Matrix& a, int n, const char* what) {
-    if (a.shape(0) != static_cast<std::size_t>(n) || a.shape(1) != 2)
-        throw std::invalid_argument(std::string(what) + " must have shape (" + std::to_string(n) + ", 2)");
-    return array_box(a.data(), a.shape(0));
+void choice(nb::class_<SolverParams>& cls, nb::list& names, const char* name, std::string SolverParams::*member,
+            std::vector<std::string> allowed, const char* doc) {
+    cls.def_prop_rw(
+        name, [member](const SolverParams& p) { return p.*member; },
+        [member, allowed, name](SolverParams& p, const std::string& value) {
+            for (const std::string& a : allowed)
+                if (a == value) {
+                    p.*member = value;
+                    return;
+                }
+            std::string list;
+            for (const std::string& a : allowed) list += (list.empty() ? "'" : " or '") + a + "'";
+            throw std::invalid_argument(std::string(name) + " must be " + list + ", got '" + value + "'");
+        },
+        doc);
+    names.append(name);
 }
 
-void check_lengths(const FKModel& md, const Vector& lengths) {
-    if (lengths.shape(0) != static_cast<std::size_t>(md.m))
-        throw std::invalid_argument("expected " + std::to_string(md.m) + " cable lengths, got " +
-                                    std::to_string(lengths.shape(0)));
+void bind_solver_params(nb::module_& mod) {
+    nb::class_<SolverParams> cls(mod, "SolverParams",
+                                 "Options of the branch and bound (cdprkit/solver.hpp; docs/interval.md, Options).");
+    cls.def(nb::init<>());
+    nb::list names;
+    field(cls, names, "accuracy", &SolverParams::accuracy, "boxes narrower than this are not bisected (m)");
+    field(cls, names, "tolerance", &SolverParams::tolerance, "cable length tolerance (m)");
+    field(cls, names, "min_tolerance", &SolverParams::min_tolerance, "floor of the tolerance (m)");
+    field(cls, names, "hc4_ratio", &SolverParams::hc4_ratio, "HC4 repeats while a variable shrinks by more");
+    field(cls, names, "hc4_max_iter", &SolverParams::hc4_max_iter, "HC4 fix point iteration limit");
+    field(cls, names, "newton", &SolverParams::newton, "interval Newton on small boxes");
+    field(cls, names, "newton_size", &SolverParams::newton_size, "interval Newton below this x platform size");
+    field(cls, names, "prove", &SolverParams::prove, "existence and uniqueness proofs on small boxes");
+    field(cls, names, "prove_size", &SolverParams::prove_size, "proofs below this x platform size");
+    field(cls, names, "newton_iterations", &SolverParams::newton_iterations, "point Newton steps before a proof");
+    choice(cls, names, "bisector", &SolverParams::bisector, {"smear", "widest"}, "'smear' or 'widest'");
+    choice(cls, names, "buffer", &SolverParams::buffer, {"lifo", "fifo"}, "'lifo' (depth first) or 'fifo'");
+    field(cls, names, "max_boxes", &SolverParams::max_boxes, "boxes before giving up (undecided)");
+    field(cls, names, "max_time_s", &SolverParams::max_time_s, "wall time before giving up (undecided)");
+    field(cls, names, "fast_proof", &SolverParams::fast_proof, "Newton from the middle and one Krawczyk test first");
+    cls.attr("FIELDS") = nb::tuple(names);
+    cls.def("__repr__", [](nb::handle self) {
+        std::string out = "SolverParams(";
+        bool first = true;
+        for (nb::handle name : self.type().attr("FIELDS")) {
+            out += (first ? "" : ", ") + nb::cast<std::string>(name) + "=" +
+                   nb::cast<std::string>(nb::repr(self.attr(name)));
+            first = false;
+        }
+        return out + ")";
+    });
 }
 
-cdprkit::SolverParams params_from(const nb::dict& options) {
-    cdprkit::SolverParams p;
-    for (auto [key, value] : options) {
-        std::string k = nb::cast<std::string>(key);
-        if (k == "accuracy") p.accuracy = nb::cast<double>(value);
-        else if (k == "tolerance") p.tolerance = nb::cast<double>(value);
-        else if (k == "min_tolerance") p.min_tolerance = nb::cast<double>(value);
-        else if (k == "hc4_ratio") p.hc4_ratio = nb::cast<double>(value);
-        else if (k == "hc4_max_iter") p.hc4_max_iter = nb::cast<int>(value);
-        else if (k == "newton") p.newton = nb::cast<bool>(value);
-        else if (k == "newton_size") p.newton_size = nb::cast<double>(value);
-        else if (k == "prove") p.prove = nb::cast<bool>(value);
-        else if (k == "prove_size") p.prove_size = nb::cast<double>(value);
-        else if (k == "newton_iterations") p.newton_iterations = nb::cast<int>(value);
-        else if (k == "bisector") p.bisector = nb::cast<std::string>(value);
-        else if (k == "buffer") p.buffer = nb::cast<std::string>(value);
-        else if (k == "max_boxes") p.max_boxes = nb::cast<long>(value);
-        else if (k == "max_time_s") p.max_time_s = nb::cast<double>(value);
-        else if (k == "region_split") p.region_split = nb::cast<int>(value);
-        else if (k == "fast_proof") p.fast_proof = nb::cast<bool>(value);
-        else throw std::invalid_argument("unknown solver option '" + k + "'");
+// ---- the guess network ----------------------------------------------------------------------------
+
+std::vector<double> flat(const Flat& a) { return std::vector<double>(a.data(), a.data() + a.size()); }
+
+// arrays: the network's float64 arrays by their safetensors names (cdprkit/nn.py, weight_names);
+// monomials: (parent, last) per level of the skip term's monomials (nn.py, _monomial_steps).
+cdprkit::Network make_network(int inputs, int outputs, int groups, bool squared, const std::string& activation,
+                              std::vector<int> widths, const nb::dict& arrays,
+                              const std::vector<std::pair<Indices, Indices>>& monomials) {
+    auto array = [&](const std::string& name) {
+        if (!arrays.contains(name.c_str())) throw std::invalid_argument("network array '" + name + "' is missing");
+        return flat(nb::cast<Flat>(arrays[name.c_str()]));
+    };
+    cdprkit::Network net;
+    net.inputs = inputs;
+    net.outputs = outputs;
+    net.groups = groups;
+    net.squared = squared;
+    net.activation = cdprkit::Network::activation_named(activation);
+    net.widths = std::move(widths);
+    for (std::size_t j = 0; j + 1 < net.widths.size(); ++j) {
+        net.weights.push_back(array("layers." + std::to_string(j) + ".weight"));
+        net.biases.push_back(array("layers." + std::to_string(j) + ".bias"));
     }
-    if (p.bisector != "widest" && p.bisector != "smear")
-        throw std::invalid_argument("bisector must be 'widest' or 'smear'");
-    if (p.buffer != "lifo" && p.buffer != "fifo") throw std::invalid_argument("buffer must be 'lifo' or 'fifo'");
-    return p;
+    net.low = array("input.low");
+    net.high = array("input.high");
+    net.mean = array("output.mean");
+    net.std = array("output.std");
+    int columns = inputs + 1;  // level 1: [1, x]
+    for (const auto& [parent, last] : monomials) {
+        if (parent.size() != last.size()) throw std::invalid_argument("monomial tables do not match");
+        std::vector<int> p(parent.size()), q(last.size());
+        for (std::size_t c = 0; c < p.size(); ++c) {
+            p[c] = static_cast<int>(parent.data()[c]);
+            q[c] = static_cast<int>(last.data()[c]);
+            if (p[c] < 0 || p[c] >= columns || q[c] < 0 || q[c] > inputs)
+                throw std::invalid_argument("monomial table index out of range");
+        }
+        columns = static_cast<int>(p.size());
+        net.parent.push_back(std::move(p));
+        net.last.push_back(std::move(q));
+    }
+    if (arrays.contains("skip.weight")) {
+        net.skip = array("skip.weight");
+        net.residual_scale = array("residual.scale");
+    }
+    net.check();
+    return net;
 }
+
+void bind_network(nb::module_& mod) {
+    nb::class_<cdprkit::Network>(mod, "Network", "Compiled forward pass of a guess network (see cdprkit.nn).")
+        .def(
+            "__init__",
+            [](cdprkit::Network* self, int inputs, int outputs, int groups, bool squared, const std::string& activation,
+               std::vector<int> widths, const nb::dict& arrays, std::vector<std::pair<Indices, Indices>> monomials) {
+                new (self) cdprkit::Network(
+                    make_network(inputs, outputs, groups, squared, activation, std::move(widths), arrays, monomials));
+            },
+            nb::kw_only(), nb::arg("inputs"), nb::arg("outputs"), nb::arg("groups"), nb::arg("squared"),
+            nb::arg("activation"), nb::arg("widths"), nb::arg("arrays"),
+            nb::arg("monomials") = std::vector<std::pair<Indices, Indices>>(),
+            "arrays: float64 arrays by their bundle names (layers.J.weight, layers.J.bias, input.low, input.high, "
+            "output.mean, output.std, and skip.weight, residual.scale for a skip term); monomials: (parent, last) "
+            "int64 tables per monomial level of the skip term.")
+        .def("predict",
+             [](const cdprkit::Network& net, Matrix lengths, int threads) {
+                 if (lengths.shape(1) != static_cast<std::size_t>(net.inputs))
+                     throw std::invalid_argument("lengths must be (N, " + std::to_string(net.inputs) + ")");
+                 const std::size_t count = lengths.shape(0);
+                 double* out = new double[count * net.outputs + 1];
+                 nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+                 {
+                     nb::gil_scoped_release release;
+                     net.evaluate_batch(lengths.data(), count, out, threads);
+                 }
+                 return Output(out, {count, static_cast<std::size_t>(net.outputs)}, owner);
+             },
+             nb::arg("lengths"), nb::arg("threads") = 1,
+             "Outputs (N, 3f) for lengths (N, m), with the GIL released and `threads` threads.");
+
+}
+
+// ---- the interval model and its solves ------------------------------------------------------------
 
 nb::dict result_dict(const cdprkit::SolveResult& r) {
     nb::dict d;
@@ -135,166 +231,7 @@ nb::dict result_dict(const cdprkit::SolveResult& r) {
     return d;
 }
 
-cdprkit::Problem make_problem(const FKModel& md, const Vector& lengths, double tolerance) {
-    check_lengths(md, lengths);
-    const double slack = cdprkit::SolverParams().min_tolerance;
-    return cdprkit::Problem(md, cdprkit::make_targets(md, lengths.data(), tolerance, slack, 0.0),
-                            cdprkit::make_targets(md, lengths.data(), 0.0, 0.0, 0.0));
-}
-
-Owned interval_op(const std::string& op, Matrix a, Matrix b) {
-    if (a.shape(1) != 2 || b.shape(1) != 2 || a.shape(0) != b.shape(0))
-        throw std::invalid_argument("operands must both be (N, 2) arrays of [lo, hi]");
-    const std::size_t n = a.shape(0);
-    std::vector<double> out(2 * n);
-    for (std::size_t i = 0; i < n; ++i) {
-        Interval x(a.data()[2 * i], a.data()[2 * i + 1]), y(b.data()[2 * i], b.data()[2 * i + 1]), z;
-        if (op == "add") z = x + y;
-        else if (op == "sub") z = x - y;
-        else if (op == "mul") z = x * y;
-        else if (op == "div") z = x / y;
-        else if (op == "scale") z = y.lo * x;  // the point y.lo times x
-        else if (op == "neg") z = -x;
-        else if (op == "sqr") z = cdprkit::sqr(x);
-        else if (op == "sqrt") z = cdprkit::sqrt(x);
-        else if (op == "sin") z = cdprkit::sin(x);
-        else if (op == "cos") z = cdprkit::cos(x);
-        else if (op == "sqr_backward") z = cdprkit::sqr_backward(y, x);  // part of x with x^2 in y
-        else if (op == "intersect") z = cdprkit::intersect(x, y);
-        else if (op == "hull") z = cdprkit::hull(x, y);
-        else throw std::invalid_argument("unknown interval operation '" + op + "'");
-        out[2 * i] = z.lo;
-        out[2 * i + 1] = z.hi;
-    }
-    return make_array(out, {n, 2});
-}
-
-// Midpoint-radius products (for tests): intervals given as (..., 2) arrays of [lo, hi].
-Owned midrad_product(Matrix Y, Tensor3 M) {
-    const std::size_t n = Y.shape(0), k = Y.shape(1), p = M.shape(1);
-    if (M.shape(0) != k || M.shape(2) != 2 || p > std::size_t(cdprkit::midrad::max_vector))
-        throw std::invalid_argument("need Y (n, k) and M (k, p, 2) with p <= 64");
-    std::vector<double> Mm(k * p), Mr(k * p), Om(n * p), Or(n * p), W(k * p), out(2 * n * p);
-    for (std::size_t i = 0; i < k * p; ++i)
-        cdprkit::midrad::split(Interval(M.data()[2 * i], M.data()[2 * i + 1]), Mm[i], Mr[i]);
-    cdprkit::midrad::point_times(int(n), int(k), int(p), Y.data(), Mm.data(), Mr.data(), Om.data(), Or.data(), W.data());
-    for (std::size_t i = 0; i < n * p; ++i) {
-        Interval v = cdprkit::midrad::join(Om[i], Or[i]);
-        out[2 * i] = v.lo;
-        out[2 * i + 1] = v.hi;
-    }
-    return make_array(out, {n, p, 2});
-}
-
-Owned midrad_times_vector(Tensor3 A, Matrix v) {
-    const std::size_t n = A.shape(0), k = A.shape(1);
-    if (A.shape(2) != 2 || v.shape(0) != k || v.shape(1) != 2 || k > std::size_t(cdprkit::midrad::max_vector))
-        throw std::invalid_argument("need A (n, k, 2) and v (k, 2) with k <= 64");
-    std::vector<double> Am(n * k), Ar(n * k), vm(k), vr(k), om(n), orad(n), out(2 * n);
-    for (std::size_t i = 0; i < n * k; ++i)
-        cdprkit::midrad::split(Interval(A.data()[2 * i], A.data()[2 * i + 1]), Am[i], Ar[i]);
-    for (std::size_t j = 0; j < k; ++j) cdprkit::midrad::split(Interval(v.data()[2 * j], v.data()[2 * j + 1]), vm[j], vr[j]);
-    cdprkit::midrad::times_vector(int(n), int(k), Am.data(), Ar.data(), vm.data(), vr.data(), om.data(), orad.data());
-    for (std::size_t i = 0; i < n; ++i) {
-        Interval w = cdprkit::midrad::join(om[i], orad[i]);
-        out[2 * i] = w.lo;
-        out[2 * i + 1] = w.hi;
-    }
-    return make_array(out, {n, 2});
-}
-
-using Flat = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
-using Indices = nb::ndarray<const std::int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
-
-std::vector<double> flat(const Flat& a) { return std::vector<double>(a.data(), a.data() + a.size()); }
-
-cdprkit::Network make_network(int inputs, int outputs, int groups, bool squared, const std::string& activation,
-                              std::vector<int> widths, std::vector<Flat> weights, std::vector<Flat> biases, Flat low,
-                              Flat high, Flat mean, Flat std_, std::vector<Indices> parent, std::vector<Indices> last,
-                              Flat skip, Flat residual_scale) {
-    cdprkit::Network net;
-    net.inputs = inputs;
-    net.outputs = outputs;
-    net.groups = groups;
-    net.squared = squared;
-    net.activation = cdprkit::Network::activation_named(activation);
-    net.widths = std::move(widths);
-    for (const Flat& w : weights) net.weights.push_back(flat(w));
-    for (const Flat& b : biases) net.biases.push_back(flat(b));
-    net.low = flat(low);
-    net.high = flat(high);
-    net.mean = flat(mean);
-    net.std = flat(std_);
-    if (parent.size() != last.size()) throw std::invalid_argument("monomial tables do not match");
-    int columns = inputs + 1;  // level 1: [1, x]
-    for (std::size_t L = 0; L < parent.size(); ++L) {
-        if (parent[L].size() != last[L].size()) throw std::invalid_argument("monomial tables do not match");
-        std::vector<int> p(parent[L].size()), q(last[L].size());
-        for (std::size_t c = 0; c < p.size(); ++c) {
-            p[c] = static_cast<int>(parent[L].data()[c]);
-            q[c] = static_cast<int>(last[L].data()[c]);
-            if (p[c] < 0 || p[c] >= columns || q[c] < 0 || q[c] > inputs)
-                throw std::invalid_argument("monomial table index out of range");
-        }
-        columns = static_cast<int>(p.size());
-        net.parent.push_back(std::move(p));
-        net.last.push_back(std::move(q));
-    }
-    net.skip = flat(skip);
-    net.residual_scale = flat(residual_scale);
-    net.check();
-    return net;
-}
-
-}  // namespace
-
-NB_MODULE(_core, mod) {
-    mod.doc() = "cdprkit compiled core";
-    mod.def("inverse_kinematics", &inverse_kinematics, nb::arg("anchors"), nb::arg("platform"),
-            nb::arg("positions"), nb::arg("rotations"),
-            "Cable lengths (n, m) for n poses: ||a_i - r - R b_i||.");
-
-    // ---- interval core ----
-    mod.def("interval_op", &interval_op, nb::arg("op"), nb::arg("a"), nb::arg("b"),
-            "Elementwise interval operation on (N, 2) arrays (for tests): add, sub, mul, div, scale, neg, "
-            "sqr, sqrt, sin, cos, sqr_backward, intersect, hull. Empty results are [inf, -inf].");
-
-    mod.def("midrad_product", &midrad_product, nb::arg("Y"), nb::arg("M"),
-            "Enclosure (n, p, 2) of Y M for a point matrix Y (n, k) and an interval matrix M (k, p, 2), "
-            "computed in midpoint-radius form (for tests).");
-    mod.def("midrad_times_vector", &midrad_times_vector, nb::arg("A"), nb::arg("v"),
-            "Enclosure (n, 2) of A v for an interval matrix A (n, k, 2) and interval vector v (k, 2), "
-            "computed in midpoint-radius form (for tests).");
-
-    nb::class_<cdprkit::Network>(mod, "Network", "Compiled forward pass of a guess network (see cdprkit.nn).")
-        .def("__init__",
-             [](cdprkit::Network* self, int inputs, int outputs, int groups, bool squared, const std::string& activation,
-                std::vector<int> widths, std::vector<Flat> weights, std::vector<Flat> biases, Flat low, Flat high,
-                Flat mean, Flat std_, std::vector<Indices> parent, std::vector<Indices> last, Flat skip,
-                Flat residual_scale) {
-                 new (self) cdprkit::Network(make_network(inputs, outputs, groups, squared, activation, std::move(widths),
-                                                          std::move(weights), std::move(biases), low, high, mean, std_,
-                                                          std::move(parent), std::move(last), skip, residual_scale));
-             },
-             nb::arg("inputs"), nb::arg("outputs"), nb::arg("groups"), nb::arg("squared"), nb::arg("activation"),
-             nb::arg("widths"), nb::arg("weights"), nb::arg("biases"), nb::arg("low"), nb::arg("high"), nb::arg("mean"),
-             nb::arg("std"), nb::arg("parent"), nb::arg("last"), nb::arg("skip"), nb::arg("residual_scale"))
-        .def("predict",
-             [](const cdprkit::Network& net, Matrix lengths, int threads) {
-                 if (lengths.shape(1) != static_cast<std::size_t>(net.inputs))
-                     throw std::invalid_argument("lengths must be (N, " + std::to_string(net.inputs) + ")");
-                 const std::size_t count = lengths.shape(0);
-                 double* out = new double[count * net.outputs + 1];
-                 nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-                 {
-                     nb::gil_scoped_release release;
-                     net.evaluate_batch(lengths.data(), count, out, threads);
-                 }
-                 return Output(out, {count, static_cast<std::size_t>(net.outputs)}, owner);
-             },
-             nb::arg("lengths"), nb::arg("threads") = 1,
-             "Outputs (N, 3f) for lengths (N, m), with the GIL released and `threads` threads.");
-
+void bind_model(nb::module_& mod) {
     nb::class_<FKModel>(mod, "IntervalModel", "Immutable distance-equation model of one robot.")
         .def("__init__",
              [](FKModel* self, Matrix anchors, Matrix platform, Matrix conversion, Matrix reference, int handedness) {
@@ -315,53 +252,6 @@ NB_MODULE(_core, mod) {
         .def_ro("handedness", &FKModel::handedness)
         .def_prop_ro("model_error", [](const FKModel& md) { return make_array(md.model_error, {md.model_error.size()}); },
                      nb::rv_policy::move)
-        .def("equations",
-             [](const FKModel& md, Matrix box) {
-                 Box x = box_argument(box, md.n, "box");
-                 Box out(md.M);
-                 for (int e = 0; e < md.M; ++e) out[e] = cdprkit::equation_value(md, e, x.data());
-                 return box_array(out);
-             },
-             nb::arg("box"), "Enclosures (M, 2) of the M equation values g_e over a box (3f, 2).")
-        .def("equations_at",
-             [](const FKModel& md, Vector x) {
-                 if (x.shape(0) != static_cast<std::size_t>(md.n)) throw std::invalid_argument("point must have 3f values");
-                 std::vector<double> out(md.M);
-                 for (int e = 0; e < md.M; ++e) out[e] = cdprkit::equation_value(md, e, x.data());
-                 return make_array(out, {out.size()});
-             },
-             nb::arg("x"), "Equation values g_e (M,) at a point in double precision.")
-        .def("jacobian",
-             [](const FKModel& md, Matrix box) {
-                 Box x = box_argument(box, md.n, "box");
-                 std::vector<Interval> g(md.n);
-                 std::vector<double> out;
-                 for (int e = 0; e < md.M; ++e) {
-                     cdprkit::equation_gradient(md, e, x.data(), g.data());
-                     for (const Interval& v : g) {
-                         out.push_back(v.lo);
-                         out.push_back(v.hi);
-                     }
-                 }
-                 return make_array(out, {static_cast<std::size_t>(md.M), static_cast<std::size_t>(md.n), 2});
-             },
-             nb::arg("box"), "Interval Jacobian (M, 3f, 2) over a box.")
-        .def("orientation",
-             [](const FKModel& md, Matrix box) {
-                 Box x = box_argument(box, md.n, "box");
-                 if (md.f != 4) throw std::invalid_argument("the handedness condition needs 4 reference points");
-                 Interval o = cdprkit::orientation(md, x.data());
-                 return nb::make_tuple(o.lo, o.hi);
-             },
-             nb::arg("box"), "Enclosure of h * det[P2-P1, P3-P1, P4-P1] over a box.")
-        .def("targets",
-             [](const FKModel& md, Vector lengths, double tolerance) {
-                 check_lengths(md, lengths);
-                 return box_array(cdprkit::make_targets(md, lengths.data(), tolerance,
-                                                        cdprkit::SolverParams().min_tolerance, 0.0));
-             },
-             nb::arg("lengths"), nb::arg("tolerance"),
-             "Target intervals (M, 2) of the equations (pair distances within the default min_tolerance).")
         .def("pose_region_box",
              [](const FKModel& md, Vector pos_lo, Vector pos_hi, Vector ang_lo, Vector ang_hi, int split) {
                  for (const Vector* v : {&pos_lo, &pos_hi, &ang_lo, &ang_hi})
@@ -371,78 +261,22 @@ NB_MODULE(_core, mod) {
              },
              nb::arg("position_min"), nb::arg("position_max"), nb::arg("angles_min"), nb::arg("angles_max"),
              nb::arg("split") = 4, "Box (3f, 2) of reference points enclosing a pose region (angles in radians).")
-        .def("position_enclosure",
-             [](const FKModel& md, Matrix box) {
-                 Box x = box_argument(box, md.n, "box");
-                 Interval r[3];
-                 cdprkit::position_enclosure(md, x, r);
-                 return box_array(Box(r, r + 3));
-             },
-             nb::arg("box"), "Enclosure (3, 2) of the platform position over a box of reference points.")
-        .def("contract",
-             [](const FKModel& md, const std::string& which, Vector lengths, double tolerance, Matrix box,
-                double ratio) {
-                 cdprkit::Problem pb = make_problem(md, lengths, tolerance);
-                 Box x = box_argument(box, md.n, "box");
-                 cdprkit::HC4 hc4(pb);
-                 cdprkit::OrientationFilter orient(pb);
-                 cdprkit::NewtonGaussSeidel gs(pb);
-                 cdprkit::KrawczykContractor kr(pb);
-                 cdprkit::FixPoint fix(hc4, ratio);
-                 if (which == "hc4") hc4.contract(x);
-                 else if (which == "hc4_fixpoint") fix.contract(x);
-                 else if (which == "orientation") orient.contract(x);
-                 else if (which == "newton") gs.contract(x);
-                 else if (which == "krawczyk") kr.contract(x);
-                 else throw std::invalid_argument("contractor must be hc4, hc4_fixpoint, orientation, newton or krawczyk");
-                 if (cdprkit::is_empty(x)) cdprkit::set_empty(x);
-                 return box_array(x);
-             },
-             nb::arg("contractor"), nb::arg("lengths"), nb::arg("tolerance"), nb::arg("box"), nb::arg("ratio") = 0.25,
-             "Apply one contractor to a box (for tests). Empty result: every row [inf, -inf].")
-        .def("krawczyk",
-             [](const FKModel& md, Vector lengths, double tolerance, Matrix box) {
-                 cdprkit::Problem pb = make_problem(md, lengths, tolerance);
-                 Box x = box_argument(box, md.n, "box");
-                 std::vector<double> xt(md.n), Y(md.n * md.n);
-                 for (int i = 0; i < md.n; ++i) xt[i] = x[i].mid();
-                 std::vector<int> rows;
-                 if (!cdprkit::choose_square_rows(pb, xt.data(), rows) ||
-                     !cdprkit::preconditioner(pb, rows, xt.data(), Y.data()))
-                     throw std::runtime_error("singular subsystem at the box midpoint");
-                 Box K = cdprkit::krawczyk(pb, rows, pb.targets, x, xt.data(), Y.data());
-                 return nb::make_tuple(box_array(K), cdprkit::interior_of(K, x), rows);
-             },
-             nb::arg("lengths"), nb::arg("tolerance"), nb::arg("box"),
-             "Krawczyk operator K(X) on the square subsystem chosen at the box midpoint: (K, strictly "
-             "inside, rows). Strictly inside proves exactly one zero of the subsystem in the box.")
-        .def("injective",
-             [](const FKModel& md, Matrix box, Vector point) {
-                 Box x = box_argument(box, md.n, "box");
-                 if (point.shape(0) != static_cast<std::size_t>(md.n)) throw std::invalid_argument("point must have 3f values");
-                 cdprkit::Problem pb(md, std::vector<Interval>(md.M), std::vector<Interval>(md.M));
-                 return cdprkit::injective_on(pb, x, point.data());
-             },
-             nb::arg("box"), nb::arg("point"),
-             "Whether all the equations together are proven injective on a box (3f, 2) (full column rank "
-             "of the interval Jacobian, preconditioned at `point`): then no two points of the box have the "
-             "same cable lengths and platform distances.")
         .def("solve",
-             [](const FKModel& md, Vector lengths, Matrix region, nb::dict options) {
+             [](const FKModel& md, Vector lengths, Matrix region, const SolverParams& params) {
                  check_lengths(md, lengths);
                  Box x = box_argument(region, md.n, "region");
-                 cdprkit::SolverParams p = params_from(options);
                  cdprkit::SolveResult r;
+                 const SolverParams p = params;  // a copy: the Python object may change while the GIL is free
                  {
                      nb::gil_scoped_release release;
                      r = cdprkit::solve_interval(md, lengths.data(), x, p);
                  }
                  return result_dict(r);
              },
-             nb::arg("lengths"), nb::arg("region"), nb::arg("options") = nb::dict(),
+             nb::arg("lengths"), nb::arg("region"), nb::arg("params"),
              "Branch-and-bound solve over a reference-point box (3f, 2); returns a dict.")
         .def("solve_batch",
-             [](const FKModel& md, Matrix lengths, AnyArray regions, nb::dict options, int threads) {
+             [](const FKModel& md, Matrix lengths, AnyArray regions, const SolverParams& params, int threads) {
                  if (lengths.shape(1) != static_cast<std::size_t>(md.m))
                      throw std::invalid_argument("lengths must be (N, m)");
                  const std::size_t count = lengths.shape(0);
@@ -455,8 +289,8 @@ NB_MODULE(_core, mod) {
                  } else {
                      throw std::invalid_argument("regions must be (3f, 2) or (N, 3f, 2)");
                  }
-                 cdprkit::SolverParams p = params_from(options);
                  std::vector<cdprkit::SolveResult> rs;
+                 const SolverParams p = params;  // a copy: the Python object may change while the GIL is free
                  {
                      nb::gil_scoped_release release;
                      rs = cdprkit::solve_interval_batch(md, lengths.data(), count, boxes, p, threads);
@@ -465,19 +299,19 @@ NB_MODULE(_core, mod) {
                  for (const auto& r : rs) out.append(result_dict(r));
                  return out;
              },
-             nb::arg("lengths"), nb::arg("regions"), nb::arg("options") = nb::dict(), nb::arg("threads") = 1,
+             nb::arg("lengths"), nb::arg("regions"), nb::arg("params"), nb::arg("threads") = 1,
              "Solve many length vectors (N, m) over one region (3f, 2) or one per sample (N, 3f, 2), "
              "with the GIL released and `threads` worker threads; results in input order.")
         .def("solve_batch_arrays",
-             [](const FKModel& md, Matrix lengths, Tensor3 regions, nb::dict options, int threads) {
+             [](const FKModel& md, Matrix lengths, Tensor3 regions, const SolverParams& params, int threads) {
                  const std::size_t count = lengths.shape(0), n = md.n;
                  if (lengths.shape(1) != static_cast<std::size_t>(md.m)) throw std::invalid_argument("lengths must be (N, m)");
                  if (regions.shape(0) != count || regions.shape(1) != n || regions.shape(2) != 2)
                      throw std::invalid_argument("regions must be (N, 3f, 2)");
                  std::vector<Box> boxes(count);
                  for (std::size_t i = 0; i < count; ++i) boxes[i] = array_box(regions.data() + i * 2 * n, n);
-                 cdprkit::SolverParams p = params_from(options);
                  std::vector<cdprkit::SolveResult> rs;
+                 const SolverParams p = params;  // a copy: the Python object may change while the GIL is free
                  {
                      nb::gil_scoped_release release;
                      rs = cdprkit::solve_interval_batch(md, lengths.data(), count, boxes, p, threads);
@@ -513,9 +347,22 @@ NB_MODULE(_core, mod) {
                  d["reason"] = reasons;
                  return d;
              },
-             nb::arg("lengths"), nb::arg("regions"), nb::arg("options") = nb::dict(), nb::arg("threads") = 1,
+             nb::arg("lengths"), nb::arg("regions"), nb::arg("params"), nb::arg("threads") = 1,
              "solve_batch with array results: status codes (index into STATUS_NAMES), boxes, time_s, the "
              "number of solution boxes, the first solution box (N, 3f, 2) and its position enclosure "
              "(N, 3, 2) (NaN without one), and the reasons (list of str).");
-    mod.attr("STATUS_NAMES") = nb::make_tuple("unique", "multiple", "none", "undecided", "invalid_input");
+}
+
+}  // namespace
+
+NB_MODULE(_core, mod) {
+    mod.doc() = "cdprkit compiled core";
+    mod.def("inverse_kinematics", &inverse_kinematics, nb::arg("anchors"), nb::arg("platform"), nb::arg("positions"),
+            nb::arg("rotations"), "Cable lengths (n, m) for n poses: ||a_i - r - R b_i||.");
+    bind_statuses(mod);
+    bind_solver_params(mod);
+    bind_network(mod);
+    bind_model(mod);
+    nb::module_ testing = mod.def_submodule("_testing");
+    bind_testing(testing);
 }

@@ -83,6 +83,21 @@ def _check_lengths(geometry: Geometry, lengths) -> tuple[np.ndarray | None, str]
     return np.ascontiguousarray(values), ""
 
 
+def solver_params(options) -> "_core.SolverParams":
+    """The compiled solver's options from a mapping of option names (`_core.SolverParams.FIELDS`)."""
+    params = _core.SolverParams()
+    for name, value in options.items():
+        if name not in _core.SolverParams.FIELDS:
+            valid = ", ".join(_core.SolverParams.FIELDS)
+            raise ValueError(f"unknown solver option {name!r} (valid options: {valid})")
+        try:
+            setattr(params, name, value)
+        except TypeError:
+            kind = type(getattr(params, name)).__name__
+            raise ValueError(f"solver option {name!r} must be a {kind}, got {value!r}") from None
+    return params
+
+
 def _options(geometry: Geometry, accuracy: float, tolerance, options: dict) -> dict:
     merged = dict(options)
     merged["accuracy"] = float(accuracy)
@@ -141,7 +156,7 @@ def solve_interval(
     values, problem = _check_lengths(geometry, lengths)
     if values is None:
         return SolveResult(status="invalid_input", reason=problem, region=box)
-    raw = model.solve(values, np.ascontiguousarray(box), _options(geometry, accuracy, tolerance, options))
+    raw = model.solve(values, np.ascontiguousarray(box), solver_params(_options(geometry, accuracy, tolerance, options)))
     return _result(raw, reference, box)
 
 
@@ -176,7 +191,8 @@ def solve_interval_batch(
         per_sample = [boxes] * len(values)
     checks = [_check_lengths(geometry, row) for row in values]
     safe = np.ascontiguousarray(np.where(np.isfinite(values) & (values >= 0), values, 0.0))
-    raws = model.solve_batch(safe, boxes, _options(geometry, accuracy, tolerance, options), int(threads))
+    params = solver_params(_options(geometry, accuracy, tolerance, options))
+    raws = model.solve_batch(safe, boxes, params, int(threads))
     out = []
     for raw, (ok, problem), box in zip(raws, checks, per_sample):
         if ok is None:

@@ -22,9 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..reference_points import points_to_pose
-from .interval import _options, interval_model, search_box
+from .. import _core
+from .interval import _options, interval_model, search_box, solver_params
 from .lm import LMSolver
-from .results import DEFAULT_ACCURACY
+from .results import CERTIFYING_STATUSES, DEFAULT_ACCURACY
 
 METHODS = ("certified", "nn-interval", "interval", "lm", "nn")
 CERTIFYING = ("certified", "nn-interval", "interval")
@@ -50,7 +51,7 @@ class PoseResult:
 
     @property
     def certified(self) -> bool:
-        return self.method in CERTIFYING and self.status in ("unique", "multiple", "none")
+        return self.method in CERTIFYING and self.status in CERTIFYING_STATUSES
 
 
 @dataclass(frozen=True)
@@ -224,10 +225,9 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
 
 def _interval_arrays(geometry, reference, lengths, regions, params, threads) -> dict:
     """Compiled batch solve, flattened to arrays (no per-sample Python objects on the hot path)."""
-    from .. import _core
-
     _, model = interval_model(geometry)
-    raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions), params, int(threads))
+    raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions),
+                                   solver_params(params), int(threads))
     k = len(lengths)
     codes = raw["status"].astype(int)
     status = np.asarray(_core.STATUS_NAMES, dtype=object)[codes]

@@ -6,7 +6,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-STATUSES = ("unique", "multiple", "none", "undecided", "invalid_input")
+from .. import _core
+
+# Defined once, in the compiled core (cpp/include/cdprkit/status.hpp).
+STATUSES: tuple[str, ...] = _core.STATUS_NAMES
+CERTIFYING_STATUSES: tuple[str, ...] = _core.CERTIFYING_STATUSES
 DEFAULT_ACCURACY = 1e-5  # metres, as in the paper
 
 
@@ -62,4 +66,4 @@ class SolveResult:
 
     @property
     def certified(self) -> bool:
-        return self.status in ("unique", "multiple", "none")
+        return self.status in CERTIFYING_STATUSES

@@ -9,17 +9,6 @@
 
 namespace cdprkit {
 
-const char* status_name(Status s) {
-    switch (s) {
-        case Status::unique: return "unique";
-        case Status::multiple: return "multiple";
-        case Status::none: return "none";
-        case Status::undecided: return "undecided";
-        case Status::invalid_input: return "invalid_input";
-    }
-    return "undecided";
-}
-
 // ---- bisectors ------------------------------------------------------------------------------------
 
 int WidestBisector::choose(const Box& x) {

@@ -13,11 +13,9 @@
 #include "cdprkit/contractors.hpp"
 #include "cdprkit/fk_model.hpp"
 #include "cdprkit/interval.hpp"
+#include "cdprkit/status.hpp"
 
 namespace cdprkit {
-
-enum class Status { unique, multiple, none, undecided, invalid_input };
-const char* status_name(Status s);
 
 struct SolverParams {
     double accuracy = 1e-5;          // stop bisecting boxes narrower than this (metres, max width)
@@ -37,7 +35,6 @@ struct SolverParams {
     std::string buffer = "lifo";     // "lifo" (depth first) or "fifo" (breadth first)
     long max_boxes = 2000000;        // processed boxes before giving up (status undecided)
     double max_time_s = 60.0;        // wall time before giving up (status undecided)
-    int region_split = 4;            // angle subdivisions per axis when enclosing a pose region
     // Before branching: Newton from the region's middle (a network guess), then one Krawczyk test
     // on the whole region. When it proves, the region is decided in one box (the certified method).
     bool fast_proof = false;

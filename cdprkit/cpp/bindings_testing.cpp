@@ -1,0 +1,210 @@
+// cdprkit._core._testing: hooks into the interval core that only the tests call (single
+// operations, midpoint-radius products, one contractor or Krawczyk step, the equations).
+// Production code does not import this submodule (tests/test_bindings.py checks it).
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "bindings_common.hpp"
+#include "cdprkit/contractors.hpp"
+#include "cdprkit/solver.hpp"
+
+namespace cdprkit::bindings {
+
+namespace {
+
+Problem make_problem(const FKModel& md, const Vector& lengths, double tolerance) {
+    check_lengths(md, lengths);
+    const double slack = SolverParams().min_tolerance;
+    return Problem(md, make_targets(md, lengths.data(), tolerance, slack, 0.0),
+                   make_targets(md, lengths.data(), 0.0, 0.0, 0.0));
+}
+
+Owned interval_op(const std::string& op, Matrix a, Matrix b) {
+    if (a.shape(1) != 2 || b.shape(1) != 2 || a.shape(0) != b.shape(0))
+        throw std::invalid_argument("operands must both be (N, 2) arrays of [lo, hi]");
+    const std::size_t n = a.shape(0);
+    std::vector<double> out(2 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+        Interval x(a.data()[2 * i], a.data()[2 * i + 1]), y(b.data()[2 * i], b.data()[2 * i + 1]), z;
+        if (op == "add") z = x + y;
+        else if (op == "sub") z = x - y;
+        else if (op == "mul") z = x * y;
+        else if (op == "div") z = x / y;
+        else if (op == "scale") z = y.lo * x;  // the point y.lo times x
+        else if (op == "neg") z = -x;
+        else if (op == "sqr") z = sqr(x);
+        else if (op == "sqrt") z = cdprkit::sqrt(x);
+        else if (op == "sin") z = cdprkit::sin(x);
+        else if (op == "cos") z = cdprkit::cos(x);
+        else if (op == "sqr_backward") z = sqr_backward(y, x);  // part of x with x^2 in y
+        else if (op == "intersect") z = intersect(x, y);
+        else if (op == "hull") z = hull(x, y);
+        else throw std::invalid_argument("unknown interval operation '" + op + "'");
+        out[2 * i] = z.lo;
+        out[2 * i + 1] = z.hi;
+    }
+    return make_array(out, {n, 2});
+}
+
+// Midpoint-radius products: intervals given as (..., 2) arrays of [lo, hi].
+Owned midrad_product(Matrix Y, Tensor3 M) {
+    const std::size_t n = Y.shape(0), k = Y.shape(1), p = M.shape(1);
+    if (M.shape(0) != k || M.shape(2) != 2 || p > std::size_t(midrad::max_vector))
+        throw std::invalid_argument("need Y (n, k) and M (k, p, 2) with p <= 64");
+    std::vector<double> Mm(k * p), Mr(k * p), Om(n * p), Or(n * p), W(k * p), out(2 * n * p);
+    for (std::size_t i = 0; i < k * p; ++i) midrad::split(Interval(M.data()[2 * i], M.data()[2 * i + 1]), Mm[i], Mr[i]);
+    midrad::point_times(int(n), int(k), int(p), Y.data(), Mm.data(), Mr.data(), Om.data(), Or.data(), W.data());
+    for (std::size_t i = 0; i < n * p; ++i) {
+        Interval v = midrad::join(Om[i], Or[i]);
+        out[2 * i] = v.lo;
+        out[2 * i + 1] = v.hi;
+    }
+    return make_array(out, {n, p, 2});
+}
+
+Owned midrad_times_vector(Tensor3 A, Matrix v) {
+    const std::size_t n = A.shape(0), k = A.shape(1);
+    if (A.shape(2) != 2 || v.shape(0) != k || v.shape(1) != 2 || k > std::size_t(midrad::max_vector))
+        throw std::invalid_argument("need A (n, k, 2) and v (k, 2) with k <= 64");
+    std::vector<double> Am(n * k), Ar(n * k), vm(k), vr(k), om(n), orad(n), out(2 * n);
+    for (std::size_t i = 0; i < n * k; ++i) midrad::split(Interval(A.data()[2 * i], A.data()[2 * i + 1]), Am[i], Ar[i]);
+    for (std::size_t j = 0; j < k; ++j) midrad::split(Interval(v.data()[2 * j], v.data()[2 * j + 1]), vm[j], vr[j]);
+    midrad::times_vector(int(n), int(k), Am.data(), Ar.data(), vm.data(), vr.data(), om.data(), orad.data());
+    for (std::size_t i = 0; i < n; ++i) {
+        Interval w = midrad::join(om[i], orad[i]);
+        out[2 * i] = w.lo;
+        out[2 * i + 1] = w.hi;
+    }
+    return make_array(out, {n, 2});
+}
+
+}  // namespace
+
+void bind_testing(nb::module_& m) {
+    m.doc() = "Test-only hooks into the interval core; not part of any API.";
+    m.def("interval_op", &interval_op, nb::arg("op"), nb::arg("a"), nb::arg("b"),
+          "Elementwise interval operation on (N, 2) arrays: add, sub, mul, div, scale, neg, sqr, sqrt, "
+          "sin, cos, sqr_backward, intersect, hull. Empty results are [inf, -inf].");
+    m.def("midrad_product", &midrad_product, nb::arg("Y"), nb::arg("M"),
+          "Enclosure (n, p, 2) of Y M for a point matrix Y (n, k) and an interval matrix M (k, p, 2), "
+          "computed in midpoint-radius form.");
+    m.def("midrad_times_vector", &midrad_times_vector, nb::arg("A"), nb::arg("v"),
+          "Enclosure (n, 2) of A v for an interval matrix A (n, k, 2) and interval vector v (k, 2), "
+          "computed in midpoint-radius form.");
+
+    m.def(
+        "equations",
+        [](const FKModel& md, Matrix box) {
+            Box x = box_argument(box, md.n, "box");
+            Box out(md.M);
+            for (int e = 0; e < md.M; ++e) out[e] = equation_value(md, e, x.data());
+            return box_array(out);
+        },
+        nb::arg("model"), nb::arg("box"), "Enclosures (M, 2) of the M equation values g_e over a box (3f, 2).");
+    m.def(
+        "equations_at",
+        [](const FKModel& md, Vector x) {
+            if (x.shape(0) != static_cast<std::size_t>(md.n)) throw std::invalid_argument("point must have 3f values");
+            std::vector<double> out(md.M);
+            for (int e = 0; e < md.M; ++e) out[e] = equation_value(md, e, x.data());
+            return make_array(out, {out.size()});
+        },
+        nb::arg("model"), nb::arg("x"), "Equation values g_e (M,) at a point in double precision.");
+    m.def(
+        "jacobian",
+        [](const FKModel& md, Matrix box) {
+            Box x = box_argument(box, md.n, "box");
+            std::vector<Interval> g(md.n);
+            std::vector<double> out;
+            for (int e = 0; e < md.M; ++e) {
+                equation_gradient(md, e, x.data(), g.data());
+                for (const Interval& v : g) {
+                    out.push_back(v.lo);
+                    out.push_back(v.hi);
+                }
+            }
+            return make_array(out, {static_cast<std::size_t>(md.M), static_cast<std::size_t>(md.n), 2});
+        },
+        nb::arg("model"), nb::arg("box"), "Interval Jacobian (M, 3f, 2) over a box.");
+    m.def(
+        "orientation",
+        [](const FKModel& md, Matrix box) {
+            Box x = box_argument(box, md.n, "box");
+            if (md.f != 4) throw std::invalid_argument("the handedness condition needs 4 reference points");
+            Interval o = cdprkit::orientation(md, x.data());
+            return nb::make_tuple(o.lo, o.hi);
+        },
+        nb::arg("model"), nb::arg("box"), "Enclosure of h * det[P2-P1, P3-P1, P4-P1] over a box.");
+    m.def(
+        "targets",
+        [](const FKModel& md, Vector lengths, double tolerance) {
+            check_lengths(md, lengths);
+            return box_array(make_targets(md, lengths.data(), tolerance, SolverParams().min_tolerance, 0.0));
+        },
+        nb::arg("model"), nb::arg("lengths"), nb::arg("tolerance"),
+        "Target intervals (M, 2) of the equations (pair distances within the default min_tolerance).");
+    m.def(
+        "position_enclosure",
+        [](const FKModel& md, Matrix box) {
+            Box x = box_argument(box, md.n, "box");
+            Interval r[3];
+            cdprkit::position_enclosure(md, x, r);
+            return box_array(Box(r, r + 3));
+        },
+        nb::arg("model"), nb::arg("box"), "Enclosure (3, 2) of the platform position over a box of reference points.");
+    m.def(
+        "contract",
+        [](const FKModel& md, const std::string& which, Vector lengths, double tolerance, Matrix box, double ratio) {
+            Problem pb = make_problem(md, lengths, tolerance);
+            Box x = box_argument(box, md.n, "box");
+            HC4 hc4(pb);
+            OrientationFilter orient(pb);
+            NewtonGaussSeidel gs(pb);
+            KrawczykContractor kr(pb);
+            FixPoint fix(hc4, ratio);
+            if (which == "hc4") hc4.contract(x);
+            else if (which == "hc4_fixpoint") fix.contract(x);
+            else if (which == "orientation") orient.contract(x);
+            else if (which == "newton") gs.contract(x);
+            else if (which == "krawczyk") kr.contract(x);
+            else throw std::invalid_argument("contractor must be hc4, hc4_fixpoint, orientation, newton or krawczyk");
+            if (is_empty(x)) set_empty(x);
+            return box_array(x);
+        },
+        nb::arg("model"), nb::arg("contractor"), nb::arg("lengths"), nb::arg("tolerance"), nb::arg("box"),
+        nb::arg("ratio") = 0.25, "Apply one contractor to a box. Empty result: every row [inf, -inf].");
+    m.def(
+        "krawczyk",
+        [](const FKModel& md, Vector lengths, double tolerance, Matrix box) {
+            Problem pb = make_problem(md, lengths, tolerance);
+            Box x = box_argument(box, md.n, "box");
+            std::vector<double> xt(md.n), Y(md.n * md.n);
+            for (int i = 0; i < md.n; ++i) xt[i] = x[i].mid();
+            std::vector<int> rows;
+            if (!choose_square_rows(pb, xt.data(), rows) || !preconditioner(pb, rows, xt.data(), Y.data()))
+                throw std::runtime_error("singular subsystem at the box midpoint");
+            Box K = cdprkit::krawczyk(pb, rows, pb.targets, x, xt.data(), Y.data());
+            return nb::make_tuple(box_array(K), interior_of(K, x), rows);
+        },
+        nb::arg("model"), nb::arg("lengths"), nb::arg("tolerance"), nb::arg("box"),
+        "Krawczyk operator K(X) on the square subsystem chosen at the box midpoint: (K, strictly inside, "
+        "rows). Strictly inside proves exactly one zero of the subsystem in the box.");
+    m.def(
+        "injective",
+        [](const FKModel& md, Matrix box, Vector point) {
+            Box x = box_argument(box, md.n, "box");
+            if (point.shape(0) != static_cast<std::size_t>(md.n)) throw std::invalid_argument("point must have 3f values");
+            Problem pb(md, std::vector<Interval>(md.M), std::vector<Interval>(md.M));
+            return injective_on(pb, x, point.data());
+        },
+        nb::arg("model"), nb::arg("box"), nb::arg("point"),
+        "Whether all the equations together are proven injective on a box (3f, 2) (full column rank of the "
+        "interval Jacobian, preconditioned at `point`): then no two points of the box have the same cable "
+        "lengths and platform distances.");
+}
+
+}  // namespace cdprkit::bindings
