@@ -7,8 +7,8 @@ import pytest
 
 import cdprkit
 from cdprkit import _core
-from cdprkit.solvers import results
-from cdprkit.solvers.interval import solver_params
+from cdprkit.fk import results
+from cdprkit.fk.interval import solver_params
 
 
 def test_status_names_come_from_the_enum():

@@ -16,8 +16,8 @@ import pytest
 
 import cdprkit
 from cdprkit import Workspace
-from cdprkit.solvers import interval_model
-from cdprkit.solvers.interval import solver_params
+from cdprkit.fk import interval_model
+from cdprkit.fk.interval import solver_params
 
 _LIBM = ctypes.CDLL(ctypes.util.find_library("m"))
 _BEFORE = _LIBM.fegetround()
