@@ -5,7 +5,7 @@ find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(nanobind CONFIG REQUIRED)
 
 nanobind_add_module(_core NB_STATIC NOMINSIZE cdprkit/cpp/bindings.cpp cdprkit/cpp/bindings_testing.cpp
-                     cdprkit/cpp/src/solver.cpp)
+                     cdprkit/cpp/src/solver.cpp cdprkit/cpp/src/pose_solver.cpp)
 target_compile_features(_core PRIVATE cxx_std_17)
 target_include_directories(_core PRIVATE cdprkit/cpp/include)
 # NOMINSIZE: nanobind would otherwise add -Os, which turns off the vectorisation the products rely on.

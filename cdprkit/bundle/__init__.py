@@ -18,6 +18,7 @@ corruption and accidental edits; they are not a signature against deliberate for
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +30,7 @@ from ..errors import BundleError, CdprkitError
 from ..fk.certified import solve_many
 from ..model.geometry import Geometry
 from ..fk.network import NumpyNetwork, load_network
+from ..fk.pose_solver import PoseSolver, Tracker
 from ..model.reference_points import ReferencePoints, points_to_pose
 from ..model.rotations import angles_xyz
 from ..util.hashing import key_of, sha256_file, tree_checksums
@@ -114,8 +116,23 @@ class Bundle:
         """Solve lengths (N, m) with one method; a BatchResult in input order (cdprkit.solvers.methods)."""
         return solve_many(self, lengths, method=method, **options)
 
+    @functools.cached_property
+    def _pose_solver(self) -> PoseSolver:  # the bundle is immutable: built once, on first use
+        return PoseSolver(self.geometry, self.reference, self.network, self.bound)
+
+    def tracker(self, max_speed: float, max_angular_speed: float, **options) -> Tracker:
+        """A streaming solver: `tracker.solve(lengths, t)` per sample (cdprkit.fk.pose_solver.Tracker).
+
+        max_speed in m/s, max_angular_speed in rad/s; options as for `solve` (tolerance, ...)."""
+        return self._pose_solver.tracker(max_speed, max_angular_speed, **options)
+
     def solve(self, lengths, method: str = "certified", **options):
-        """Solve one set of lengths (m,); a PoseResult with status, pose, time and certificate figures."""
+        """Solve one set of lengths (m,); a PoseResult with status, pose, time and certificate figures.
+
+        The certified method runs in one compiled call (cdprkit.fk.pose_solver); the same result
+        as `solve_many` on one row."""
+        if method == "certified" and not {"threads", "start_points"} & options.keys():
+            return self._pose_solver.solve(lengths, **options)
         lengths = np.asarray(lengths, dtype=float)
         if lengths.shape != (self.geometry.num_cables,):
             raise ValueError(f"expected {self.geometry.num_cables} cable lengths, got shape {lengths.shape}")

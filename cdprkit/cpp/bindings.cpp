@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -19,6 +20,7 @@
 #include "cdprkit/interval.hpp"
 #include "cdprkit/kinematics.hpp"
 #include "cdprkit/network.hpp"
+#include "cdprkit/pose_solver.hpp"
 #include "cdprkit/solver.hpp"
 #include "cdprkit/status.hpp"
 
@@ -353,6 +355,90 @@ void bind_model(nb::module_& mod) {
              "(N, 3, 2) (NaN without one), and the reasons (list of str).");
 }
 
+// ---- one pose at a time (pose_solver.hpp) -----------------------------------------------------------
+
+// (status code, reason, position (3,) | None, rotation (3, 3) | None, position_box (3, 2) | None,
+//  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked): plain values, so that
+// Python builds its result without small-array work.
+nb::tuple pose_tuple(const cdprkit::PoseResult& r) {
+    nb::object position = nb::none(), rotation = nb::none(), position_box = nb::none();
+    const double nan = std::nan("");
+    if (r.has_pose) {
+        position = nb::cast(make_array(r.position, 3, {3}));
+        rotation = nb::cast(make_array(r.rotation, 9, {3, 3}));
+        position_box = nb::cast(make_array(r.position_box, 6, {3, 2}));
+    }
+    return nb::make_tuple(static_cast<int>(r.status), r.reason, position, rotation, position_box, r.boxes, r.time_s,
+                          r.max_residual, r.has_pose ? r.enclosure_width : nan, r.network_time_s, r.tracked);
+}
+
+void check_pose_lengths(const cdprkit::PoseSolver& s, const Vector& lengths) {
+    if (lengths.shape(0) != static_cast<std::size_t>(s.model().m))
+        throw std::invalid_argument("expected " + std::to_string(s.model().m) + " cable lengths, got " +
+                                    std::to_string(lengths.shape(0)));
+}
+
+void bind_pose_solver(nb::module_& mod) {
+    using cdprkit::PoseSolver;
+    using cdprkit::Tracker;
+    nb::class_<PoseSolver>(mod, "PoseSolver",
+                           "The certified method for one pose at a time: network, box, solve, widening, rigid fit.")
+        .def(
+            "__init__",
+            [](PoseSolver* self, const FKModel& model, const cdprkit::Network& network, Matrix platform, Vector bound,
+               Matrix workspace, double widening) {
+                if (platform.shape(0) != static_cast<std::size_t>(model.m) || platform.shape(1) != 3)
+                    throw std::invalid_argument("platform points must be (m, 3)");
+                if (bound.shape(0) != static_cast<std::size_t>(model.n))
+                    throw std::invalid_argument("bound must have 3f values");
+                Box ws = box_argument(workspace, model.n, "workspace box");
+                new (self) PoseSolver(model, network, std::vector<double>(platform.data(), platform.data() + platform.size()),
+                                      std::vector<double>(bound.data(), bound.data() + bound.size()), std::move(ws),
+                                      widening);
+            },
+            nb::arg("model"), nb::arg("network"), nb::arg("platform"), nb::arg("bound"), nb::arg("workspace"),
+            nb::arg("widening") = 4.0)
+        .def(
+            "solve",
+            [](const PoseSolver& s, Vector lengths, const SolverParams& params) {
+                check_pose_lengths(s, lengths);
+                const SolverParams p = params;  // a copy: the Python object may change while the GIL is free
+                cdprkit::PoseResult r;
+                {
+                    nb::gil_scoped_release release;
+                    r = s.solve(lengths.data(), p);
+                }
+                return pose_tuple(r);
+            },
+            nb::arg("lengths"), nb::arg("params"),
+            "Certified solve of one length vector (m,); a tuple (status code, reason, position, rotation, "
+            "position_box, boxes, time_s, max_residual, enclosure_width, network_time_s, tracked).");
+
+    nb::class_<Tracker>(mod, "Tracker", "Streaming solves from the previous certified pose (pose_solver.hpp).")
+        .def(
+            "__init__",
+            [](Tracker* self, const PoseSolver& solver, double max_speed, double max_angular_speed) {
+                // Not owning: keep_alive below keeps the Python PoseSolver alive as long as the tracker.
+                std::shared_ptr<const PoseSolver> view(&solver, [](const PoseSolver*) {});
+                new (self) Tracker(std::move(view), max_speed, max_angular_speed);
+            },
+            nb::arg("solver"), nb::arg("max_speed"), nb::arg("max_angular_speed"), nb::keep_alive<1, 2>())
+        .def(
+            "solve",
+            [](Tracker& tr, Vector lengths, double t, const SolverParams& params) {
+                const SolverParams p = params;
+                cdprkit::PoseResult r;
+                {
+                    nb::gil_scoped_release release;
+                    r = tr.solve(lengths.data(), t, p);
+                }
+                return pose_tuple(r);
+            },
+            nb::arg("lengths"), nb::arg("t"), nb::arg("params"),
+            "Solve lengths (m,) at time t (s); the same tuple as PoseSolver.solve.")
+        .def("reset", &Tracker::reset, "Forget the previous pose: the next solve starts from the network.");
+}
+
 }  // namespace
 
 NB_MODULE(_core, mod) {
@@ -363,6 +449,7 @@ NB_MODULE(_core, mod) {
     bind_solver_params(mod);
     bind_network(mod);
     bind_model(mod);
+    bind_pose_solver(mod);
     nb::module_ testing = mod.def_submodule("_testing");
     bind_testing(testing);
 }

@@ -1,0 +1,92 @@
+// One pose at a time, the certified method end to end in C++ (issue 13): network guess, the
+// calibrated box around it, the certified solve, widening x4 towards the workspace box while that
+// box holds no pose, and the rigid fit of the solution's reference points to a pose. The same
+// steps and the same arithmetic as the batch path (cdprkit/fk/certified.py, solve_many), so
+// both give the same status and pose.
+//
+// A Tracker starts each solve from the previous certified pose instead, in a box that the speed
+// limits allow for the elapsed time; whenever that box fails it falls back to PoseSolver::solve,
+// so its certificate is never weaker than the certified method's.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cdprkit/fk_model.hpp"
+#include "cdprkit/interval.hpp"
+#include "cdprkit/network.hpp"
+#include "cdprkit/solver.hpp"
+#include "cdprkit/status.hpp"
+
+namespace cdprkit {
+
+struct PoseResult {
+    Status status = Status::invalid_input;
+    std::string reason;
+    bool has_pose = false;          // position/rotation/position_box/box are set
+    double position[3] = {0, 0, 0};
+    double rotation[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};  // row-major
+    double position_box[6] = {0, 0, 0, 0, 0, 0};       // [lo, hi] per coordinate
+    double enclosure_width = 0.0;   // widest side of position_box
+    double max_residual = 0.0;      // largest |l_i(pose) - l_i| (metres)
+    Box box;                        // first solution box (reference-point coordinates)
+    Box region;                     // the box finally searched
+    long boxes = 0;                 // summed over every solve of this pose
+    double time_s = 0.0;            // network + every solve, measured in C++
+    double network_time_s = 0.0;
+    bool tracked = false;           // Tracker: decided in the box around the previous pose
+};
+
+// Least-squares rigid fit (Horn's quaternion method): the pose (r, R) with R b_k + r closest to
+// p_k, for f body points b and world points p (f x 3 each); always a proper rotation.
+void rigid_fit(int f, const double* body, const double* points, double* position, double* rotation);
+
+class PoseSolver {
+  public:
+    // platform: m x 3 attachment points (for the residual); bound: 3f half-widths of the box around
+    // a guess; workspace: the box the widening grows towards.
+    PoseSolver(FKModel model, Network network, std::vector<double> platform, std::vector<double> bound,
+               Box workspace, double widening = 4.0);
+
+    // The certified method for one length vector (m values). params: the first solve's (fast_proof
+    // as given); the widening solves run without fast_proof, as in the batch path.
+    PoseResult solve(const double* lengths, const SolverParams& params) const;
+    // One solve on a given region, no widening (the tracker's first try).
+    PoseResult solve_in(const double* lengths, const Box& region, const SolverParams& params) const;
+
+    const FKModel& model() const { return model_; }
+    const Box& workspace() const { return workspace_; }
+    const std::vector<double>& bound() const { return bound_; }
+
+  private:
+    bool reject(const double* lengths, PoseResult& out) const;  // invalid_input: NaN, inf, < 0
+    void solve_region(const double* lengths, const Box& region, const SolverParams& params, PoseResult& out) const;
+    void finish(const double* lengths, PoseResult& out) const;  // pose, residual
+
+    FKModel model_;
+    Network network_;
+    std::vector<double> platform_;
+    std::vector<double> bound_;
+    Box workspace_;
+    double widening_;
+};
+
+class Tracker {
+  public:
+    // max_speed: bound of the platform's speed (m/s); max_angular_speed: of its angular speed (rad/s).
+    Tracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed);
+    // Lengths at time t (seconds, non-decreasing between calls; going back starts afresh).
+    PoseResult solve(const double* lengths, double t, const SolverParams& params);
+    void reset() { have_last_ = false; }
+
+  private:
+    std::shared_ptr<const PoseSolver> solver_;
+    double max_speed_, max_angular_speed_;
+    std::vector<double> reach_;  // per reference point: distance from the platform origin (metres)
+    bool have_last_ = false;
+    double last_t_ = 0.0;
+    Box last_box_;               // enclosure of the last certified pose's reference points
+};
+
+}  // namespace cdprkit

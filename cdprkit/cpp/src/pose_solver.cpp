@@ -1,0 +1,249 @@
+// One pose at a time: implementation of cdprkit/pose_solver.hpp.
+#include "cdprkit/pose_solver.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <utility>
+
+#include "cdprkit/kinematics.hpp"
+
+namespace cdprkit {
+
+namespace {
+
+using clock = std::chrono::steady_clock;
+
+double seconds_since(clock::time_point start) {
+    return std::chrono::duration<double>(clock::now() - start).count();
+}
+
+// Eigenvector of the largest eigenvalue of a symmetric 4 x 4 matrix (cyclic Jacobi rotations).
+void dominant_eigenvector(double A[4][4], double v[4]) {
+    double V[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
+    for (int sweep = 0; sweep < 50; ++sweep) {
+        double off = 0.0, scale = 0.0;
+        for (int p = 0; p < 4; ++p)
+            for (int q = 0; q < 4; ++q) (p == q ? scale : off) += A[p][q] * A[p][q];
+        if (off <= 1e-30 * scale) break;
+        for (int p = 0; p < 3; ++p)
+            for (int q = p + 1; q < 4; ++q) {
+                if (A[p][q] == 0.0) continue;
+                const double theta = (A[q][q] - A[p][p]) / (2.0 * A[p][q]);
+                const double t = (theta >= 0 ? 1.0 : -1.0) / (std::fabs(theta) + std::sqrt(theta * theta + 1.0));
+                const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
+                for (int k = 0; k < 4; ++k) {  // A := A J
+                    const double akp = A[k][p], akq = A[k][q];
+                    A[k][p] = c * akp - s * akq;
+                    A[k][q] = s * akp + c * akq;
+                }
+                for (int k = 0; k < 4; ++k) {  // A := J^T A
+                    const double apk = A[p][k], aqk = A[q][k];
+                    A[p][k] = c * apk - s * aqk;
+                    A[q][k] = s * apk + c * aqk;
+                }
+                for (int k = 0; k < 4; ++k) {
+                    const double vkp = V[k][p], vkq = V[k][q];
+                    V[k][p] = c * vkp - s * vkq;
+                    V[k][q] = s * vkp + c * vkq;
+                }
+            }
+    }
+    int best = 0;
+    for (int k = 1; k < 4; ++k)
+        if (A[k][k] > A[best][best]) best = k;
+    for (int k = 0; k < 4; ++k) v[k] = V[k][best];
+}
+
+}  // namespace
+
+void rigid_fit(int f, const double* body, const double* points, double* position, double* rotation) {
+    double bm[3] = {0, 0, 0}, pm[3] = {0, 0, 0};
+    for (int k = 0; k < f; ++k)
+        for (int d = 0; d < 3; ++d) {
+            bm[d] += body[3 * k + d] / f;
+            pm[d] += points[3 * k + d] / f;
+        }
+    double S[3][3] = {};  // sum_k (b_k - bm)(p_k - pm)^T
+    for (int k = 0; k < f; ++k)
+        for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b) S[a][b] += (body[3 * k + a] - bm[a]) * (points[3 * k + b] - pm[b]);
+    // Horn (1987): the unit quaternion maximising sum p'_k . R b'_k is the dominant eigenvector of N.
+    double N[4][4] = {
+        {S[0][0] + S[1][1] + S[2][2], S[1][2] - S[2][1], S[2][0] - S[0][2], S[0][1] - S[1][0]},
+        {S[1][2] - S[2][1], S[0][0] - S[1][1] - S[2][2], S[0][1] + S[1][0], S[2][0] + S[0][2]},
+        {S[2][0] - S[0][2], S[0][1] + S[1][0], -S[0][0] + S[1][1] - S[2][2], S[1][2] + S[2][1]},
+        {S[0][1] - S[1][0], S[2][0] + S[0][2], S[1][2] + S[2][1], -S[0][0] - S[1][1] + S[2][2]},
+    };
+    double q[4];
+    dominant_eigenvector(N, q);
+    const double w = q[0], x = q[1], y = q[2], z = q[3];
+    const double R[9] = {w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y),
+                         2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x),
+                         2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z};
+    for (int a = 0; a < 3; ++a) {
+        rotation[3 * a] = R[3 * a];
+        rotation[3 * a + 1] = R[3 * a + 1];
+        rotation[3 * a + 2] = R[3 * a + 2];
+        position[a] = pm[a] - (R[3 * a] * bm[0] + R[3 * a + 1] * bm[1] + R[3 * a + 2] * bm[2]);
+    }
+}
+
+PoseSolver::PoseSolver(FKModel model, Network network, std::vector<double> platform, std::vector<double> bound,
+                       Box workspace, double widening)
+    : model_(std::move(model)),
+      network_(std::move(network)),
+      platform_(std::move(platform)),
+      bound_(std::move(bound)),
+      workspace_(std::move(workspace)),
+      widening_(widening) {
+    if (network_.inputs != model_.m || network_.outputs != model_.n)
+        throw std::invalid_argument("the network does not match the model's cables and reference points");
+    if (platform_.size() != std::size_t(3 * model_.m)) throw std::invalid_argument("platform points must be (m, 3)");
+    if (bound_.size() != std::size_t(model_.n) || workspace_.size() != std::size_t(model_.n))
+        throw std::invalid_argument("bound and workspace box must have 3f values");
+    if (!(widening_ > 1.0)) throw std::invalid_argument("widening factor must be > 1");
+}
+
+bool PoseSolver::reject(const double* lengths, PoseResult& out) const {
+    bool finite = true, positive = true;
+    for (int i = 0; i < model_.m; ++i) {
+        finite = finite && std::isfinite(lengths[i]);
+        positive = positive && lengths[i] >= 0.0;
+    }
+    if (finite && positive) return false;
+    out = PoseResult();
+    out.status = Status::invalid_input;
+    out.reason = !finite ? "cable lengths must be finite (no NaN or infinity)" : "cable lengths must be >= 0";
+    out.max_residual = std::numeric_limits<double>::quiet_NaN();
+    return true;
+}
+
+void PoseSolver::solve_region(const double* lengths, const Box& region, const SolverParams& params,
+                              PoseResult& out) const {
+    SolveResult r = solve_interval(model_, lengths, region, params);
+    out.status = r.status;
+    out.reason = std::move(r.reason);
+    out.boxes += r.boxes;
+    out.time_s += r.time_s;
+    out.region = region;
+    const bool with_pose = r.status == Status::unique || r.status == Status::multiple || r.status == Status::undecided;
+    out.has_pose = with_pose && !r.solutions.empty();
+    if (!out.has_pose) return;
+    const SolutionBox& s = r.solutions[0];
+    out.box = s.box;
+    out.enclosure_width = 0.0;
+    for (int d = 0; d < 3; ++d) {
+        out.position_box[2 * d] = s.position[d].lo;
+        out.position_box[2 * d + 1] = s.position[d].hi;
+        out.enclosure_width = std::max(out.enclosure_width, s.position[d].hi - s.position[d].lo);
+    }
+}
+
+void PoseSolver::finish(const double* lengths, PoseResult& out) const {
+    if (!out.has_pose) {
+        out.max_residual = std::numeric_limits<double>::quiet_NaN();
+        return;
+    }
+    double mid[max_unknowns];
+    for (int j = 0; j < model_.n; ++j) mid[j] = (out.box[j].lo + out.box[j].hi) / 2.0;
+    rigid_fit(model_.f, model_.body.data(), mid, out.position, out.rotation);
+    double worst = 0.0;
+    for (int i = 0; i < model_.m; ++i) {
+        const double l = std::sqrt(cable_length_squared<double>(model_.anchors.data() + 3 * i, platform_.data() + 3 * i,
+                                                                out.position, out.rotation));
+        worst = std::max(worst, std::fabs(l - lengths[i]));
+    }
+    out.max_residual = worst;
+}
+
+PoseResult PoseSolver::solve(const double* lengths, const SolverParams& params) const {
+    PoseResult out;
+    if (reject(lengths, out)) return out;
+    const int n = model_.n;
+    const auto start = clock::now();
+    thread_local std::vector<double> scratch;
+    double guess[max_unknowns];
+    network_.evaluate(lengths, guess, scratch);
+    out.network_time_s = seconds_since(start);
+    out.time_s = out.network_time_s;
+    Box region(n);
+    for (int j = 0; j < n; ++j) region[j] = Interval(guess[j] - bound_[j], guess[j] + bound_[j]);
+    solve_region(lengths, region, params, out);
+    // Widen while the box holds no pose: centred on the guess, clipped into the workspace box.
+    SolverParams wide_params = params;
+    wide_params.fast_proof = false;
+    double factor = widening_;
+    bool whole = false;
+    Box wide(n);
+    while (out.status == Status::none && !whole) {
+        whole = true;
+        for (int j = 0; j < n; ++j) {
+            const Interval& w = workspace_[j];
+            const double centre = std::min(std::max(0.5 * (region[j].lo + region[j].hi), w.lo), w.hi);
+            const double half = factor * bound_[j];
+            wide[j] = Interval(std::max(centre - half, w.lo), std::min(centre + half, w.hi));
+            whole = whole && wide[j].lo <= w.lo && wide[j].hi >= w.hi;
+        }
+        solve_region(lengths, wide, wide_params, out);
+        factor *= widening_;
+    }
+    finish(lengths, out);
+    return out;
+}
+
+PoseResult PoseSolver::solve_in(const double* lengths, const Box& region, const SolverParams& params) const {
+    PoseResult out;
+    if (reject(lengths, out)) return out;
+    if (region.size() != std::size_t(model_.n)) throw std::invalid_argument("region must have 3f intervals");
+    solve_region(lengths, region, params, out);
+    finish(lengths, out);
+    return out;
+}
+
+Tracker::Tracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed)
+    : solver_(std::move(solver)), max_speed_(max_speed), max_angular_speed_(max_angular_speed) {
+    if (!(max_speed_ >= 0.0 && std::isfinite(max_speed_)) || !(max_angular_speed_ >= 0.0 && std::isfinite(max_angular_speed_)))
+        throw std::invalid_argument("max_speed and max_angular_speed must be finite numbers >= 0");
+    const FKModel& md = solver_->model();
+    for (int k = 0; k < md.f; ++k) {
+        Interval r2 = sqr(Interval(md.body[3 * k])) + sqr(Interval(md.body[3 * k + 1])) + sqr(Interval(md.body[3 * k + 2]));
+        reach_.push_back(sqrt(r2).hi);
+    }
+}
+
+PoseResult Tracker::solve(const double* lengths, double t, const SolverParams& params) {
+    const double dt = t - last_t_;
+    PoseResult out;
+    if (have_last_ && std::isfinite(t) && dt >= 0.0) {
+        // Every reference point moves by at most v dt + w dt |b_k| (|(R' - R) b| <= angle |b|);
+        // a ball of that radius lies in the cube of that half-width. Rounded outwards.
+        const FKModel& md = solver_->model();
+        Box region(md.n);
+        const Interval step(dt), speed(max_speed_), turn(max_angular_speed_);
+        for (int k = 0; k < md.f; ++k) {
+            const double reach = (speed * step + turn * step * Interval(reach_[k])).hi;
+            for (int d = 0; d < 3; ++d) region[3 * k + d] = last_box_[3 * k + d] + Interval(-reach, reach);
+        }
+        out = solver_->solve_in(lengths, region, params);
+        out.tracked = out.status == Status::unique;
+        if (!out.tracked && out.status != Status::invalid_input) {  // fall back: the network's box, widened
+            PoseResult again = solver_->solve(lengths, params);
+            again.boxes += out.boxes;
+            again.time_s += out.time_s;
+            out = std::move(again);
+        }
+    } else {
+        out = solver_->solve(lengths, params);
+    }
+    if (out.status == Status::unique) {
+        have_last_ = true;
+        last_t_ = t;
+        last_box_ = out.box;
+    }
+    return out;
+}
+
+}  // namespace cdprkit

@@ -1,0 +1,90 @@
+"""The certified method one pose at a time, in one compiled call (`_core.PoseSolver`), and the
+streaming tracker that starts from the previous certified pose (`_core.Tracker`).
+
+`bundle.solve(lengths)` and `bundle.tracker(...)` use these. The compiled path runs the same
+steps as `solve_many` (cdprkit/cpp/include/cdprkit/pose_solver.hpp): network guess, the
+calibrated box, the certified solve, widening ×4 while the box holds no pose, the rigid fit; so
+both give the same status and pose. Python only checks the lengths and builds the result.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _core
+from .certified import WIDENING_FACTOR, PoseResult
+from .interval import _options, interval_model, search_box, solver_params
+from .results import DEFAULT_ACCURACY
+
+_NAMES = _core.STATUS_NAMES
+
+
+def _result(raw: tuple) -> PoseResult:
+    code, reason, position, rotation, position_box, boxes, time_s, residual, width, _, _ = raw
+    return PoseResult("certified", _NAMES[code], position, rotation, boxes, None, time_s, residual, width,
+                      reason, position_box)
+
+
+class PoseSolver:
+    """`solve(lengths)` for one length vector (m,): the certified method's PoseResult."""
+
+    def __init__(self, geometry, reference, network, bound):
+        _, model = interval_model(geometry)
+        self.num_cables = geometry.num_cables
+        self._geometry = geometry
+        self._compiled = _core.PoseSolver(
+            model, network.compiled(), np.ascontiguousarray(geometry.platform_points),
+            np.ascontiguousarray(np.asarray(bound, dtype=float).reshape(-1)),
+            np.ascontiguousarray(search_box(geometry, None)), WIDENING_FACTOR)
+        self._default = self.params()
+
+    def params(self, tolerance: float | None = None, accuracy: float = DEFAULT_ACCURACY, **options) -> _core.SolverParams:
+        """The compiled options of a certified solve (fast_proof on unless given)."""
+        merged = _options(self._geometry, accuracy, tolerance, options)
+        merged.setdefault("fast_proof", True)
+        return solver_params(merged)
+
+    def lengths(self, lengths) -> np.ndarray:
+        values = np.asarray(lengths, dtype=np.float64)
+        if values.shape != (self.num_cables,):
+            raise ValueError(f"expected {self.num_cables} cable lengths, got shape {values.shape}")
+        return values if values.flags.c_contiguous else np.ascontiguousarray(values)
+
+    def solve(self, lengths, tolerance: float | None = None, accuracy: float = DEFAULT_ACCURACY, **options) -> PoseResult:
+        params = self._default if tolerance is None and accuracy == DEFAULT_ACCURACY and not options else \
+            self.params(tolerance, accuracy, **options)
+        return _result(self._compiled.solve(self.lengths(lengths), params))
+
+    def tracker(self, max_speed: float, max_angular_speed: float, tolerance: float | None = None,
+                accuracy: float = DEFAULT_ACCURACY, **options) -> "Tracker":
+        return Tracker(self, max_speed, max_angular_speed, self.params(tolerance, accuracy, **options))
+
+
+class Tracker:
+    """Streaming certified solves: `solve(lengths, t)` for each sample, t in seconds.
+
+    Each solve first searches a box around the previous certified (`unique`) pose, grown by what
+    the speed limits allow in the elapsed time: every reference point moves at most
+    max_speed·dt + max_angular_speed·dt·|b_k|. When that box does not give `unique` (the
+    limits were exceeded, the first sample, time going back), it falls back to the certified
+    method (network guess, widening), so the certificate is never weaker than `certified`'s:
+    `unique` means exactly one pose in the box that was searched.
+    """
+
+    def __init__(self, solver: PoseSolver, max_speed: float, max_angular_speed: float, params: _core.SolverParams):
+        self._solver, self._params = solver, params
+        self._compiled = _core.Tracker(solver._compiled, float(max_speed), float(max_angular_speed))
+        self.tracked = 0   # solves decided in the box around the previous pose
+        self.fallbacks = 0  # solves that needed the network's box
+
+    def solve(self, lengths, t: float) -> PoseResult:
+        raw = self._compiled.solve(self._solver.lengths(lengths), float(t), self._params)
+        if raw[10]:
+            self.tracked += 1
+        else:
+            self.fallbacks += 1
+        return _result(raw)
+
+    def reset(self) -> None:
+        """Forget the previous pose: the next solve starts from the network's guess."""
+        self._compiled.reset()

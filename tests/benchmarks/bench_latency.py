@@ -1,0 +1,58 @@
+"""One pose from Python (issue 13, point 1): `bundle.solve(lengths)` latency beside the compiled time.
+
+    python tests/benchmarks/bench_latency.py [BUNDLE] [--poses 2000] [--seed 0]
+
+Poses in the paper's test region; warm bundle (one solve first). For each pose, the compiled time
+is the result's own time_s (network pass + certified solve, measured in C++), the call latency is
+perf_counter around `bundle.solve`; both are measured on the same calls, so their ratio holds on a
+busy machine. Also runs the batch path (`solve_many`, one thread) on the same poses for comparison.
+Goal: median latency <= 1.5 x median compiled time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import cdprkit
+from cdprkit.apps.bench import TEST_REGION, machine
+from cdprkit.model.rotations import rotation_xyz
+from cdprkit.model.sampling import sample_poses
+
+DEFAULT_BUNDLE = "/work/bundles-shared/ipanema3-default"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("bundle", nargs="?", default=DEFAULT_BUNDLE)
+    parser.add_argument("--poses", type=int, default=2000)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    bundle = cdprkit.load_bundle(args.bundle)
+    geometry = bundle.geometry
+    positions, angles = sample_poses(geometry.workspace.centred_box(*TEST_REGION), args.poses, args.seed)
+    lengths = geometry.inverse_kinematics(positions, rotation_xyz(angles))
+    rows = [np.ascontiguousarray(row) for row in lengths]
+    bundle.solve(rows[0])  # warm: compiled network, model, caches
+    latency, compiled, statuses = np.empty(len(rows)), np.empty(len(rows)), {}
+    for k, row in enumerate(rows):
+        start = time.perf_counter()
+        result = bundle.solve(row)
+        latency[k] = time.perf_counter() - start
+        compiled[k] = result.time_s
+        statuses[result.status] = statuses.get(result.status, 0) + 1
+    batch = bundle.solve_many(lengths, threads=1)
+    print(f"{machine()}\nbundle {bundle.path}, {args.poses} poses (seed {args.seed}), statuses {statuses}")
+    print(f"{'':28}{'median':>10}{'mean':>10}{'p99':>10}")
+    for label, values in (("compiled time (time_s)", compiled), ("bundle.solve latency", latency),
+                          ("solve_many time_s (batch)", batch.time_s)):
+        print(f"{label:28}" + "".join(f"{1e6 * v:8.1f}µs" for v in
+                                      (np.median(values), values.mean(), np.quantile(values, 0.99))))
+    print(f"latency / compiled: median {np.median(latency) / np.median(compiled):.2f}, "
+          f"mean {latency.mean() / compiled.mean():.2f}  (goal <= 1.5)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,114 @@
+"""One pose in one compiled call (bundle.solve) and the streaming tracker (bundle.tracker)."""
+
+import numpy as np
+import pytest
+
+import cdprkit
+from cdprkit.apps.simulate import Trajectory
+
+
+def region_poses(bundle, n, seed):
+    ws = bundle.geometry.workspace
+    region = ws.centred_box(0.6 * (ws.position_max - ws.position_min), 8)
+    positions, angles = cdprkit.sample_poses(region, n, seed)
+    rotations = cdprkit.rotation_xyz(angles)
+    return positions, rotations, bundle.geometry.inverse_kinematics(positions, rotations)
+
+
+def assert_same(one, batch):
+    """The compiled single-pose path against solve_many's row: same solves, same figures."""
+    assert (one.method, one.status, one.boxes, one.reason) == (batch.method, batch.status, batch.boxes, batch.reason)
+    if batch.position is None:
+        assert one.position is None and one.rotation is None and one.position_box is None
+        assert np.isnan(one.max_residual) and np.isnan(batch.max_residual)
+        return
+    # The same solution box; only the rigid fit differs (quaternion vs SVD), by rounding.
+    np.testing.assert_array_equal(one.position_box, batch.position_box)
+    assert one.enclosure_width == batch.enclosure_width
+    np.testing.assert_allclose(one.position, batch.position, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(one.rotation, batch.rotation, rtol=0, atol=1e-12)
+    assert abs(one.max_residual - batch.max_residual) < 1e-12
+
+
+@pytest.fixture(params=["ipanema3_bundle", "other_robot_bundle"])
+def bundle(request):
+    return request.getfixturevalue(request.param)
+
+
+def test_single_pose_path_gives_the_batch_result(bundle):
+    positions, _, lengths = region_poses(bundle, 30, seed=21)
+    batch = bundle.solve_many(lengths, threads=1)
+    for k in range(len(lengths)):
+        one = bundle.solve(lengths[k])
+        assert_same(one, batch[k])
+        assert one.status == "unique" and one.certified and one.time_s > 0
+        lo, hi = one.position_box[:, 0], one.position_box[:, 1]
+        assert np.all((lo <= positions[k]) & (positions[k] <= hi))
+
+
+def test_single_pose_path_widens_like_the_batch(other_robot_bundle):
+    _, _, lengths = region_poses(other_robot_bundle, 2, seed=3)
+    lengths[:, 0] += 0.05  # no pose fits: every widening step up to the workspace box runs
+    batch = other_robot_bundle.solve_many(lengths, threads=1)
+    for k in range(2):
+        one = other_robot_bundle.solve(lengths[k])
+        assert one.status == "none" and one.boxes > 1
+        assert_same(one, batch[k])
+
+
+def test_single_pose_path_options_and_bad_lengths(ipanema3_bundle):
+    _, _, lengths = region_poses(ipanema3_bundle, 4, seed=22)
+    bad = lengths.copy()
+    bad[0, 2], bad[1, 3] = np.nan, -1.0
+    batch = ipanema3_bundle.solve_many(bad, threads=1, tolerance=1e-4, max_time_s=5.0)
+    for k in range(4):
+        assert_same(ipanema3_bundle.solve(bad[k], tolerance=1e-4, max_time_s=5.0), batch[k])
+    assert batch[0].status == batch[1].status == "invalid_input"
+    with pytest.raises(ValueError, match="expected 8 cable lengths"):
+        ipanema3_bundle.solve(lengths[0][:7])
+    with pytest.raises(ValueError, match="unknown solver option 'max_box'"):
+        ipanema3_bundle.solve(lengths[0], max_box=3)
+
+
+def speed_limits(trajectory: Trajectory) -> tuple[float, float]:
+    """Bounds of the trajectory's speed (m/s) and angular speed (rad/s) from its sinusoids."""
+    ws = trajectory.workspace
+    half = 0.5 * trajectory.margin * np.concatenate([ws.position_max - ws.position_min, ws.rotation_max - ws.rotation_min])
+    rate = half * np.sum(trajectory.amplitudes * 2 * np.pi * trajectory.frequencies, axis=1)
+    # angular velocity = sum of the XYZ angle rates times unit axes: at most the sum of the rates
+    return float(np.linalg.norm(rate[:3])), float(np.sum(rate[3:]))
+
+
+def test_tracker_agrees_with_solve_along_a_trajectory(bundle):
+    trajectory = Trajectory.random(bundle.geometry.workspace, seed=5, max_frequency=0.5)
+    t = np.arange(300) * 1e-3  # 1 kHz
+    positions, angles = trajectory.at(t)
+    rotations = cdprkit.rotation_xyz(angles)
+    lengths = bundle.geometry.inverse_kinematics(positions, rotations)
+    v, w = speed_limits(trajectory)
+    tracker = bundle.tracker(max_speed=1.2 * v, max_angular_speed=1.2 * w)
+    for k in range(len(t)):
+        result = tracker.solve(lengths[k], t[k])
+        assert result.status == "unique" and result.certified, result.reason
+        lo, hi = result.position_box[:, 0], result.position_box[:, 1]
+        assert np.all((lo <= positions[k]) & (positions[k] <= hi)), "the enclosure must hold the true pose"
+        if k % 50 == 0:
+            direct = bundle.solve(lengths[k])
+            np.testing.assert_allclose(result.position, direct.position, rtol=0, atol=1e-8)
+            np.testing.assert_allclose(result.rotation, direct.rotation, rtol=0, atol=1e-8)
+    assert tracker.fallbacks == 1 and tracker.tracked == len(t) - 1  # only the first sample used the network
+
+
+def test_tracker_certifies_jumps_beyond_its_limits(ipanema3_bundle):
+    positions, rotations, lengths = region_poses(ipanema3_bundle, 3, seed=23)
+    tracker = ipanema3_bundle.tracker(max_speed=0.5, max_angular_speed=0.5)
+    times = [0.0, 0.001, 0.001, 0.0005]  # a jump of metres in 1 ms, then time going back
+    for k, t in zip([0, 1, 2, 0], times):
+        result = tracker.solve(lengths[k], t)
+        assert result.status == "unique", result.reason
+        lo, hi = result.position_box[:, 0], result.position_box[:, 1]
+        assert np.all((lo <= positions[k]) & (positions[k] <= hi))
+        np.testing.assert_allclose(result.position, positions[k], atol=1e-7)
+    assert tracker.fallbacks == 4 and tracker.tracked == 0
+    with pytest.raises(ValueError, match="max_speed"):
+        ipanema3_bundle.tracker(max_speed=-1.0, max_angular_speed=0.5)
