@@ -14,7 +14,7 @@ from .model.reference_points import (
 )
 from .model.rotations import angles_xyz, rotation_xyz
 from .model.sampling import sample_poses
-from .fk import Solution, SolveResult, search_box, solve, solve_batch
+from .fk import Result, Results, Solution, SolveResult, search_box, solve, solve_batch
 
 __all__ = [
     "__version__",
@@ -39,6 +39,8 @@ __all__ = [
     "search_box",
     "solve",
     "solve_batch",
+    "Result",
+    "Results",
     "Solution",
     "SolveResult",
 ]

@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from ..errors import CdprkitError
 from ..model.rotations import rotation_xyz
 from ..model.sampling import sample_poses
 from ..fk.certified import METHODS
@@ -151,8 +152,10 @@ def format_table(report: dict) -> str:
 
 def plot(report: dict, path) -> None:
     """Bar chart of average and maximum time per pose (log scale), PNG, to a path or binary file."""
-    import matplotlib
-
+    try:  # optional: comes with the train extra, and only --plot needs it
+        import matplotlib
+    except ImportError:
+        raise CdprkitError("--plot needs matplotlib: pip install 'cdprkit[train]' (or matplotlib)") from None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import LogError
 from ..fk.certified import CERTIFYING, METHODS
+from ..fk.results import Results
 from ..model.reference_points import pose_to_points
 from ..model.rotations import quaternion_from_rotation
 from ..io.reader import CableLengthLog
@@ -190,23 +191,23 @@ class _ChunkSolver:
         self.tracked = 0
 
     def solve(self, lengths: np.ndarray):
-        """BatchResult-like arrays for lengths (n, m) and the start used per row ('network' or
-        'neighbours')."""
+        """Results for lengths (n, m), and per row whether it started from its neighbours' poses
+        (else from the network's guess)."""
         t0 = time.perf_counter()
         options = {"method": self.method, "tolerance": self.tolerance, "threads": self.threads, **self.extra}
         n = len(lengths)
         if not self.tracking or n < 2:
-            result = _arrays(self.bundle.solve_many(lengths, **options))
+            result = self.bundle.solve_many(lengths, **options)
             self.seconds += time.perf_counter() - t0
-            self.pose_seconds += float(np.sum(result["time_s"]))
+            self.pose_seconds += float(np.sum(result.time_s))
             return result, np.zeros(n, dtype=bool)
         even, odd = np.arange(0, n, 2), np.arange(1, n, 2)
-        first = _arrays(self.bundle.solve_many(lengths[even], **options))
+        first = self.bundle.solve_many(lengths[even], **options)
         f = self.bundle.reference.count
-        certified = first["status"] == "unique"
+        certified = first.status == "unique"
         points = np.full((len(even), f, 3), np.nan)
         if certified.any():
-            points[certified] = pose_to_points(self.bundle.reference, first["position"][certified], first["rotation"][certified])
+            points[certified] = pose_to_points(self.bundle.reference, first.position[certified], first.rotation[certified])
         # odd sample 2j+1 sits between even samples j and j+1 (the latter may be past the chunk)
         before = points[: len(odd)]
         after = np.full_like(before, np.nan)
@@ -214,35 +215,14 @@ class _ChunkSolver:
         both = np.isfinite(before[:, 0, 0]) & np.isfinite(after[:, 0, 0])
         start = np.where(np.isfinite(before[:, :1, :1]), before, after)  # one neighbour, or NaN (network)
         start[both] = 0.5 * (before[both] + after[both])
-        second = _arrays(self.bundle.solve_many(lengths[odd], start_points=start, **options))
+        second = self.bundle.solve_many(lengths[odd], start_points=start, **options)
         tracked = np.zeros(n, dtype=bool)
         tracked[odd] = np.isfinite(start[:, 0, 0])
         self.tracked += int(tracked.sum())
-        out = {}
-        for key, a in first.items():
-            if a is None:
-                out[key] = None
-                continue
-            merged = np.empty((n,) + a.shape[1:], dtype=a.dtype)
-            merged[even], merged[odd] = a, second[key]
-            out[key] = merged
+        out = Results.interleave([(even, first), (odd, second)], n)
         self.seconds += time.perf_counter() - t0
-        self.pose_seconds += float(np.sum(out["time_s"]))
+        self.pose_seconds += float(np.sum(out.time_s))
         return out, tracked
-
-
-def _arrays(result) -> dict:
-    return {
-        "status": np.asarray(result.status, dtype=object),
-        "position": result.position,
-        "rotation": result.rotation,
-        "boxes": result.boxes,
-        "iterations": result.iterations,
-        "time_s": result.time_s,
-        "max_residual": result.max_residual,
-        "enclosure_width": result.enclosure_width,
-        "reason": np.asarray(result.reason, dtype=object),
-    }
 
 
 class _Chunk(NamedTuple):
@@ -282,14 +262,14 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
     message = problems  # the reader's problem for an unreadable sample
     columns = {"status": status, "message": message, "method": np.full(n, solver.method, dtype=object)}
     if result is not None:
-        has_pose = np.all(np.isfinite(result["position"]), axis=1)
+        has_pose = np.all(np.isfinite(result.position), axis=1)
         posed = index[has_pose]
-        positions[posed] = result["position"][has_pose]
-        rotations[posed] = result["rotation"][has_pose]
+        positions[posed] = result.position[has_pose]
+        rotations[posed] = result.rotation[has_pose]
         if len(posed):
-            quaternions[posed] = quaternion_from_rotation(result["rotation"][has_pose])
-        names = np.array([str(v) for v in result["status"]], dtype=object)
-        reasons = np.array([str(v) for v in result["reason"]], dtype=object)
+            quaternions[posed] = quaternion_from_rotation(result.rotation[has_pose])
+        names = np.array([str(v) for v in result.status], dtype=object)
+        reasons = np.array([str(v) for v in result.reason], dtype=object)
         unexplained = ~has_pose & (reasons == "")
         reasons[unexplained] = [f"no pose ({name})" for name in names[unexplained]]
         status[index], message[index] = names, reasons
@@ -299,14 +279,14 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
             full[index] = values
             return np.ma.masked_array(full, mask=invalid)
 
-        if result["boxes"] is not None:
-            columns["boxes"] = column(result["boxes"], np.int64)
-        if result["iterations"] is not None:
-            columns["iterations"] = column(result["iterations"], np.int64)
-        columns["solve_time_us"] = column(result["time_s"] * 1e6, np.float64)  # NaN/inf are written null
-        columns["max_cable_residual"] = column(result["max_residual"], np.float64)
-        if result["enclosure_width"] is not None:
-            columns["enclosure_width"] = column(result["enclosure_width"], np.float64)
+        if result.boxes is not None:
+            columns["boxes"] = column(result.boxes, np.int64)
+        if result.iterations is not None:
+            columns["iterations"] = column(result.iterations, np.int64)
+        columns["solve_time_us"] = column(result.time_s * 1e6, np.float64)  # NaN/inf are written null
+        columns["max_cable_residual"] = column(result.max_residual, np.float64)
+        if result.enclosure_width is not None:
+            columns["enclosure_width"] = column(result.enclosure_width, np.float64)
         columns["start"] = column(np.where(tracked, "neighbours", "network"), object)
         summary.poses += len(posed)
     writer.write_samples(log_times, stamps, positions, quaternions, rotations, columns)

@@ -111,11 +111,11 @@ class Bundle:
         return describe_manifest(self.manifest)
 
     def solve_many(self, lengths, method: str = "certified", **options):
-        """Solve lengths (N, m) with one method; a BatchResult in input order (cdprkit.solvers.methods)."""
+        """Solve lengths (N, m) with one method: `Results` in input order (cdprkit.fk.certified)."""
         return solve_many(self, lengths, method=method, **options)
 
     def solve(self, lengths, method: str = "certified", **options):
-        """Solve one set of lengths (m,); a PoseResult with status, pose, time and certificate figures."""
+        """Solve one set of lengths (m,): a `Result` with status, pose, time and certificate figures."""
         lengths = np.asarray(lengths, dtype=float)
         if lengths.shape != (self.geometry.num_cables,):
             raise ValueError(f"expected {self.geometry.num_cables} cable lengths, got shape {lengths.shape}")

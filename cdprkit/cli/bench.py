@@ -6,16 +6,15 @@ import json
 
 import click
 
+from ..fk.certified import METHODS
 from .options import domain_errors
-
-ALL_METHODS = ("interval", "nn-interval", "certified", "lm", "nn")
 
 
 def _methods(ctx, param, value: str) -> tuple[str, ...]:
     methods = tuple(m.strip() for m in value.split(",") if m.strip())
-    unknown = [m for m in methods if m not in ALL_METHODS]
+    unknown = [m for m in methods if m not in METHODS]
     if unknown or not methods:
-        raise click.BadParameter(f"unknown method(s) {', '.join(unknown) or '(none)'}; choose from {', '.join(ALL_METHODS)}")
+        raise click.BadParameter(f"unknown method(s) {', '.join(unknown) or '(none)'}; choose from {', '.join(METHODS)}")
     return methods
 
 
@@ -23,7 +22,7 @@ def _methods(ctx, param, value: str) -> tuple[str, ...]:
 @click.argument("bundle", type=click.Path(path_type=str))
 @click.option("--poses", default=1000, show_default=True, type=click.IntRange(1), help="Poses to solve.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Seed of the pose sample.")
-@click.option("--methods", default=",".join(ALL_METHODS), show_default=True, callback=_methods,
+@click.option("--methods", default=",".join(METHODS), show_default=True, callback=_methods,
               help="Comma-separated methods to measure.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=str), help="Write the figures as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=str), help="Write a PNG bar chart of the times.")

@@ -7,6 +7,7 @@ import threading
 
 import click
 
+from ..fk.certified import METHODS
 from .options import ProgressBar, domain_errors
 
 
@@ -22,14 +23,11 @@ def _terminate_cleanly():
     return signal.signal(signal.SIGTERM, handler)
 
 
-METHOD_CHOICES = ["certified", "nn-interval", "interval", "lm", "nn"]  # cdprkit.solvers.methods.METHODS
-
-
 @click.command()
 @click.argument("bundle", type=click.Path(file_okay=False, path_type=str))
 @click.argument("input", type=click.Path(dir_okay=False, path_type=str))
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False, path_type=str), help="The MCAP log to write.")
-@click.option("--method", default="certified", show_default=True, type=click.Choice(METHOD_CHOICES), help="Solver: certified, nn-interval, interval certify; lm, nn do not (docs/user-guide.md).")
+@click.option("--method", default="certified", show_default=True, type=click.Choice(METHODS), help="Solver: certified, nn-interval, interval certify; lm, nn do not (docs/user-guide.md).")
 @click.option("--topic", default=None, help="Joint-state topic to read (default: the log's only JointState channel).")
 @click.option(
     "--format", "fmt", default=None, type=click.Choice(["ros2", "foxglove"]),

@@ -15,14 +15,14 @@ from __future__ import annotations
 
 from ..model.geometry import Geometry
 from .interval import interval_model, search_box, solve_interval, solve_interval_batch
-from .results import DEFAULT_ACCURACY, STATUSES, Solution, SolveResult
+from .results import DEFAULT_ACCURACY, STATUSES, Result, Results, Solution, SolveResult
 
-METHODS = ("interval",)
+GEOMETRY_METHODS = ("interval",)  # methods without a bundle; those on a bundle: cdprkit.fk.certified.METHODS
 
 
 def _check_method(method: str) -> None:
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r} (available: {', '.join(METHODS)})")
+    if method not in GEOMETRY_METHODS:
+        raise ValueError(f"unknown method {method!r} (available: {', '.join(GEOMETRY_METHODS)})")
 
 
 def solve(
@@ -33,7 +33,7 @@ def solve(
     accuracy: float = DEFAULT_ACCURACY,
     tolerance: float | None = None,
     **options,
-) -> SolveResult:
+) -> Result:
     """Every platform pose in `region` whose cable lengths are `lengths` (within the tolerance).
 
     region: None (the geometry's whole workspace), a pose `Workspace`, or a (3f, 2) box of
@@ -56,7 +56,7 @@ def solve_batch(
     tolerance: float | None = None,
     threads: int = 1,
     **options,
-) -> list[SolveResult]:
+) -> Results:
     """`solve` for many length vectors (N, m) in the compiled core, GIL released, in input order.
 
     region: as for `solve` (shared by all rows), or an (N, 3f, 2) array with one reference-point
@@ -70,8 +70,10 @@ def solve_batch(
 
 __all__ = [
     "DEFAULT_ACCURACY",
-    "METHODS",
+    "GEOMETRY_METHODS",
     "STATUSES",
+    "Result",
+    "Results",
     "Solution",
     "SolveResult",
     "interval_model",

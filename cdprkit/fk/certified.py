@@ -17,84 +17,21 @@ compiled solver's own time for that pose.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _core
+import cdprkit._core as _core
 from ..model.reference_points import points_to_pose
 from ..model.rotations import angles_xyz
 from .interval import _options, interval_model, search_box
 from .lm import LMSolver
-from .results import DEFAULT_ACCURACY
+from .results import CERTIFYING_METHODS, DEFAULT_ACCURACY, Results, empty_results, max_residuals
 
-METHODS = ("certified", "nn-interval", "interval", "lm", "nn")
-CERTIFYING = ("certified", "nn-interval", "interval")
+# Every method on a bundle, in the order of the paper's Table 1 (the order `cdprkit bench` reports).
+METHODS = ("interval", "nn-interval", "certified", "lm", "nn")
+CERTIFYING = CERTIFYING_METHODS  # the methods whose statuses are interval certificates
 WIDENING_FACTOR = 4.0
 _LM_SOLVERS: dict[str, LMSolver] = {}
-
-
-@dataclass(frozen=True)
-class PoseResult:
-    """One solved sample. `position`/`rotation` are None when there is no pose to report."""
-
-    method: str
-    status: str
-    position: np.ndarray | None
-    rotation: np.ndarray | None
-    boxes: int | None             # interval methods: boxes processed
-    iterations: int | None        # lm: iterations
-    time_s: float
-    max_residual: float           # largest |l_i(pose) - l_i| over the cables, metres (nan: no pose)
-    enclosure_width: float | None  # widest side of the certified position enclosure, metres
-    reason: str = ""
-    position_box: np.ndarray | None = None  # (3, 2) enclosure of the position (interval methods)
-
-    @property
-    def certified(self) -> bool:
-        return self.method in CERTIFYING and self.status in ("unique", "multiple", "none")
-
-
-@dataclass(frozen=True)
-class BatchResult:
-    """Results of `solve_many`, arrays in input order (NaN where a sample has no pose)."""
-
-    method: str
-    status: np.ndarray            # (N,) str
-    position: np.ndarray          # (N, 3)
-    rotation: np.ndarray          # (N, 3, 3)
-    boxes: np.ndarray | None      # (N,) int, interval methods
-    iterations: np.ndarray | None  # (N,) int, lm
-    time_s: np.ndarray            # (N,)
-    max_residual: np.ndarray      # (N,)
-    enclosure_width: np.ndarray | None  # (N,), interval methods
-    reason: tuple[str, ...]
-    position_box: np.ndarray | None = None  # (N, 3, 2) certified enclosure of the position, interval methods
-    network_time_s: float = 0.0   # the network's share of each time_s (its batch time / batch size)
-
-    def __len__(self) -> int:
-        return len(self.status)
-
-    def __getitem__(self, k: int) -> PoseResult:
-        has_pose = bool(np.all(np.isfinite(self.position[k])))
-        pick = lambda a, cast: None if a is None else cast(a[k])  # noqa: E731
-        return PoseResult(
-            method=self.method,
-            status=str(self.status[k]),
-            position=self.position[k].copy() if has_pose else None,
-            rotation=self.rotation[k].copy() if has_pose else None,
-            boxes=pick(self.boxes, int),
-            iterations=pick(self.iterations, int),
-            time_s=float(self.time_s[k]),
-            max_residual=float(self.max_residual[k]),
-            enclosure_width=pick(self.enclosure_width, float),
-            reason=self.reason[k],
-            position_box=None if self.position_box is None or not has_pose else self.position_box[k].copy(),
-        )
-
-    def counts(self) -> dict[str, int]:
-        names, counts = np.unique(self.status, return_counts=True)
-        return {str(n): int(c) for n, c in zip(names, counts)}
 
 
 def lm_solver(geometry) -> LMSolver:
@@ -115,17 +52,9 @@ def _validate(geometry, lengths) -> tuple[np.ndarray, np.ndarray, list[str]]:
     return lengths, valid, reasons
 
 
-def _residual(geometry, position, rotation, lengths) -> np.ndarray:
-    out = np.full(len(lengths), np.nan)
-    ok = np.all(np.isfinite(position), axis=1)
-    if ok.any():
-        out[ok] = np.max(np.abs(geometry.inverse_kinematics(position[ok], rotation[ok]) - lengths[ok]), axis=1)
-    return out
-
-
 def solve_many(bundle, lengths, method: str = "certified", tolerance: float | None = None,
                accuracy: float = DEFAULT_ACCURACY, threads: int = 2, start_points=None,
-               **options) -> BatchResult:
+               **options) -> Results:
     """Solve every row of lengths (N, m) with one method; see the module doc for the methods.
 
     start_points: optional (N, f, 3) reference points to start from instead of the network's guess
@@ -137,22 +66,16 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
     geometry = bundle.geometry
     lengths, valid, reasons = _validate(geometry, lengths)
     n = len(lengths)
-    status = np.array(["invalid_input"] * n, dtype=object)
-    position = np.full((n, 3), np.nan)
-    rotation = np.full((n, 3, 3), np.nan)
-    time_s = np.zeros(n)
     certifying = method in CERTIFYING
-    boxes = np.zeros(n, dtype=int) if certifying else None
-    width = np.full(n, np.nan) if certifying else None
-    position_box = np.full((n, 3, 2), np.nan) if certifying else None
-    iterations = np.zeros(n, dtype=int) if method == "lm" else None
+    out = empty_results(method, n, interval=certifying, iterations=method == "lm")
+    out["reason"][:] = reasons
+    status, position, rotation, time_s = out["status"], out["position"], out["rotation"], out["time_s"]
     index = np.flatnonzero(valid)
     rows = lengths[index]
 
-    def result(network_time: float = 0.0) -> BatchResult:
-        return BatchResult(method, status, position, rotation, boxes, iterations, time_s,
-                           _residual(geometry, position, rotation, lengths), width, tuple(reasons),
-                           position_box, network_time)
+    def result(network_time: float = 0.0) -> Results:
+        out["max_residual"] = max_residuals(geometry, position, rotation, lengths)
+        return Results(**out, network_time_s=network_time)
 
     if not len(index):  # nothing valid to solve
         return result()
@@ -176,78 +99,68 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
         time_s[index] = nn_time
     elif method == "lm":
         start_x = np.hstack([guess_position, angles_xyz(guess_rotation)])
-        out = lm_solver(geometry).solve_batch(rows, start_x, threads=threads)
-        status[index] = [out.status_name(k) for k in range(len(index))]
-        position[index], rotation[index] = out.position, out.rotation
-        iterations[index] = out.iterations
-        time_s[index] = nn_time + out.time_s
+        lm = lm_solver(geometry).solve_batch(rows, start_x, threads=threads)
+        status[index] = [lm.status_name(k) for k in range(len(index))]
+        position[index], rotation[index] = lm.position, lm.rotation
+        out["iterations"][index] = lm.iterations
+        time_s[index] = nn_time + lm.time_s
     else:
-        reference, _ = interval_model(geometry)
-        workspace_box = search_box(geometry, None)
-        if method == "interval":
-            regions = np.broadcast_to(workspace_box, (len(index),) + workspace_box.shape)
-        else:
-            centre = points.reshape(len(index), -1)
-            half = np.broadcast_to(np.asarray(bundle.bound, dtype=float).reshape(-1), centre.shape)
-            regions = np.stack([centre - half, centre + half], axis=-1)
         params = _options(geometry, accuracy, tolerance, options)
         params.setdefault("fast_proof", method == "certified")
-        results = _interval_arrays(geometry, reference, rows, regions, params, threads)
-        # Widen where the box around the guess holds no pose: the network erred beyond its bound.
-        factor = WIDENING_FACTOR
-        while method != "interval":
-            again = np.flatnonzero((results["status"] == "none") & ~results["whole"])
-            if not len(again):
-                break
-            # Centred on the guess, clipped into the workspace box so that the two always meet.
-            centre = np.clip(0.5 * (regions[again, :, 0] + regions[again, :, 1]), workspace_box[:, 0], workspace_box[:, 1])
-            half = factor * np.asarray(bundle.bound, dtype=float).reshape(-1)
-            wide = np.stack([np.maximum(centre - half, workspace_box[:, 0]),
-                             np.minimum(centre + half, workspace_box[:, 1])], axis=-1)
-            whole = np.all(wide[:, :, 0] <= workspace_box[:, 0], axis=1) & np.all(wide[:, :, 1] >= workspace_box[:, 1], axis=1)
-            retry = _interval_arrays(geometry, reference, rows[again], wide, dict(params, fast_proof=False), threads)
-            retry["whole"] |= whole
-            retry["time_s"] += results["time_s"][again]
-            retry["boxes"] += results["boxes"][again]
-            for key in results:
-                results[key][again] = retry[key]
-            factor *= WIDENING_FACTOR
-        status[index] = results["status"]
-        position[index], rotation[index] = results["position"], results["rotation"]
-        boxes[index], width[index] = results["boxes"], results["width"]
-        position_box[index] = results["position_box"]
-        time_s[index] = nn_time + results["time_s"]
-        for k, reason in zip(index, results["reason"]):
-            reasons[k] = reason
+        solved = _search(bundle, method, rows, None if method == "interval" else points, params, threads)
+        solved.time_s[:] += nn_time
+        for name in ("status", "position", "rotation", "position_box", "boxes", "time_s", "reason"):
+            out[name][index] = getattr(solved, name)
     return result(nn_time)
 
 
-def _interval_arrays(geometry, reference, lengths, regions, params, threads) -> dict:
-    """Compiled batch solve, flattened to arrays (no per-sample Python objects on the hot path)."""
-    _, model = interval_model(geometry)
+def _search(bundle, method, rows, points, params, threads) -> Results:
+    """The interval search of each row: the whole workspace (points None), or the calibrated box
+    around each guess, widened x4 step by step where it holds no pose (the network erred beyond
+    its bound) until the box covers the workspace."""
+    geometry = bundle.geometry
+    workspace_box = search_box(geometry, None)
+    if points is None:
+        return _compiled(geometry, rows, np.broadcast_to(workspace_box, (len(rows),) + workspace_box.shape), params, threads)
+    centre = points.reshape(len(rows), -1)
+    half = np.broadcast_to(np.asarray(bundle.bound, dtype=float).reshape(-1), centre.shape)
+    regions = np.stack([centre - half, centre + half], axis=-1)
+    results = _compiled(geometry, rows, regions, params, threads)
+    whole = np.zeros(len(rows), dtype=bool)
+    factor = WIDENING_FACTOR
+    while True:
+        again = np.flatnonzero((results.status == "none") & ~whole)
+        if not len(again):
+            return results
+        # Centred on the guess, clipped into the workspace box so that the two always meet.
+        centre = np.clip(0.5 * (regions[again, :, 0] + regions[again, :, 1]), workspace_box[:, 0], workspace_box[:, 1])
+        half = factor * np.asarray(bundle.bound, dtype=float).reshape(-1)
+        wide = np.stack([np.maximum(centre - half, workspace_box[:, 0]),
+                         np.minimum(centre + half, workspace_box[:, 1])], axis=-1)
+        whole[again] = np.all(wide[:, :, 0] <= workspace_box[:, 0], axis=1) & np.all(wide[:, :, 1] >= workspace_box[:, 1], axis=1)
+        retry = _compiled(geometry, rows[again], wide, dict(params, fast_proof=False), threads)
+        retry.time_s[:] += results.time_s[again]
+        retry.boxes[:] += results.boxes[again]
+        results = Results.interleave([(np.arange(len(rows)), results), (again, retry)], len(rows))
+        factor *= WIDENING_FACTOR
+
+
+def _compiled(geometry, lengths, regions, params, threads) -> Results:
+    """The compiled batch solve as Results (arrays only: no per-sample Python objects on the hot
+    path); the pose is the middle of the first solution box."""
+    reference, model = interval_model(geometry)
     raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions), params, int(threads))
-    k = len(lengths)
+    out = empty_results("interval", len(lengths), interval=True)
     codes = raw["status"].astype(int)
-    status = np.asarray(_core.STATUS_NAMES, dtype=object)[codes]
-    out = {
-        "status": status,
-        "reason": np.asarray(raw["reason"], dtype=object),
-        "boxes": raw["boxes"].astype(int),
-        "time_s": raw["time_s"],
-        "whole": np.zeros(k, dtype=bool),
-        "position": np.full((k, 3), np.nan),
-        "rotation": np.full((k, 3, 3), np.nan),
-        "width": np.full(k, np.nan),
-        "position_box": np.full((k, 3, 2), np.nan),
-    }
+    out["status"] = np.asarray(_core.STATUS_NAMES, dtype=object)[codes]
+    out["reason"] = np.asarray(raw["reason"], dtype=object)
+    out["boxes"] = raw["boxes"].astype(int)
+    out["time_s"] = raw["time_s"]
     names = _core.STATUS_NAMES
     with_pose = (codes == names.index("unique")) | (codes == names.index("multiple")) | (codes == names.index("undecided"))
     has = np.flatnonzero((raw["solutions"] > 0) & with_pose)
     if len(has):
         mids = raw["box"][has].mean(axis=2)
-        pos, rot = points_to_pose(reference, mids.reshape(len(has), -1, 3))
-        out["position"][has], out["rotation"][has] = pos, rot
-        boxes = raw["position"][has]
-        out["position_box"][has] = boxes
-        out["width"][has] = np.max(boxes[:, :, 1] - boxes[:, :, 0], axis=1)
-    return out
+        out["position"][has], out["rotation"][has] = points_to_pose(reference, mids.reshape(len(has), -1, 3))
+        out["position_box"][has] = raw["position"][has]
+    return Results(**out)

@@ -7,10 +7,10 @@ import threading
 
 import numpy as np
 
-from .. import _core
+import cdprkit._core as _core
 from ..model.geometry import Geometry, Workspace
 from ..model.reference_points import ReferencePoints, choose_reference_points, points_to_pose
-from .results import DEFAULT_ACCURACY, Solution, SolveResult
+from .results import DEFAULT_ACCURACY, Result, Results, Solution, empty_results, max_residuals
 
 _MODELS: dict[str, tuple[ReferencePoints, object]] = {}
 _WORKSPACE_BOXES: dict[tuple[str, int], np.ndarray] = {}
@@ -94,30 +94,34 @@ def _options(geometry: Geometry, accuracy: float, tolerance, options: dict) -> d
     return merged
 
 
-def _result(raw: dict, reference: ReferencePoints, region: np.ndarray) -> SolveResult:
+def _solutions(raw: dict, reference: ReferencePoints) -> tuple[Solution, ...]:
     solutions = []
-    for s in raw["solutions"]:
-        box = np.asarray(s["box"])
+    for item in raw["solutions"]:
+        box = np.asarray(item["box"])
         position, rotation = points_to_pose(reference, box.mean(axis=1).reshape(-1, 3))
-        solutions.append(
-            Solution(
-                status="proven" if s["proven"] else "undecided",
-                position=position,
-                rotation=rotation,
-                box=box,
-                position_box=np.asarray(s["position"]),
-                domain=np.asarray(s["domain"]),
-            )
-        )
-    return SolveResult(
-        status=raw["status"],
-        solutions=tuple(solutions),
-        boxes=int(raw["boxes"]),
-        time_s=float(raw["time_s"]),
-        reason=raw["reason"],
-        proofs=int(raw["proofs"]),
-        region=region,
-    )
+        solutions.append(Solution("proven" if item["proven"] else "undecided", position, rotation, box,
+                                  np.asarray(item["position"]), np.asarray(item["domain"])))
+    return tuple(solutions)
+
+
+def _results(geometry: Geometry, lengths: np.ndarray, raws: list, problems: list[str], regions) -> Results:
+    """Results of the compiled solver's per-sample dicts (rows with a problem are invalid_input)."""
+    reference, _ = interval_model(geometry)
+    out = empty_results("interval", len(lengths), interval=True)
+    solutions, proofs = [], np.zeros(len(lengths), dtype=int)
+    for k, (raw, problem) in enumerate(zip(raws, problems)):
+        if problem:
+            out["reason"][k] = problem
+            solutions.append(())
+            continue
+        found = _solutions(raw, reference)
+        solutions.append(found)
+        out["status"][k], out["reason"][k] = raw["status"], raw["reason"]
+        out["boxes"][k], out["time_s"][k], proofs[k] = int(raw["boxes"]), float(raw["time_s"]), int(raw["proofs"])
+        if found:
+            out["position"][k], out["rotation"][k], out["position_box"][k] = found[0].position, found[0].rotation, found[0].position_box
+    out["max_residual"] = max_residuals(geometry, out["position"], out["rotation"], lengths)
+    return Results(**out, solutions=tuple(solutions), proofs=proofs, regions=regions)
 
 
 def solve_interval(
@@ -127,7 +131,7 @@ def solve_interval(
     accuracy: float = DEFAULT_ACCURACY,
     tolerance: float | None = None,
     **options,
-) -> SolveResult:
+) -> Result:
     """Every platform pose in `region` whose cable lengths are `lengths` (within the tolerance).
 
     region: None (the whole workspace of the geometry), a pose `Workspace`, or a (3f, 2) box of
@@ -139,10 +143,11 @@ def solve_interval(
     reference, model = interval_model(geometry)
     box = search_box(geometry, region)
     values, problem = _check_lengths(geometry, lengths)
+    params = _options(geometry, accuracy, tolerance, options)
     if values is None:
-        return SolveResult(status="invalid_input", reason=problem, region=box)
-    raw = model.solve(values, np.ascontiguousarray(box), _options(geometry, accuracy, tolerance, options))
-    return _result(raw, reference, box)
+        return Result(status="invalid_input", reason=problem, region=box)
+    raw = model.solve(values, np.ascontiguousarray(box), params)
+    return _results(geometry, values[None], [raw], [""], box[None])[0]
 
 
 def solve_interval_batch(
@@ -153,7 +158,7 @@ def solve_interval_batch(
     tolerance: float | None = None,
     threads: int = 1,
     **options,
-) -> list[SolveResult]:
+) -> Results:
     """`solve_interval` for many length vectors (N, m), in the compiled core with the GIL released.
 
     region: as for `solve_interval` (shared by all), or an (N, 3f, 2) array with one box per length vector
@@ -170,17 +175,10 @@ def solve_interval_batch(
         if array.shape != (len(values), n, 2):
             raise ValueError(f"per-sample regions must be ({len(values)}, {n}, 2), got {array.shape}")
         boxes = np.ascontiguousarray(array)
-        per_sample = list(boxes)
     else:
         boxes = np.ascontiguousarray(search_box(geometry, region))
-        per_sample = [boxes] * len(values)
-    checks = [_check_lengths(geometry, row) for row in values]
+    problems = [_check_lengths(geometry, row)[1] for row in values]
     safe = np.ascontiguousarray(np.where(np.isfinite(values) & (values >= 0), values, 0.0))
     raws = model.solve_batch(safe, boxes, _options(geometry, accuracy, tolerance, options), int(threads))
-    out = []
-    for raw, (ok, problem), box in zip(raws, checks, per_sample):
-        if ok is None:
-            out.append(SolveResult(status="invalid_input", reason=problem, region=box))
-        else:
-            out.append(_result(raw, reference, box))
-    return out
+    regions = boxes if boxes.ndim == 3 else np.broadcast_to(boxes, (len(values),) + boxes.shape)
+    return _results(geometry, values, raws, problems, regions)

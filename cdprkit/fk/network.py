@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _core
+import cdprkit._core as _core
 
 ACTIVATIONS = ("tanh", "relu", "silu", "gelu", "logistic")
 FEATURES = ("lengths", "squared")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import _core
+import cdprkit._core as _core
 from ..errors import GeometryError
 from .yamlfile import Reporter, YamlFileError, parse_with_lines, read_text
 from .rotations import rotation_xyz

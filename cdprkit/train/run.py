@@ -12,6 +12,7 @@ recorded in each manifest) and for every geometry in a geometries folder that ha
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
@@ -31,6 +32,15 @@ from .cache import Cache
 from .params import Pipeline, default_pipeline, load_pipeline
 
 DEFAULT_PIPELINE = Path("pipelines") / "default.yaml"
+
+
+def require_training_extra() -> None:
+    """Training needs torch and matplotlib, which `pip install .` leaves out (solving does not
+    need them): say how to get them instead of failing inside a stage."""
+    missing = [name for name in ("torch", "matplotlib") if importlib.util.find_spec(name) is None]
+    if missing:
+        raise PipelineError(f"training needs {' and '.join(missing)}, which come with the train extra: "
+                            "pip install 'cdprkit[train]'")
 
 
 @dataclass
@@ -138,6 +148,7 @@ def train_bundle(
     echo=None,
 ) -> RunResult:
     """Build (or confirm up to date) the solver bundle of one geometry. See the module docstring."""
+    require_training_extra()
     geometry = geometry if isinstance(geometry, Geometry) else Geometry.from_yaml(geometry)
     pipeline = resolve_pipeline(pipeline)
     output = Path(output) if output is not None else Path("bundles") / geometry.name
@@ -307,6 +318,7 @@ def retrain(
     echo=None,
 ) -> RetrainResult:
     """Bring every bundle under `folder` up to date, and build one for each new geometry file."""
+    require_training_extra()
     folder = Path(folder)
     echo = echo or (lambda message: None)
     cache = cache if cache is not None else folder / ".cache"

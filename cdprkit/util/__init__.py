@@ -1,0 +1,1 @@
+"""Helpers every layer may use: atomic outputs, content hashes, the installed version."""
