@@ -113,7 +113,7 @@ class Bundle:
         return describe_manifest(self.manifest)
 
     def solve_many(self, lengths, method: str = "certified", **options):
-        """Solve lengths (N, m) with one method; a BatchResult in input order (cdprkit.solvers.methods)."""
+        """Solve lengths (N, m) with one method: `Results` in input order (cdprkit.fk.certified)."""
         return solve_many(self, lengths, method=method, **options)
 
     @functools.cached_property
@@ -127,10 +127,10 @@ class Bundle:
         return self._pose_solver.tracker(max_speed, max_angular_speed, **options)
 
     def solve(self, lengths, method: str = "certified", **options):
-        """Solve one set of lengths (m,); a PoseResult with status, pose, time and certificate figures.
+        """Solve one set of lengths (m,): a `Result` with status, pose, time and certificate figures.
 
-        The certified method runs in one compiled call (cdprkit.fk.pose_solver); the same result
-        as `solve_many` on one row."""
+        The certified method runs in one compiled call (cdprkit.fk.pose_solver), with the same
+        result as `solve_many` on one row."""
         if method == "certified" and not {"threads", "start_points"} & options.keys():
             return self._pose_solver.solve(lengths, **options)
         lengths = np.asarray(lengths, dtype=float)

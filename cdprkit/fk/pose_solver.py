@@ -11,22 +11,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _core
-from .certified import WIDENING_FACTOR, PoseResult
+import cdprkit._core as _core
+from .certified import WIDENING_FACTOR
 from .interval import _options, interval_model, search_box, solver_params
-from .results import DEFAULT_ACCURACY
+from .results import DEFAULT_ACCURACY, Result
 
 _NAMES = _core.STATUS_NAMES
 
 
-def _result(raw: tuple) -> PoseResult:
-    code, reason, position, rotation, position_box, boxes, time_s, residual, width, _, _ = raw
-    return PoseResult("certified", _NAMES[code], position, rotation, boxes, None, time_s, residual, width,
-                      reason, position_box)
+def _result(raw: tuple) -> Result:
+    code, reason, position, rotation, position_box, boxes, time_s, residual, _, _, _ = raw
+    return Result(status=_NAMES[code], method="certified", position=position, rotation=rotation,
+                  position_box=position_box, boxes=boxes, time_s=time_s, max_residual=residual, reason=reason)
 
 
 class PoseSolver:
-    """`solve(lengths)` for one length vector (m,): the certified method's PoseResult."""
+    """`solve(lengths)` for one length vector (m,): the certified method's Result."""
 
     def __init__(self, geometry, reference, network, bound):
         _, model = interval_model(geometry)
@@ -50,7 +50,7 @@ class PoseSolver:
             raise ValueError(f"expected {self.num_cables} cable lengths, got shape {values.shape}")
         return values if values.flags.c_contiguous else np.ascontiguousarray(values)
 
-    def solve(self, lengths, tolerance: float | None = None, accuracy: float = DEFAULT_ACCURACY, **options) -> PoseResult:
+    def solve(self, lengths, tolerance: float | None = None, accuracy: float = DEFAULT_ACCURACY, **options) -> Result:
         params = self._default if tolerance is None and accuracy == DEFAULT_ACCURACY and not options else \
             self.params(tolerance, accuracy, **options)
         return _result(self._compiled.solve(self.lengths(lengths), params))
@@ -77,7 +77,7 @@ class Tracker:
         self.tracked = 0   # solves decided in the box around the previous pose
         self.fallbacks = 0  # solves that needed the network's box
 
-    def solve(self, lengths, t: float) -> PoseResult:
+    def solve(self, lengths, t: float) -> Result:
         raw = self._compiled.solve(self._solver.lengths(lengths), float(t), self._params)
         if raw[10]:
             self.tracked += 1
