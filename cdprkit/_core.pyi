@@ -92,6 +92,32 @@ class IntervalModel:
         self, lengths: NDArray[np.float64], regions: NDArray[np.float64], params: SolverParams, threads: int = 1
     ) -> dict: ...
 
+# ---- one pose at a time (cdprkit/cpp/include/cdprkit/pose_solver.hpp) ----
+
+# (status code, reason, position (3,) | None, rotation (3, 3) | None, position_box (3, 2) | None,
+#  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked)
+PoseTuple = tuple[
+    int, str, NDArray[np.float64] | None, NDArray[np.float64] | None, NDArray[np.float64] | None,
+    int, float, float, float, float, bool,
+]
+
+class PoseSolver:
+    def __init__(
+        self,
+        model: IntervalModel,
+        network: Network,
+        platform: NDArray[np.float64],
+        bound: NDArray[np.float64],
+        workspace: NDArray[np.float64],
+        widening: float = 4.0,
+    ) -> None: ...
+    def solve(self, lengths: NDArray[np.float64], params: SolverParams) -> PoseTuple: ...
+
+class Tracker:
+    def __init__(self, solver: PoseSolver, max_speed: float, max_angular_speed: float) -> None: ...
+    def solve(self, lengths: NDArray[np.float64], t: float, params: SolverParams) -> PoseTuple: ...
+    def reset(self) -> None: ...
+
 # ---- test-only hooks: the submodule _testing (cdprkit/cpp/bindings_testing.cpp) ----
 
 class _Testing(types.ModuleType):

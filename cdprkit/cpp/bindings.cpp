@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -378,9 +379,17 @@ void check_pose_lengths(const cdprkit::PoseSolver& s, const Vector& lengths) {
                                     std::to_string(lengths.shape(0)));
 }
 
+// A tracker carries state from call to call and solves with the GIL released: the lock keeps two
+// Python threads sharing one tracker from racing on it.
+struct LockedTracker {
+    LockedTracker(std::shared_ptr<const cdprkit::PoseSolver> solver, double max_speed, double max_angular_speed)
+        : tracker(std::move(solver), max_speed, max_angular_speed) {}
+    cdprkit::Tracker tracker;
+    std::mutex lock;
+};
+
 void bind_pose_solver(nb::module_& mod) {
     using cdprkit::PoseSolver;
-    using cdprkit::Tracker;
     nb::class_<PoseSolver>(mod, "PoseSolver",
                            "The certified method for one pose at a time: network, box, solve, widening, rigid fit.")
         .def(
@@ -414,29 +423,38 @@ void bind_pose_solver(nb::module_& mod) {
             "Certified solve of one length vector (m,); a tuple (status code, reason, position, rotation, "
             "position_box, boxes, time_s, max_residual, enclosure_width, network_time_s, tracked).");
 
-    nb::class_<Tracker>(mod, "Tracker", "Streaming solves from the previous certified pose (pose_solver.hpp).")
+    nb::class_<LockedTracker>(mod, "Tracker", "Streaming solves from the previous certified pose (pose_solver.hpp).")
         .def(
             "__init__",
-            [](Tracker* self, const PoseSolver& solver, double max_speed, double max_angular_speed) {
+            [](LockedTracker* self, const PoseSolver& solver, double max_speed, double max_angular_speed) {
                 // Not owning: keep_alive below keeps the Python PoseSolver alive as long as the tracker.
                 std::shared_ptr<const PoseSolver> view(&solver, [](const PoseSolver*) {});
-                new (self) Tracker(std::move(view), max_speed, max_angular_speed);
+                new (self) LockedTracker(std::move(view), max_speed, max_angular_speed);
             },
             nb::arg("solver"), nb::arg("max_speed"), nb::arg("max_angular_speed"), nb::keep_alive<1, 2>())
         .def(
             "solve",
-            [](Tracker& tr, Vector lengths, double t, const SolverParams& params) {
+            [](LockedTracker& tr, Vector lengths, double t, const SolverParams& params) {
+                check_pose_lengths(tr.tracker.solver(), lengths);
                 const SolverParams p = params;
                 cdprkit::PoseResult r;
                 {
                     nb::gil_scoped_release release;
-                    r = tr.solve(lengths.data(), t, p);
+                    std::lock_guard<std::mutex> hold(tr.lock);
+                    r = tr.tracker.solve(lengths.data(), t, p);
                 }
                 return pose_tuple(r);
             },
             nb::arg("lengths"), nb::arg("t"), nb::arg("params"),
             "Solve lengths (m,) at time t (s); the same tuple as PoseSolver.solve.")
-        .def("reset", &Tracker::reset, "Forget the previous pose: the next solve starts from the network.");
+        .def(
+            "reset",
+            [](LockedTracker& tr) {
+                nb::gil_scoped_release release;
+                std::lock_guard<std::mutex> hold(tr.lock);
+                tr.tracker.reset();
+            },
+            "Forget the previous pose: the next solve starts from the network.");
 }
 
 }  // namespace

@@ -36,23 +36,30 @@ def main() -> None:
     lengths = geometry.inverse_kinematics(positions, rotation_xyz(angles))
     rows = [np.ascontiguousarray(row) for row in lengths]
     bundle.solve(rows[0])  # warm: compiled network, model, caches
-    latency, compiled, statuses = np.empty(len(rows)), np.empty(len(rows)), {}
+    figures = {key: np.empty(len(rows)) for key in
+               ("bundle.solve compiled", "bundle.solve latency", "solve_many(1 row) time_s", "solve_many(1 row) latency")}
+    statuses: dict[str, int] = {}
     for k, row in enumerate(rows):
         start = time.perf_counter()
         result = bundle.solve(row)
-        latency[k] = time.perf_counter() - start
-        compiled[k] = result.time_s
+        figures["bundle.solve latency"][k] = time.perf_counter() - start
+        figures["bundle.solve compiled"][k] = result.time_s
         statuses[result.status] = statuses.get(result.status, 0) + 1
-    batch = bundle.solve_many(lengths, threads=1)
+        start = time.perf_counter()
+        before = bundle.solve_many(row[None], threads=1)[0]
+        figures["solve_many(1 row) latency"][k] = time.perf_counter() - start
+        figures["solve_many(1 row) time_s"][k] = before.time_s
+        assert before.status == result.status
     print(f"{machine()}\nbundle {bundle.path}, {args.poses} poses (seed {args.seed}), statuses {statuses}")
     print(f"{'':28}{'median':>10}{'mean':>10}{'p99':>10}")
-    for label, values in (("compiled time (time_s)", compiled), ("bundle.solve latency", latency),
-                          ("solve_many time_s (batch)", batch.time_s)):
+    for label, values in figures.items():
         print(f"{label:28}" + "".join(f"{1e6 * v:8.1f}µs" for v in
                                       (np.median(values), values.mean(), np.quantile(values, 0.99))))
-    print(f"latency / compiled: median {np.median(latency) / np.median(compiled):.2f}, "
-          f"mean {latency.mean() / compiled.mean():.2f}  (goal <= 1.5)")
-
+    for label in ("bundle.solve", "solve_many(1 row)"):
+        latency = figures[f"{label} latency"]
+        compiled = figures["bundle.solve compiled"]
+        print(f"{label} latency / compiled (bundle.solve's time_s): median {np.median(latency) / np.median(compiled):.2f}, "
+              f"mean {latency.mean() / compiled.mean():.2f}  (goal <= 1.5)")
 
 if __name__ == "__main__":
     main()

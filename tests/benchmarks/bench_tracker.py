@@ -3,7 +3,8 @@
     python tests/benchmarks/bench_tracker.py [BUNDLE] [--seconds 10] [--noise 0] [--tolerance T]
 
 A simulated trajectory (cdprkit.apps.simulate.Trajectory, seed 0) sampled at 1 kHz; the speed
-limits are 1.2 x the trajectory's own bounds. Each sample is solved by the tracker and, in the
+limits are 1.2 x the trajectory's largest speeds between samples (--limits measured, default) or
+1.2 x the bounds of its sinusoids (--limits analytic, about twice as loose). Each sample is solved by the tracker and, in the
 same loop, by `bundle.solve` (the certified method from the network's guess), so both latency
 columns come from one run. Latency = perf_counter around the Python call; compiled = the
 result's time_s. Goals (issue 13): p99 <= 50 µs, max <= 250 µs.
@@ -38,6 +39,7 @@ def main() -> None:
     parser.add_argument("--noise", type=float, default=0.0, help="Gaussian length noise sigma (m)")
     parser.add_argument("--tolerance", type=float, default=None, help="default: 4 sigma (geometry's when noise 0)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--limits", choices=("measured", "analytic"), default="measured")
     args = parser.parse_args()
     bundle = cdprkit.load_bundle(args.bundle)
     geometry = bundle.geometry
@@ -49,7 +51,15 @@ def main() -> None:
         lengths = lengths + np.random.default_rng(args.seed).normal(0.0, args.noise, lengths.shape)
     tolerance = args.tolerance if args.tolerance is not None else (4 * args.noise if args.noise else None)
     options = {} if tolerance is None else {"tolerance": tolerance}
-    v, w = speed_limits(trajectory)
+    if args.limits == "analytic":
+        v, w = speed_limits(trajectory)
+    else:
+        rotations = cdprkit.rotation_xyz(angles)
+        step = np.diff(t)
+        v = float(np.max(np.linalg.norm(np.diff(positions, axis=0), axis=1) / step))
+        relative = np.einsum("nji,njk->nik", rotations[:-1], rotations[1:])  # R_k^T R_k+1
+        turn = np.arccos(np.clip((np.trace(relative, axis1=1, axis2=2) - 1) / 2, -1, 1))
+        w = float(np.max(turn / step))
     tracker = bundle.tracker(max_speed=1.2 * v, max_angular_speed=1.2 * w, **options)
     bundle.solve(lengths[0], **options)  # warm
     n = len(t)
@@ -72,7 +82,7 @@ def main() -> None:
             enclosed += bool(np.all((r.position_box[:, 0] <= positions[k]) & (positions[k] <= r.position_box[:, 1])))
     print(f"{machine()}\nbundle {bundle.path}; {n} samples at {args.rate:g} Hz, noise {args.noise:g} m, "
           f"tolerance {tolerance if tolerance is not None else 'geometry default'}; limits {1.2 * v:.3f} m/s, "
-          f"{1.2 * w:.3f} rad/s")
+          f"{1.2 * w:.3f} rad/s ({args.limits})")
     print(f"tracker: {statuses['tracker']}, {tracker.tracked} tracked, {tracker.fallbacks} fell back to the network; "
           f"true position enclosed in {enclosed}/{n}")
     print(f"bundle.solve: {statuses['solve']}")

@@ -79,6 +79,7 @@ class Tracker {
     // Lengths at time t (seconds, non-decreasing between calls; going back starts afresh).
     PoseResult solve(const double* lengths, double t, const SolverParams& params);
     void reset() { have_last_ = false; }
+    const PoseSolver& solver() const { return *solver_; }
 
   private:
     std::shared_ptr<const PoseSolver> solver_;
