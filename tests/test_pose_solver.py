@@ -1,5 +1,7 @@
 """One pose in one compiled call (bundle.solve) and the streaming tracker (bundle.tracker)."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -112,3 +114,26 @@ def test_tracker_certifies_jumps_beyond_its_limits(ipanema3_bundle):
     assert tracker.fallbacks == 4 and tracker.tracked == 0
     with pytest.raises(ValueError, match="max_speed"):
         ipanema3_bundle.tracker(max_speed=-1.0, max_angular_speed=0.5)
+
+
+@pytest.mark.parametrize("f", [3, 4])
+def test_rigid_fit_is_the_least_squares_fit_of_points_to_pose(f):
+    """Horn's quaternion fit (C++) against the SVD fit (points_to_pose): the same least-squares
+    problem, so the same pose, for exact and for perturbed points, planar and spatial."""
+    from cdprkit._core import _testing
+    from cdprkit.model.reference_points import points_to_pose
+
+    rng = np.random.default_rng(f)
+    body = rng.normal(0, 0.4, (f, 3))
+    positions = rng.uniform(-2, 2, (200, 3))
+    rotations = cdprkit.rotation_xyz(rng.uniform(-np.pi, np.pi, (200, 3)))
+    exact = positions[:, None, :] + np.einsum("nij,kj->nki", rotations, body)
+    for noise in (0.0, 1e-3, 0.05):
+        points = np.ascontiguousarray(exact + rng.normal(0, noise, exact.shape))
+        position, rotation = _testing.rigid_fit(np.ascontiguousarray(body), points)
+        want_position, want_rotation = points_to_pose(SimpleNamespace(points=body), points)  # reads .points only
+        np.testing.assert_allclose(rotation, want_rotation, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(position, want_position, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(np.linalg.det(rotation), 1.0, atol=1e-12)
+        if noise == 0.0:
+            np.testing.assert_allclose(rotation, rotations, rtol=0, atol=1e-12)
