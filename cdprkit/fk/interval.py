@@ -124,9 +124,18 @@ def _results(geometry: Geometry, lengths: np.ndarray, raws: list, problems: list
     return Results(**out, solutions=tuple(solutions), proofs=proofs, regions=regions)
 
 
-def solve_interval(
+GEOMETRY_METHODS = ("interval",)  # methods without a bundle; those on a bundle: cdprkit.fk.certified.METHODS
+
+
+def _check_method(method: str) -> None:
+    if method not in GEOMETRY_METHODS:
+        raise ValueError(f"unknown method {method!r} (available: {', '.join(GEOMETRY_METHODS)})")
+
+
+def solve(
     geometry: Geometry,
     lengths,
+    method: str = "interval",
     region=None,
     accuracy: float = DEFAULT_ACCURACY,
     tolerance: float | None = None,
@@ -134,12 +143,14 @@ def solve_interval(
 ) -> Result:
     """Every platform pose in `region` whose cable lengths are `lengths` (within the tolerance).
 
-    region: None (the whole workspace of the geometry), a pose `Workspace`, or a (3f, 2) box of
-    reference-point coordinates (see `search_box`). tolerance: half-width of the length intervals
-    in metres (default: the geometry's cable_length_tolerance; 0 is treated as the solver's
-    min_tolerance, 1e-10 m). Further options go to the compiled solver (max_boxes, max_time_s,
-    hc4_ratio, bisector, buffer, newton_size, prove_size, ...; see docs/interval.md).
+    region: None (the geometry's whole workspace), a pose `Workspace`, or a (3f, 2) box of
+    reference-point coordinates (see `search_box`). accuracy: boxes narrower than this (metres)
+    are not bisected further. tolerance: half-width of the cable-length intervals in metres
+    (default: the geometry's cable_length_tolerance; 0 is treated as min_tolerance = 1e-10 m).
+    Further options go to the compiled solver (max_boxes, max_time_s, hc4_ratio, bisector, buffer,
+    newton_size, prove_size, ...; see docs/interval.md).
     """
+    _check_method(method)
     reference, model = interval_model(geometry)
     box = search_box(geometry, region)
     values, problem = _check_lengths(geometry, lengths)
@@ -150,21 +161,23 @@ def solve_interval(
     return _results(geometry, values[None], [raw], [""], box[None])[0]
 
 
-def solve_interval_batch(
+def solve_batch(
     geometry: Geometry,
     lengths,
+    method: str = "interval",
     region=None,
     accuracy: float = DEFAULT_ACCURACY,
     tolerance: float | None = None,
     threads: int = 1,
     **options,
 ) -> Results:
-    """`solve_interval` for many length vectors (N, m), in the compiled core with the GIL released.
+    """`solve` for many length vectors (N, m), in the compiled core with the GIL released.
 
-    region: as for `solve_interval` (shared by all), or an (N, 3f, 2) array with one box per length vector
-    (the network path: a box around each guess). Results are in input order. Rows with invalid
-    lengths give invalid_input results without stopping the others.
+    region: as for `solve` (shared by all rows), or an (N, 3f, 2) array with one reference-point
+    box per row (the network path: a box around each guess). Results are in input order; rows
+    with invalid lengths give invalid_input results without stopping the others.
     """
+    _check_method(method)
     reference, model = interval_model(geometry)
     values = np.asarray(lengths, dtype=float)
     if values.ndim != 2 or values.shape[1] != geometry.num_cables:
