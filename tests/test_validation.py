@@ -1,7 +1,9 @@
 """Robot descriptions: every kind of bad input gets one readable message naming file, line and field."""
 
 import copy
+import time
 
+import numpy as np
 import pytest
 import yaml
 
@@ -77,7 +79,14 @@ def test_valid_file_loads_with_defaults(tmp_path):
         (lambda d: d.update(cable_length_tolerance=-0.1), "cable_length_tolerance: expected a finite number >= 0"),
         (lambda d: d.update(cabels=[]), "cabels: unknown key"),
         (lambda d: d["cables"][0].update(anchr=[0, 0, 0]), "cables[0].anchr: unknown key"),
-        (lambda d: d["cables"][6].update(anchor=[4, 3, 3]), "cables[6].anchor: coincides with cables[0].anchor"),
+        (
+            lambda d: d["cables"][6].update(anchor=[4, 3, 3], platform=[0.2, 0.2, -0.1]),
+            "cables[6]: cable 'c7' repeats cable 'c1' (cables[0]): same anchor [4.0, 3.0, 3.0] and same platform point",
+        ),
+        (
+            lambda d: [c.update(anchor=[1.0 * i, 0.0, 3.0]) for i, c in enumerate(d["cables"])],
+            "cables: all anchors are collinear",
+        ),
         (
             lambda d: [c.update(platform=[0.1 * i, 0.2 * i, 0.0]) for i, c in enumerate(d["cables"])],
             "cables: all platform points are collinear",
@@ -124,10 +133,72 @@ def test_missing_and_binary_files(tmp_path):
 
 def test_building_from_code_is_checked_too():
     good = cdprkit.Geometry.from_yaml_text(yaml.safe_dump(VALID))
-    with pytest.raises(cdprkit.GeometryError, match="coincides"):
+    with pytest.raises(cdprkit.GeometryError, match="all anchors are collinear"):
         cdprkit.Geometry(
             name="x",
             anchors=[good.anchors[0]] * 8,
             platform_points=good.platform_points,
             workspace=good.workspace,
         )
+    with pytest.raises(cdprkit.GeometryError, match="repeats cable 'cable_1'"):
+        cdprkit.Geometry(name="x", anchors=np.vstack([good.anchors[:7], good.anchors[:1]]),
+                         platform_points=np.vstack([good.platform_points[:7], good.platform_points[:1]]),
+                         workspace=good.workspace)
+
+
+def test_shared_anchors_are_valid_when_platform_points_differ(tmp_path):
+    # Pairs of cables leave the same anchor for different platform points (NIST RoboCrane's layout).
+    data = mutate(lambda d: [d["cables"][2 * k + 1].update(anchor=list(d["cables"][2 * k]["anchor"])) for k in range(4)])
+    geometry = load(tmp_path, data)
+    assert len(np.unique(geometry.anchors, axis=0)) == 4
+
+
+def test_shared_platform_points_are_valid(tmp_path):
+    data = mutate(lambda d: [d["cables"][k + 4].update(platform=list(d["cables"][k]["platform"])) for k in range(4)])
+    assert len(np.unique(load(tmp_path, data).platform_points, axis=0)) == 4
+
+
+def test_repeated_cable_names_both_cables(tmp_path):
+    data = mutate(lambda d: d["cables"][5].update(anchor=list(d["cables"][2]["anchor"]), platform=list(d["cables"][2]["platform"])))
+    message = problems(tmp_path, data)
+    assert "cables[5]: cable 'c6' repeats cable 'c3' (cables[2])" in message
+    assert "robot.yaml:" + str(_line_of(yaml.safe_dump(data, sort_keys=False), 5)) in message
+
+
+def _line_of(text: str, cable: int) -> int:
+    """1-based line where the cable-th list entry under `cables:` starts in a safe_dump text."""
+    starts = [i for i, line in enumerate(text.splitlines(), 1) if line.startswith("- name:")]
+    return starts[cable]
+
+
+def billion_laughs(top: str) -> str:
+    """A short YAML text whose aliases expand to 7**9 (40 million) copies of one mapping under `top`."""
+    lines = ["name: laughs", "l0: &l0 {anchor: [0, 0, 0], platform: [0, 0, 0]}"]
+    for k in range(1, 10):
+        lines.append(f"l{k}: &l{k} [" + ", ".join([f"*l{k - 1}"] * 7) + "]")
+    lines.append(f"{top}: *l9")
+    return "\n".join(lines) + "\n"
+
+
+def test_yaml_aliases_are_refused_at_once(tmp_path):
+    start = time.perf_counter()
+    message = problems(tmp_path, text=billion_laughs("cables"))
+    assert time.perf_counter() - start < 5.0  # generous; it takes milliseconds (the unguarded file ran > 30 s)
+    assert "robot.yaml:3: invalid YAML: YAML aliases (*l0) are not allowed" in message
+    # Even one harmless alias is refused: the rule is simple and the files never need them.
+    text = yaml.safe_dump(VALID, sort_keys=False).replace("name: test-robot", "name: &n test-robot\ndescription: *n")
+    assert "aliases (*n) are not allowed" in problems(tmp_path, text=text)
+
+
+def test_pipeline_aliases_are_refused(tmp_path):
+    from cdprkit.train.params import parse_pipeline
+
+    with pytest.raises(cdprkit.PipelineError, match=r"pipe.yaml:3: invalid YAML: YAML aliases \(\*l0\)"):
+        parse_pipeline(billion_laughs("train"), tmp_path / "pipe.yaml")
+
+
+def test_oversized_files_are_refused(tmp_path):
+    path = tmp_path / "robot.yaml"
+    path.write_text("# " + "x" * (5 * 1024 * 1024) + "\n")
+    with pytest.raises(cdprkit.GeometryError, match="more than the .* a cdprkit YAML file may have"):
+        cdprkit.Geometry.from_yaml(path)

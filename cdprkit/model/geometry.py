@@ -242,11 +242,18 @@ def _physical_problems(geometry: Geometry) -> list[tuple[str, str]]:
         problems.append(("cables", "cable names must be unique"))
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         return problems + [("cables", "anchors and platform points must be finite")]
-    scale = max(float(np.max(np.abs(a))), 1e-300)
-    for i in range(len(a)):
-        for j in range(i):
-            if np.linalg.norm(a[i] - a[j]) <= DEGENERACY_TOL * scale:
-                problems.append((f"cables[{i}].anchor", f"coincides with cables[{j}].anchor {a[j].tolist()}"))
+    # Cables may share an anchor (NIST RoboCrane: two cables leave each winch point) or a platform
+    # point (IPAnema 1), not both: two such cables are one cable counted twice.
+    anchor_scale = max(float(np.max(np.abs(a))), 1e-300)
+    platform_scale = max(float(np.max(np.abs(b))), 1e-300)
+    names = geometry.cable_names if len(geometry.cable_names) == len(a) else tuple(f"cable_{i + 1}" for i in range(len(a)))
+    same_anchor = np.linalg.norm(a[:, None] - a[None], axis=-1) <= DEGENERACY_TOL * anchor_scale
+    same_platform = np.linalg.norm(b[:, None] - b[None], axis=-1) <= DEGENERACY_TOL * platform_scale
+    for i, j in zip(*np.nonzero(np.tril(same_anchor & same_platform, -1))):
+        problems.append((f"cables[{i}]", f"cable {names[i]!r} repeats cable {names[j]!r} (cables[{j}]): "
+                                         f"same anchor {a[j].tolist()} and same platform point {b[j].tolist()}"))
+    if len(a) >= 2 and _rank(a) < 2:
+        problems.append(("cables", "all anchors are collinear: the rotation about their common line is undetermined"))
     if len(b) >= 2 and _rank(b) < 2:
         problems.append(("cables", "all platform points are collinear: the rotation about their common line is undetermined"))
     ws = geometry.workspace

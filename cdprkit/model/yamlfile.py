@@ -11,12 +11,19 @@ from pathlib import Path
 import yaml
 
 
+# Far beyond any robot or pipeline file; caps what the parser is asked to read.
+MAX_BYTES = 4 * 1024 * 1024
+
+
 class YamlFileError(Exception):
     """Unreadable file or invalid YAML; the message names the file (and the line when known)."""
 
 
 def read_text(path: Path, what: str = "file") -> str:
     try:
+        size = Path(path).stat().st_size
+        if size > MAX_BYTES:
+            raise YamlFileError(f"{path}: {size} bytes, more than the {MAX_BYTES} a cdprkit YAML file may have")
         return Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         raise YamlFileError(f"{path}: cannot read {what}: {exc.strerror or exc}") from None
@@ -24,11 +31,36 @@ def read_text(path: Path, what: str = "file") -> str:
         raise YamlFileError(f"{path}: not a UTF-8 text file") from None
 
 
+class _NoAliasLoader(yaml.SafeLoader):
+    """SafeLoader that refuses aliases (`*name`, and `<<: *name` merges).
+
+    An alias reuses a node without copying it, so a few lines can describe millions of entries
+    (a "billion laughs" file) that every later walk over the data would visit. cdprkit files have
+    no need for them, and refusing them at the first one costs nothing.
+    """
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None, None,
+                f"YAML aliases (*{event.anchor}) are not allowed in cdprkit files; write the values out",
+                event.start_mark,
+            )
+        return super().compose_node(parent, index)
+
+
 def parse_with_lines(text: str, path) -> tuple[object, dict[str, int]]:
     """The loaded data and the 1-based line of every field path (see `line_index`)."""
+    if len(text) > MAX_BYTES:
+        raise YamlFileError(f"{path}: {len(text)} characters, more than the {MAX_BYTES} a cdprkit YAML file may have")
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
+        loader = _NoAliasLoader(text)
+        try:
+            node = loader.get_single_node()
+            data = loader.construct_document(node) if node is not None else None
+        finally:
+            loader.dispose()
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f":{mark.line + 1}" if mark is not None else ""
