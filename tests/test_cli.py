@@ -22,6 +22,10 @@ def test_check_accepts_every_shipped_geometry(geometry_dir):
     assert result.exit_code == 0, result.output
     assert result.output.count(": ok") == len(files)
     assert "ipanema3-wek: 8 cables" in result.output
+    assert result.output.count("conditioning: smallest singular value") == len(files)
+    # The shared-anchor design passes; the FAST model is valid but warned about.
+    assert "geometries/nist-robocrane.yaml: ok" in result.output
+    assert "warning: " in result.output and "fast-telescope.yaml: " in result.output
 
 
 def test_check_rejects_a_broken_file_with_one_line_per_problem(tmp_path, geometry_dir):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from ..errors import GeometryError
+from ..model.conditioning import workspace_conditioning
 from ..model.reference_points import choose_reference_points
 from .options import load_geometry
 
@@ -15,7 +16,8 @@ def check(files: tuple[str, ...]) -> None:
     """Validate robot description YAML FILES and print a summary of each.
 
     Exits non-zero when any file is invalid, with one line per problem naming the file, the line
-    and the field.
+    and the field. Also reports how well the cable lengths determine the pose over the workspace
+    (smallest singular value of the IK Jacobian) and warns where it falls below 0.05.
     """
     failed = 0
     for path in files:
@@ -32,5 +34,9 @@ def check(files: tuple[str, ...]) -> None:
         names = ", ".join(geometry.cable_names[i] for i in reference.indices)
         norm = abs(reference.conversion).sum(axis=1).max()
         click.echo(f"  reference points: {reference.count} (at cables {names}), ||C||_inf = {norm:.3g}")
+        conditioning = workspace_conditioning(geometry)
+        click.echo(f"  {conditioning.describe()}")
+        if conditioning.warning():
+            click.echo(f"warning: {path}: {conditioning.warning()}", err=True)
     if failed:
         raise click.ClickException(f"{failed} of {len(files)} file(s) invalid")

@@ -22,6 +22,7 @@ from pathlib import Path
 from ..bundle import FORMAT_VERSION, MANIFEST, load_bundle, read_manifest, write_manifest
 from ..errors import BundleError, CdprkitError, GeometryError, PipelineError
 from ..fk.lm_casadi import build_lm_functions, generate_c, save_lm_functions
+from ..model.conditioning import Conditioning, workspace_conditioning
 from ..model.geometry import Geometry
 from . import stages as st
 from ..util.atomic import atomic_dir
@@ -49,6 +50,7 @@ class RunResult:
     stages: list[StageReport] = field(default_factory=list)
     manifest: dict = field(default_factory=dict)
     note: str = ""
+    conditioning: Conditioning | None = None
 
     @property
     def did_work(self) -> bool:
@@ -65,6 +67,10 @@ class RunResult:
             lines.append(f"  {s.name:<11} {s.status:<11} {took}  key {s.key[:12]}")
         if self.note:
             lines.append(f"  {self.note}")
+        if self.conditioning is not None:
+            lines.append(f"  {self.conditioning.describe()}")
+            if self.conditioning.warning():
+                lines.append(f"  warning: {self.conditioning.warning()}")
         bounds, errors = self.manifest.get("bounds"), self.manifest.get("errors")
         if bounds and errors:
             lines.append(
@@ -145,7 +151,9 @@ def train_bundle(
     echo = echo or (lambda message: None)
     text = _geometry_text(geometry)
     keys, payloads = stage_keys(geometry, pipeline, text)
-    result = RunResult(output, geometry.name, pipeline.name)
+    result = RunResult(output, geometry.name, pipeline.name, conditioning=workspace_conditioning(geometry))
+    if result.conditioning.warning():  # said before a long run, not only after it
+        echo(f"warning: {geometry.name}: {result.conditioning.warning()}")
 
     existing, why = _existing_bundle_key(output)
     if existing == keys["bundle"]:
