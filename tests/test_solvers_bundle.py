@@ -117,6 +117,10 @@ def test_bench_report_has_the_documented_fields(ipanema3_bundle):
     assert report["methods"]["certified"]["unique"] == 4
     assert report["methods"]["certified"]["max_position_error_m"] < 1e-6
     assert "certified / lm time" in format_table(report)
+    region = report["region"]
+    np.testing.assert_allclose(np.subtract(region["position_max"], region["position_min"]), [4, 4, 3])
+    np.testing.assert_allclose(region["rotation_max_deg"], [10, 10, 10])
+    assert "region: 4 x 4 x 3 m at" in format_table(report)
 
 
 def test_bench_cli_writes_json_and_refuses_to_overwrite(ipanema3_bundle, tmp_path):

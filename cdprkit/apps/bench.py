@@ -1,7 +1,10 @@
 """Table 1 of the paper, reproduced on a bundle: every method on the same poses, in one run.
 
-Poses are drawn in the paper's test region (a 4 x 4 x 3 m box at the workspace centre, ±10° XYZ),
-their lengths by equation (1), and each method solves them to the accuracy (1e-5 m). Time per pose
+Poses are drawn in the paper's test region scaled to the robot: the paper tested in 4 x 4 x 3 m /
+±10° inside its 6 x 5 x 4 m / ±20° training region, so every robot gets those fractions of its own
+workspace (2/3, 4/5, 3/4 of the x, y, z spans and half of each angle range, at the centre); IPAnema 3,
+whose workspace is the paper's training region, gets the paper's test region. Their lengths come by
+equation (1), and each method solves them to the accuracy (1e-5 m). Time per pose
 is the solver's own time (see cdprkit.solvers.methods); the single-call latency from Python is
 measured beside it on the first poses. All methods run in the same process one after the other,
 so their ratios hold on a noisy machine.
@@ -25,7 +28,13 @@ PAPER_TABLE = {  # Schmidt, Müller, Pott, Table 1 (i7-2600K, 1000 poses)
     "lm": {"avg_time_s": 0.000015, "avg_iterations": 4, "max_iterations": 5},
 }
 SOLVED = {"nn": ("uncertified",), "lm": ("converged",)}
-TEST_REGION = ([4.0, 4.0, 3.0], 10.0)
+# The paper's test region as fractions of its training region (4 x 4 x 3 m of 6 x 5 x 4 m; ±10° of ±20°).
+TEST_FRACTIONS = ([4.0 / 6.0, 4.0 / 5.0, 3.0 / 4.0], 10.0 / 20.0)
+
+
+def test_region(workspace):
+    """The bench's pose region for a workspace: the paper's proportions of it, at its centre."""
+    return workspace.scaled(*TEST_FRACTIONS)
 
 
 def machine() -> str:
@@ -56,11 +65,14 @@ def run_bench(bundle, poses: int = 1000, seed: int = 0, methods=METHODS, latency
               progress=None) -> dict:
     """Solve `poses` test-region poses with each method; the JSON document `cdprkit bench` writes."""
     geometry = bundle.geometry
-    region = geometry.workspace.centred_box(*TEST_REGION)
+    region = test_region(geometry.workspace)
     positions, angles = sample_poses(region, poses, seed)
     rotations = rotation_xyz(angles)
     lengths = geometry.inverse_kinematics(positions, rotations)
-    report = {"machine": machine(), "poses": poses, "seed": seed, "bundle": bundle.name, "methods": {}}
+    report = {"machine": machine(), "poses": poses, "seed": seed, "bundle": bundle.name,
+              "region": {**region.to_dict(), "rule": "paper's test/training proportions of the workspace: "
+                         "x, y, z spans x 2/3, 4/5, 3/4, angle ranges x 1/2, same centre"},
+              "methods": {}}
     for method in methods:
         if progress:
             progress(method)
@@ -146,7 +158,18 @@ def format_table(report: dict) -> str:
     if "certified_throughput_poses_per_s" in report:
         ratios.append(f"certified solve_many throughput: {report['certified_throughput_poses_per_s']:.0f} poses/s")
     header_lines = [f"{report['poses']} poses, seed {report['seed']}, bundle {report['bundle']}", f"machine: {report['machine']}"]
+    if "region" in report:
+        header_lines.append("region: " + describe_region(report["region"]))
     return "\n".join(header_lines + [""] + out + [""] + ratios)
+
+
+def describe_region(region: dict) -> str:
+    """'4 x 4 x 3 m at [x, y, z], angles [-10, 10] x ... deg' from a region's to_dict()."""
+    lo, hi = np.array(region["position_min"]), np.array(region["position_max"])
+    size = " x ".join(f"{v:.4g}" for v in hi - lo)
+    centre = ", ".join(f"{v:.4g}" for v in 0.5 * (lo + hi))
+    angles = " x ".join(f"[{a:.4g}, {b:.4g}]" for a, b in zip(region["rotation_min_deg"], region["rotation_max_deg"]))
+    return f"{size} m at [{centre}] m, XYZ angles {angles} deg"
 
 
 def plot(report: dict, path) -> None:

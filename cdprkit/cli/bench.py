@@ -32,7 +32,9 @@ def _methods(ctx, param, value: str) -> tuple[str, ...]:
 def bench(bundle: str, poses: int, seed: int, methods: tuple[str, ...], json_path, plot_path, force: bool) -> None:
     """Reproduce the paper's Table 1 on BUNDLE.
 
-    Poses are drawn in the paper's test region (4 x 4 x 3 m at the workspace centre, ±10° XYZ);
+    Poses are drawn in the paper's test region scaled to the robot: the same fractions of the
+    bundle's workspace as the paper's 4 x 4 x 3 m / ±10° of its 6 x 5 x 4 m / ±20° (so IPAnema 3
+    gets exactly the paper's region); the region is printed and written to --json;
     every method solves the same poses to 1e-5 m in one run, so the ratios between methods hold on
     a noisy machine. Times per pose are the solvers' own (compiled code; the network's batch time
     divided by the batch size); the Python call latency is shown beside them.

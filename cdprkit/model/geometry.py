@@ -71,6 +71,14 @@ class Workspace:
         angle = np.radians(np.broadcast_to(np.asarray(max_angle_deg, dtype=float), (3,)))
         return Workspace(self.centre - half, self.centre + half, -angle, angle)
 
+    def scaled(self, position_fractions, angle_fraction) -> "Workspace":
+        """The box at the same centre with each position span and each angle range times its fraction."""
+        fractions = np.broadcast_to(np.asarray(position_fractions, dtype=float), (3,))
+        half = 0.5 * (self.position_max - self.position_min) * fractions
+        mid_angle = 0.5 * (self.rotation_max + self.rotation_min)
+        half_angle = 0.5 * (self.rotation_max - self.rotation_min) * float(angle_fraction)
+        return Workspace(self.centre - half, self.centre + half, mid_angle - half_angle, mid_angle + half_angle)
+
     def contains(self, position, angles, tol: float = 0.0) -> np.ndarray:
         """Whether poses (..., 3), (..., 3) lie in the box (angles in radians)."""
         position, angles = np.asarray(position), np.asarray(angles)
