@@ -24,6 +24,8 @@ from ..model.yamlfile import Reporter, YamlFileError, parse_with_lines, read_tex
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 STAGES = ("sample", "train", "calibrate", "bundle")
+SECTIONS = (*STAGES, "sizing")  # sizing is read before the stages run (cdprkit/train/sizing.py), by none of them
+AUTO = "auto"                   # a field chosen from the design and the sizing budget
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,7 @@ class Field:
     maximum: float | None = None
     choices: tuple = ()
     optional: bool = False      # None allowed
+    auto: bool = False          # "auto" allowed: chosen by cdprkit/train/sizing.py
     help: str = ""
 
 
@@ -41,8 +44,8 @@ class Field:
 SCHEMA: dict[str, dict[str, Field]] = {
     "sample": {
         "seed": Field("int", 0, 0, help="seed of the pose sampler"),
-        "train": Field("int", 200_000, 1, help="training poses (part is held out for validation)"),
-        "test": Field("int", 60_000, 1, help="test poses: they set the calibrated bound"),
+        "train": Field("int", AUTO, 1, auto=True, help="training poses (part is held out for validation)"),
+        "test": Field("int", AUTO, 1, auto=True, help="test poses: they set the calibrated bound"),
         "region": Field("region", None, optional=True,
                         help="{size: [x, y, z] m, max_angle_deg: a}: a centred sub-box; default the geometry's workspace"),
         "train_expand": Field("float", 0.05, 0.0, 1.0,
@@ -52,11 +55,11 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "seed": Field("int", 0, 0),
         "networks": Field("choice", "joint", choices=("joint", "per_point"),
                           help="joint: one network for all reference points; per_point: one per point (paper)"),
-        "hidden": Field("ints", [64, 64], 1, help="hidden layer widths"),
+        "hidden": Field("ints", AUTO, 1, auto=True, help="hidden layer widths"),
         "activation": Field("choice", "tanh", choices=("tanh", "relu", "silu", "gelu", "logistic")),
         "features": Field("choice", "squared", choices=("lengths", "squared"),
                           help="network inputs: cable lengths, or their squares (nearly linear in the positions)"),
-        "skip_degree": Field("int", 5, 0, 6, help="add a polynomial of the inputs up to this degree, fitted by least squares and frozen (0: none)"),
+        "skip_degree": Field("int", AUTO, 0, 6, auto=True, help="add a polynomial of the inputs up to this degree, fitted by least squares and frozen (0: none)"),
         "skip_reweightings": Field("int", 2, 0, 20,
                                    help="Lawson reweighting steps of the polynomial fit towards a smaller maximum error (0: plain least squares)"),
         "residual_init_scale": Field("float", 0.0, 0.0, 1.0, help="with skip_degree > 0: scale of the MLP's initial output layer (0: start at the polynomial)"),
@@ -65,7 +68,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "momentum": Field("float", 0.0, 0.0, 1.0, help="sgd only"),
         "weight_decay": Field("float", 0.0, 0.0),
         "batch_size": Field("int", 512, 1),
-        "epochs": Field("int", 30, 1),
+        "epochs": Field("int", AUTO, 1, auto=True),
         "schedule": Field("choice", "cosine", choices=("constant", "cosine", "exponential")),
         "warmup_epochs": Field("float", 1.0, 0.0),
         "final_lr_fraction": Field("float", 0.003, 0.0, 1.0, help="cosine/exponential: final learning rate / initial"),
@@ -88,6 +91,11 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "lm_iterations": Field("int", 20, 1, 1000, help="Levenberg-Marquardt iterations unrolled in the casadi function"),
         "lm_damping": Field("float", 1e-3, 0.0, help="initial LM damping"),
         "generate_c": Field("bool", True, help="write C source of the LM functions for controllers"),
+    },
+    "sizing": {
+        "training_seconds": Field("float", 450.0, 0.1,
+                                  help="time budget for the polynomial fit and the MLP, by which `auto` fields are chosen"),
+        "memory_gb": Field("float", 3.0, 0.1, help="memory budget of the polynomial fit for `auto` fields"),
     },
 }
 
@@ -138,8 +146,8 @@ def parse_pipeline(text: str, path="<string>") -> Pipeline:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise PipelineError(f"{path}: expected a mapping with keys name, {', '.join(STAGES)}")
-    allowed = {"name", "description", *STAGES}
+        raise PipelineError(f"{path}: expected a mapping with keys name, {', '.join(SECTIONS)}")
+    allowed = {"name", "description", *SECTIONS}
     for key in data:
         if key not in allowed:
             report(str(key), f"unknown key (allowed: {', '.join(sorted(allowed))})")
@@ -163,6 +171,8 @@ def parse_pipeline(text: str, path="<string>") -> Pipeline:
                 report(where, f"unknown parameter (allowed: {', '.join(fields)})")
                 continue
             ok, converted, message = _check(fields[key], value)
+            if not ok and fields[key].auto:
+                message += ", or auto"
             if ok:
                 params[stage][key] = converted
             else:
@@ -177,6 +187,8 @@ def _is_number(value) -> bool:
 
 
 def _check(spec: Field, value) -> tuple[bool, object, str]:
+    if spec.auto and value == AUTO:
+        return True, AUTO, ""
     if value is None:
         return (True, None, "") if spec.optional else (False, None, "a value is required here")
     if spec.kind == "bool":

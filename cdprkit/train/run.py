@@ -30,6 +30,7 @@ from ..util.hashing import key_of
 from ..util.version import __version__
 from .cache import Cache
 from .params import Pipeline, default_pipeline, load_pipeline
+from .sizing import size_pipeline
 
 DEFAULT_PIPELINE = Path("pipelines") / "default.yaml"
 
@@ -51,6 +52,7 @@ class RunResult:
     manifest: dict = field(default_factory=dict)
     note: str = ""
     conditioning: Conditioning | None = None
+    sizing: list[str] = field(default_factory=list)   # why each `auto` field got its value
 
     @property
     def did_work(self) -> bool:
@@ -62,6 +64,9 @@ class RunResult:
 
     def summary(self) -> str:
         lines = [f"{self.geometry} with pipeline '{self.pipeline}' -> {self.output}"]
+        if self.sizing:
+            lines.append("  sized to the design:")
+            lines.extend(f"    {line}" for line in self.sizing)
         for s in self.stages:
             took = f"{s.seconds:7.1f} s" if s.status == "ran" else " " * 9
             lines.append(f"  {s.name:<11} {s.status:<11} {took}  key {s.key[:12]}")
@@ -145,13 +150,16 @@ def train_bundle(
 ) -> RunResult:
     """Build (or confirm up to date) the solver bundle of one geometry. See the module docstring."""
     geometry = geometry if isinstance(geometry, Geometry) else Geometry.from_yaml(geometry)
+    echo = echo or (lambda message: None)
     pipeline = resolve_pipeline(pipeline)
+    pipeline, sizing = size_pipeline(geometry, pipeline, outputs=3 * st.conversion(geometry).count)
+    for line in sizing:
+        echo(f"sizing: {line}")
     output = Path(output) if output is not None else Path("bundles") / geometry.name
     cache = Cache(cache if cache is not None else output.parent / ".cache")
-    echo = echo or (lambda message: None)
     text = _geometry_text(geometry)
     keys, payloads = stage_keys(geometry, pipeline, text)
-    result = RunResult(output, geometry.name, pipeline.name, conditioning=workspace_conditioning(geometry))
+    result = RunResult(output, geometry.name, pipeline.name, conditioning=workspace_conditioning(geometry), sizing=sizing)
     if result.conditioning.warning():  # said before a long run, not only after it
         echo(f"warning: {geometry.name}: {result.conditioning.warning()}")
 
