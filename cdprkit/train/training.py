@@ -11,6 +11,8 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import torch
+from tqdm import tqdm
 
 from ..fk.network import NetworkSpec, NumpyNetwork, features, monomial_matrix
 from .torch_network import torch_model, torch_state_arrays
@@ -90,6 +92,64 @@ def minimax_polynomial(x: np.ndarray, y: np.ndarray, degree: int, reweightings: 
     return coeffs
 
 
+class _Scaling:
+    """Inputs to [-1, 1] and outputs to zero mean, unit spread, from the training split only."""
+
+    def __init__(self, feats: np.ndarray, targets: np.ndarray):
+        self.low, high = feats.min(axis=0), feats.max(axis=0)
+        self.span = np.where(high - self.low > 0, high - self.low, 1.0)
+        self.high = self.low + self.span
+        self.mean, std = targets.mean(axis=0), targets.std(axis=0)
+        self.std = np.where(std > 0, std, 1.0)
+
+    def inputs(self, feats: np.ndarray) -> np.ndarray:
+        return 2.0 * (feats - self.low) / self.span - 1.0
+
+    def outputs(self, targets: np.ndarray) -> np.ndarray:
+        return (targets - self.mean) / self.std
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"input.low": self.low, "input.high": self.high, "output.mean": self.mean, "output.std": self.std}
+
+
+def _optimizer(params: dict, trainable):
+    lr, name = params["learning_rate"], params["optimizer"]
+    if name == "adam":
+        return torch.optim.Adam(trainable, lr=lr, weight_decay=params["weight_decay"])
+    if name == "adamw":
+        return torch.optim.AdamW(trainable, lr=lr, weight_decay=params["weight_decay"])
+    if name == "sgd":
+        return torch.optim.SGD(trainable, lr=lr, momentum=params["momentum"], weight_decay=params["weight_decay"])
+    raise ValueError(f"unknown optimizer {name!r}")  # validated earlier; kept for direct callers
+
+
+class _Monitor:
+    """The per-epoch history, and the best epoch's weights by the monitored validation error."""
+
+    def __init__(self, model, optimizer, evaluate, monitor: str, start: float):
+        self.model, self.optimizer, self.evaluate, self.monitor, self.start = model, optimizer, evaluate, monitor, start
+        self.history = {"epoch": [], "train_loss": [], "val_rms": [], "val_max": [], "learning_rate": [], "seconds": []}
+        self.best, self.best_epoch, self.best_state, self.since_best = math.inf, 0, None, 0
+
+    def record(self, epoch: int, loss: float, has_validation: bool) -> None:
+        val_rms, val_max = self.evaluate()
+        for key, value in (("epoch", epoch), ("train_loss", loss), ("val_rms", val_rms), ("val_max", val_max),
+                           ("learning_rate", self.optimizer.param_groups[0]["lr"]),
+                           ("seconds", time.perf_counter() - self.start)):
+            self.history[key].append(value)
+        score = val_max if self.monitor == "val_max" else val_rms
+        if not has_validation or score < self.best:
+            self.best, self.best_epoch, self.since_best = score, epoch, 0
+            self.best_state = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
+        else:
+            self.since_best += 1
+
+    def postfix(self) -> dict[str, str]:
+        h = self.history
+        return {"loss": f"{h['train_loss'][-1]:.3g}", "val_rms": f"{h['val_rms'][-1] * 1e3:.3f}mm",
+                "val_max": f"{h['val_max'][-1] * 1e3:.2f}mm"}
+
+
 def train_network(
     spec: NetworkSpec,
     lengths: np.ndarray,
@@ -100,12 +160,10 @@ def train_network(
 ) -> TrainingResult:
     """Fit the networks of `spec` to map lengths (N, m) to reference points (N, f, 3).
 
-    `params` holds the `train` section of a pipeline (see `cdprkit.pipeline.params`). A fraction
+    `params` holds the `train` section of a pipeline (see `cdprkit.train.params`). A fraction
     `validation_fraction` of the samples is held out (never trained on) to pick the best epoch by
     `monitor` and to stop early after `early_stopping_patience` epochs without improvement.
     """
-    import torch
-
     start = time.perf_counter()
     torch.manual_seed(params["seed"])
     try:
@@ -121,13 +179,8 @@ def train_network(
     val_idx, fit_idx = order[:n_val], order[n_val:]
 
     feats = features(spec, lengths)
-    low, high = feats[fit_idx].min(axis=0), feats[fit_idx].max(axis=0)
-    span = np.where(high - low > 0, high - low, 1.0)
-    high = low + span
-    mean, std = targets[fit_idx].mean(axis=0), targets[fit_idx].std(axis=0)
-    std = np.where(std > 0, std, 1.0)
-    x_all = 2.0 * (feats - low) / span - 1.0
-    y_all = (targets - mean) / std
+    scaling = _Scaling(feats[fit_idx], targets[fit_idx])
+    x_all, y_all = scaling.inputs(feats), scaling.outputs(targets)
 
     # With a polynomial skip term, the polynomial is fitted first by least squares (float64, then
     # frozen) and the MLP learns its residual, divided by the residual's spread per output so its
@@ -141,8 +194,7 @@ def train_network(
         base_fit = _chunked_polynomial(x_all[fit_idx], coeffs, spec.skip_degree)
         base_val = _chunked_polynomial(x_all[val_idx], coeffs, spec.skip_degree)
         scale = np.maximum((y_all[fit_idx] - base_fit).std(axis=0), 1e-12)
-    mlp_spec = replace(spec, skip_degree=0)
-    model = torch_model(mlp_spec)
+    model = torch_model(replace(spec, skip_degree=0))
     if spec.skip_degree:
         with torch.no_grad():
             model.layers[-1].weight.mul_(params["residual_init_scale"])
@@ -153,98 +205,62 @@ def train_network(
     x_val = torch.from_numpy(x_all[val_idx].astype(np.float32))
     y_val_m = targets[val_idx]  # metres, for the monitored errors
 
-    lr = params["learning_rate"]
-    name = params["optimizer"]
-    trainable = [p for p in model.parameters() if p.requires_grad]
-    if name == "adam":
-        optimizer = torch.optim.Adam(trainable, lr=lr, weight_decay=params["weight_decay"])
-    elif name == "adamw":
-        optimizer = torch.optim.AdamW(trainable, lr=lr, weight_decay=params["weight_decay"])
-    elif name == "sgd":
-        optimizer = torch.optim.SGD(trainable, lr=lr, momentum=params["momentum"], weight_decay=params["weight_decay"])
-    else:  # validated earlier; kept for direct callers
-        raise ValueError(f"unknown optimizer {name!r}")
-
-    epochs, batch = params["epochs"], params["batch_size"]
-    batches = max(1, math.ceil(len(fit_idx) / batch))
-    generator = torch.Generator().manual_seed(params["seed"])
-    loss_power = params["loss_power"]
-    monitor = params["monitor"]
-    patience = params["early_stopping_patience"]
-
     def evaluate() -> tuple[float, float]:
         if n_val == 0:
             return float("nan"), float("nan")
         with torch.no_grad():
-            pred = (base_val + scale * model(x_val).double().numpy()) * std + mean
+            pred = (base_val + scale * model(x_val).double().numpy()) * scaling.std + scaling.mean
         err = np.abs(pred - y_val_m)
         return float(np.sqrt(np.mean(err**2))), float(err.max())
 
-    history = {"epoch": [], "train_loss": [], "val_rms": [], "val_max": [], "learning_rate": [], "seconds": []}
-    best, best_epoch, best_state, since_best = math.inf, 0, None, 0
-    stopped_early = False
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=epochs, desc=description, unit="epoch", leave=False, dynamic_ncols=True)
-    def record(epoch: int, loss: float) -> bool:
-        """Log an epoch; True when it is the best so far (its weights are kept)."""
-        nonlocal best, best_epoch, best_state, since_best
-        val_rms, val_max = evaluate()
-        history["epoch"].append(epoch)
-        history["train_loss"].append(loss)
-        history["val_rms"].append(val_rms)
-        history["val_max"].append(val_max)
-        history["learning_rate"].append(optimizer.param_groups[0]["lr"])
-        history["seconds"].append(time.perf_counter() - start)
-        score = val_max if monitor == "val_max" else val_rms
-        if n_val == 0 or score < best:
-            best, best_epoch, since_best = score, epoch, 0
-            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
-            return True
-        since_best += 1
-        return False
-
+    optimizer = _optimizer(params, [p for p in model.parameters() if p.requires_grad])
+    monitor = _Monitor(model, optimizer, evaluate, params["monitor"], start)
     model.eval()
     with torch.no_grad():
-        initial = _loss(model(x_fit), y_fit, loss_power)
-    record(0, float(initial))  # epoch 0: the initial weights (the least-squares polynomial, if any)
+        initial = _loss(model(x_fit), y_fit, params["loss_power"])
+    monitor.record(0, float(initial), n_val > 0)  # epoch 0: the initial weights (the least-squares polynomial, if any)
+    stopped_early = _fit(model, optimizer, monitor, x_fit, y_fit, params, n_val > 0, progress, description)
+    if monitor.best_state is not None:
+        model.load_state_dict(monitor.best_state)
+    arrays = torch_state_arrays(model)
+    if spec.skip_degree:
+        arrays["skip.weight"] = np.stack([coeffs[:, g * k:(g + 1) * k] for g in range(spec.groups)])
+        arrays["residual.scale"] = np.stack([scale[None, g * k:(g + 1) * k] for g in range(spec.groups)])
+    arrays.update(scaling.arrays())
+    return TrainingResult(spec, arrays, monitor.history, monitor.best_epoch, time.perf_counter() - start, stopped_early)
+
+
+def _fit(model, optimizer, monitor: _Monitor, x_fit, y_fit, params: dict, has_validation: bool,
+         progress: bool, description: str) -> bool:
+    """The epochs of minibatch descent with the learning-rate schedule; True when stopped early."""
+    epochs, batch, lr = params["epochs"], params["batch_size"], params["learning_rate"]
+    batches = max(1, math.ceil(len(x_fit) / batch))
+    generator = torch.Generator().manual_seed(params["seed"])
+    patience = params["early_stopping_patience"]
+    bar = tqdm(total=epochs, desc=description, unit="epoch", leave=False, dynamic_ncols=True) if progress else None
     try:
         for epoch in range(epochs):
             model.train()
-            perm = torch.randperm(len(fit_idx), generator=generator)
+            perm = torch.randperm(len(x_fit), generator=generator)
             total = 0.0
             for b in range(batches):
                 factor = _lr_factor(params["schedule"], epoch + b / batches, epochs, params["warmup_epochs"], params["final_lr_fraction"])
                 for group in optimizer.param_groups:
                     group["lr"] = lr * factor
                 idx = perm[b * batch:(b + 1) * batch]
-                loss = _loss(model(x_fit[idx]), y_fit[idx], loss_power)
+                loss = _loss(model(x_fit[idx]), y_fit[idx], params["loss_power"])
                 optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 optimizer.step()
                 total += float(loss.detach()) * len(idx)
             model.eval()
-            record(epoch + 1, total / len(fit_idx))
+            monitor.record(epoch + 1, total / len(x_fit), has_validation)
             if bar is not None:
                 bar.update(1)
-                bar.set_postfix(
-                    loss=f"{history['train_loss'][-1]:.3g}",
-                    val_rms=f"{history['val_rms'][-1] * 1e3:.3f}mm",
-                    val_max=f"{history['val_max'][-1] * 1e3:.2f}mm",
-                )
-            if patience and since_best >= patience:
-                stopped_early = True
-                break
+                bar.set_postfix(**monitor.postfix())
+            if patience and monitor.since_best >= patience:
+                return True
     finally:
         if bar is not None:
             bar.close()
-    if best_state is not None:
-        model.load_state_dict(best_state)
-    arrays = torch_state_arrays(model)
-    if spec.skip_degree:
-        arrays["skip.weight"] = np.stack([coeffs[:, g * k:(g + 1) * k] for g in range(spec.groups)])
-        arrays["residual.scale"] = np.stack([scale[None, g * k:(g + 1) * k] for g in range(spec.groups)])
-    arrays.update({"input.low": low, "input.high": high, "output.mean": mean, "output.std": std})
-    return TrainingResult(spec, arrays, history, best_epoch, time.perf_counter() - start, stopped_early)
+    return False
