@@ -129,8 +129,8 @@ class Bundle:
     def solve(self, lengths, method: str = "certified", **options):
         """Solve one set of lengths (m,): a `Result` with status, pose, time and certificate figures.
 
-        The certified method runs in one compiled call (cdprkit.fk.pose_solver), with the same
-        result as `solve_many` on one row."""
+        The certified method runs in one compiled call (cdprkit.fk.pose_solver); the same result
+        as `solve_many` on one row."""
         if method == "certified" and not {"threads", "start_points"} & options.keys():
             return self._pose_solver.solve(lengths, **options)
         lengths = np.asarray(lengths, dtype=float)

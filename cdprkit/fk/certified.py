@@ -149,8 +149,8 @@ def _compiled(geometry, lengths, regions, params, threads) -> Results:
     """The compiled batch solve as Results (arrays only: no per-sample Python objects on the hot
     path); the pose is the middle of the first solution box."""
     reference, model = interval_model(geometry)
-    raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions), solver_params(params),
-                                   int(threads))
+    raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions),
+                                   solver_params(params), int(threads))
     out = empty_results("interval", len(lengths), interval=True)
     codes = raw["status"].astype(int)
     out["status"] = np.asarray(_core.STATUS_NAMES, dtype=object)[codes]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 import cdprkit._core as _core
+
 from .certified import WIDENING_FACTOR
 from .interval import _options, interval_model, search_box, solver_params
 from .results import DEFAULT_ACCURACY, Result

@@ -16,8 +16,9 @@ import numpy as np
 
 import cdprkit._core as _core
 
-STATUSES = tuple(_core.STATUS_NAMES)                    # the interval solver's statuses
-CERTIFYING_STATUSES = tuple(_core.CERTIFYING_STATUSES)  # statuses that state a proven fact
+# Defined once, in the compiled core (cpp/include/cdprkit/status.hpp).
+STATUSES: tuple[str, ...] = _core.STATUS_NAMES
+CERTIFYING_STATUSES: tuple[str, ...] = _core.CERTIFYING_STATUSES
 DEFAULT_ACCURACY = 1e-5  # metres, as in the paper
 
 
