@@ -55,6 +55,8 @@ calibrate:
   margin_mode: relative
   bound: uniform
   histogram_bins: 60
+  cells: auto
+  cell_min_poses: 200
 bundle:
   lm_iterations: 20
   lm_damping: 0.001

@@ -216,7 +216,7 @@ def test_bound_shapes_and_margins(ipanema3):
     history = {"training_seconds": 0.0, "network": "test", "parameters": 0, "best_epoch": 0, "epochs_run": 0,
                "stopped_early": False, "threads": 1, "epoch": [0], "train_loss": [1.0], "val_rms": [0.0],
                "val_max": [0.0], "learning_rate": [0.0], "seconds": [0.0]}
-    base = {"margin": 0.5, "margin_mode": "relative", "histogram_bins": 10}
+    base = {"margin": 0.5, "margin_mode": "relative", "histogram_bins": 10, "cells": 0, "cell_min_poses": 200}
     per_max = np.abs(offsets).max(axis=0)
     coordinate = st.calibrate(samples, reference, network, history, dict(base, bound="per_coordinate"))
     np.testing.assert_allclose(coordinate["bound"], per_max * 1.5)

@@ -26,6 +26,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import BundleError, CdprkitError
+from ..fk.cell_bound import CellBound
 from ..fk.certified import solve_many
 from ..model.geometry import Geometry
 from ..fk.network import NumpyNetwork, load_network
@@ -70,6 +71,7 @@ class Bundle:
     reference: ReferencePoints
     network: NumpyNetwork
     bound: np.ndarray                      # (f, 3) half-width of the box around a guess, metres
+    cells: CellBound | None = None         # per-cell half-widths (bundles calibrated without cells: None)
     _lm: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -87,6 +89,14 @@ class Bundle:
             return self.network.predict(lengths[None])[0]
         return self.network.predict(lengths, threads=threads)
 
+    def bound_for(self, points) -> np.ndarray:
+        """Half-width (N, f, 3) of the starting box around each guess (N, f, 3): its workspace cell's
+        calibrated bound, or the uniform bound (fk/cell_bound.py says what either guarantees)."""
+        points = np.asarray(points, dtype=float)
+        if self.cells is None:
+            return np.broadcast_to(self.bound, points.shape)
+        return self.cells.half_widths(points, self.bound)
+
     def predict(self, lengths) -> Prediction:
         """Network guess: reference points, the pose they imply, and the certified starting box."""
         lengths = np.asarray(lengths, dtype=float)
@@ -94,7 +104,8 @@ class Bundle:
             raise ValueError(f"expected {self.geometry.num_cables} cable lengths per row, got shape {lengths.shape}")
         points = self.predict_points(lengths)
         position, rotation = points_to_pose(self.reference, points)
-        return Prediction(points, position, angles_xyz(rotation), points - self.bound, points + self.bound)
+        half = self.bound_for(points.reshape(-1, *points.shape[-2:])).reshape(points.shape)
+        return Prediction(points, position, angles_xyz(rotation), points - half, points + half)
 
     def lm_function(self, name: str = "lm_solve"):
         """A casadi Function from the bundle: lm_solve(l, x0) -> (x, residual_norm, mu), lm_step, residual, jacobian."""
@@ -195,7 +206,13 @@ def load_bundle(path) -> Bundle:
     if network.spec.inputs != geometry.num_cables:
         raise _fail(folder / "network.safetensors", f"network takes {network.spec.inputs} lengths, the robot has {geometry.num_cables} cables")
     bound.flags.writeable = False
-    return Bundle(folder, manifest, geometry, reference, network, bound)
+    cells = None
+    if manifest["bounds"].get("cells"):
+        try:
+            cells = CellBound.from_dict(manifest["bounds"]["cells"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise _fail(folder / MANIFEST, f"malformed per-cell bound: {exc}") from None
+    return Bundle(folder, manifest, geometry, reference, network, bound, cells)
 
 
 def _mm(value: float) -> str:
@@ -218,6 +235,11 @@ def describe_manifest(manifest: dict) -> str:
         + (f"x {1 + b['margin']:g}" if b["margin_mode"] == "relative" else f"+ {b['margin']:g} m")
         + f", {b.get('shape', 'per_coordinate').replace('_', ' ')})",
     ]
+    if b.get("cells"):
+        c = b["cells"]
+        lines.append(f"              per cell: {'x'.join(map(str, c['shape']))} cells over the guesses' positions, "
+                     f"{c['cells_with_own_bound']} with their own bound (>= {c['min_poses']} test poses); "
+                     f"median ±{_mm(c['applied_median'])}, max ±{_mm(c['applied_max'])} over the test poses")
     per = np.array(b["per_coordinate"]) * 1e3
     for k, row in enumerate(per):
         lines.append(f"              point {k + 1}: x ±{row[0]:.3f}  y ±{row[1]:.3f}  z ±{row[2]:.3f} mm")

@@ -123,7 +123,7 @@ def _search(bundle, method, rows, points, params, threads) -> Results:
     if points is None:
         return _compiled(geometry, rows, np.broadcast_to(workspace_box, (len(rows),) + workspace_box.shape), params, threads)
     centre = points.reshape(len(rows), -1)
-    half = np.broadcast_to(np.asarray(bundle.bound, dtype=float).reshape(-1), centre.shape)
+    half = bundle.bound_for(points).reshape(centre.shape)
     regions = np.stack([centre - half, centre + half], axis=-1)
     results = _compiled(geometry, rows, regions, params, threads)
     whole = np.zeros(len(rows), dtype=bool)

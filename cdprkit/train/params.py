@@ -86,6 +86,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
                             "per_point / per_coordinate: from each point's / coordinate's maximum (tighter, "
                             "exceeded more often by poses outside the test set)"),
         "histogram_bins": Field("int", 60, 2),
+        "cells": Field("int", AUTO, 0, 16, auto=True,
+                       help="cells per axis of the per-cell bound over the guesses' positions (0: uniform bound only); "
+                            "auto: as many as give each cell 4 x cell_min_poses test poses on average, at most 8"),
+        "cell_min_poses": Field("int", 200, 1, help="cells with fewer test poses use the uniform bound"),
     },
     "bundle": {
         "lm_iterations": Field("int", 20, 1, 1000, help="Levenberg-Marquardt iterations unrolled in the casadi function"),

@@ -277,6 +277,7 @@ def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline:
                 "margin": report["margin"],
                 "margin_mode": report["margin_mode"],
                 "shape": report["bound_shape"],
+                "cells": report.get("cells"),
                 "meaning": "interval solver starting box: network guess ± bound, per reference point and coordinate",
             },
             "errors": {

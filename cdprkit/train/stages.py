@@ -27,6 +27,7 @@ import numpy as np
 
 from ..errors import PipelineError
 from ..model.geometry import Geometry, Workspace
+from ..fk.cell_bound import calibrate_cells
 from ..fk.network import NetworkSpec, load_network, save_network
 from ..model.reference_points import ReferencePoints, choose_reference_points, points_to_pose, pose_to_points
 from ..model.rotations import rotation_xyz
@@ -57,8 +58,8 @@ STAGES = (
     Stage("sample", 1, (), _ik_numbers),
     Stage("conversion", 1, (), lambda g: {"platform": g.platform_points.tolist()}),
     Stage("train", 3, ("sample", "conversion"), lambda g: None),
-    Stage("calibrate", 2, ("sample", "conversion", "train"), lambda g: None),
-    Stage("bundle", 1, ("conversion", "train", "calibrate"), None),  # reads the geometry file itself
+    Stage("calibrate", 3, ("sample", "conversion", "train"), lambda g: None),
+    Stage("bundle", 2, ("conversion", "train", "calibrate"), None),  # reads the geometry file itself
 )
 STAGE_BY_NAME = {s.name: s for s in STAGES}
 
@@ -202,9 +203,23 @@ def calibrate(samples: dict, reference: ReferencePoints, network, history: dict,
     else:                                    # per coordinate: tightest, least robust
         base = per_max
     if params["margin_mode"] == "relative":
-        bound = base * (1.0 + params["margin"])
+        widen = lambda value: value * (1.0 + params["margin"])  # noqa: E731
     else:
-        bound = base + params["margin"]
+        widen = lambda value: value + params["margin"]  # noqa: E731
+    bound = widen(base)
+    per_axis = params["cells"]
+    if per_axis == "auto":  # about 4 x cell_min_poses test poses a cell, at most 8 x 8 x 8 cells
+        per_axis = int(min(8, np.floor((len(error) / (4 * params["cell_min_poses"])) ** (1 / 3) + 1e-9)))
+        per_axis = per_axis if per_axis >= 2 else 0  # one cell would be the uniform bound again
+    cells = None
+    if per_axis:
+        cell_bound, counts = calibrate_cells(predicted, error, per_axis, params["cell_min_poses"], widen)
+        half = cell_bound.half_widths(predicted, bound)
+        applied = half.reshape(len(error), -1).max(axis=1)
+        cells = {**cell_bound.to_dict(), "poses": counts.tolist(), "min_poses": params["cell_min_poses"],
+                 "cells_with_own_bound": int(np.isfinite(cell_bound.bound).sum()),
+                 "applied_median": float(np.median(applied)), "applied_max": float(applied.max()),
+                 "exceeded": int(np.sum(np.any(error > half, axis=(1, 2))))}
     position, rotation = points_to_pose(reference, predicted)
     position_error = np.linalg.norm(position - samples["test_positions"], axis=-1)
     true_rotation = rotation_xyz(samples["test_angles"])
@@ -220,6 +235,7 @@ def calibrate(samples: dict, reference: ReferencePoints, network, history: dict,
         "margin": params["margin"],
         "margin_mode": params["margin_mode"],
         "bound_shape": params["bound"],
+        "cells": cells,
         "error": {
             "max": float(flat.max()),
             "mean": float(flat.mean()),
