@@ -30,6 +30,9 @@ def train(geometry: str, pipeline: str | None, output: str | None, cache: str | 
 
     Each stage runs only when what it reads (geometry numbers, its pipeline parameters, the
     cdprkit version, upstream results) changed; a rerun with nothing changed does no work.
+    Pipeline fields set to `auto` (the default pipeline's sizes) are chosen from the design and
+    the pipeline's time budget, and printed with the reason; the workspace's conditioning is
+    reported and ill-conditioned parts warned about.
     """
     from ..train import train_bundle
 

@@ -158,7 +158,7 @@ def train(samples: dict, reference: ReferencePoints, params: dict, progress: boo
         if count > MAX_MONOMIALS:
             raise PipelineError(
                 f"train.skip_degree: degree {spec.skip_degree} in {spec.inputs} cable lengths has {count} monomials "
-                f"(at most {MAX_MONOMIALS}); lower skip_degree"
+                f"(at most {MAX_MONOMIALS}); lower skip_degree, or set it to auto to have it chosen for the design"
             )
     return train_network(spec, lengths, targets(reference, samples, "train"), params, progress=progress)
 
