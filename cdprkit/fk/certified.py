@@ -23,7 +23,7 @@ import numpy as np
 import cdprkit._core as _core
 from ..model.reference_points import points_to_pose
 from ..model.rotations import angles_xyz
-from .interval import _options, interval_model, search_box
+from .interval import _options, interval_model, search_box, solver_params
 from .lm import LMSolver
 from .results import CERTIFYING_METHODS, DEFAULT_ACCURACY, Results, empty_results, max_residuals
 
@@ -149,7 +149,8 @@ def _compiled(geometry, lengths, regions, params, threads) -> Results:
     """The compiled batch solve as Results (arrays only: no per-sample Python objects on the hot
     path); the pose is the middle of the first solution box."""
     reference, model = interval_model(geometry)
-    raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions), params, int(threads))
+    raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions),
+                                   solver_params(params), int(threads))
     out = empty_results("interval", len(lengths), interval=True)
     codes = raw["status"].astype(int)
     out["status"] = np.asarray(_core.STATUS_NAMES, dtype=object)[codes]
