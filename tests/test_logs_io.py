@@ -1,7 +1,9 @@
 """MCAP log I/O: simulate -> read back, pose writer read back by independent decoders, damage."""
 
+import io
 import json
 import os
+import re
 
 import numpy as np
 import pytest
@@ -99,22 +101,25 @@ def random_poses(n, seed=0):
     return rng.uniform(-1, 1, (n, 3)), rotation_xyz(rng.uniform(-0.5, 0.5, (n, 3)))
 
 
+def write_poses(out, log_times, stamps, positions, rotations, status=None):
+    out.write_samples(log_times, stamps, positions, rotations=rotations, status=status)
+
+
 def test_ros2_output_read_back_by_mcap_ros2(tmp_path, ipanema3):
     path = tmp_path / "out.mcap"
-    positions, rotations = random_poses(20)
+    positions, rotations = random_poses(21)
+    positions[20] = np.nan  # no pose: a status only
+    status = {"status": ["unique"] * 20 + ["none"], "message": [""] * 20 + ["x"], "method": "certified",
+              "boxes": 4, "enclosure_width": [1e-9] * 20 + [np.nan]}  # fmt: skip
     with PoseLogWriter(path, ipanema3, format="ros2") as out:
-        for i in range(10):
-            out.write_pose(1000 + i, (7, i), positions[i], rotations[i])
-            out.write_status(1000 + i, {"status": "certified", "method": "certified", "boxes": 4, "enclosure_width": 1e-9})
-        out.write_poses(np.arange(10, 20) + 1000, [(7, i) for i in range(10, 20)], positions[10:], rotations[10:])
-        out.write_status(1020, {"status": "no_solution", "message": "x", "max_cable_residual": float("nan")})
+        write_poses(out, 1000 + np.arange(21), [(7, i) for i in range(21)], positions, rotations, status)
     with open(path, "rb") as f:
         assert make_reader(f).get_header().profile == "ros2"
     messages = decoded(path)
     poses = [m for m in messages if m[0] == "/cdpr/platform_pose"]
     tfs = [m for m in messages if m[0] == "/tf"]
     statuses = [m for m in messages if m[0] == "/cdpr/fk_status"]
-    assert len(poses) == len(tfs) == 20 and len(statuses) == 11
+    assert len(poses) == len(tfs) == 20 and len(statuses) == 21
     assert {m[1] for m in poses} == {"geometry_msgs/msg/PoseStamped"} and {m[1] for m in tfs} == {"tf2_msgs/msg/TFMessage"}
     for i, (_, _, log_time, msg) in enumerate(poses):
         assert log_time == 1000 + i
@@ -126,17 +131,18 @@ def test_ros2_output_read_back_by_mcap_ros2(tmp_path, ipanema3):
         transform = tfs[i][3].transforms[0]
         assert transform.header.frame_id == ipanema3.frame and transform.child_frame_id == "platform"
         assert transform.transform.translation.x == p.x and transform.transform.rotation.w == q.w
-    assert statuses[0][3] == {"status": "certified", "method": "certified", "boxes": 4, "enclosure_width": 1e-9}
-    assert statuses[-1][3]["max_cable_residual"] is None  # NaN is not JSON
+    first, last = statuses[0][3], statuses[-1][3]
+    assert statuses[0][1] == "cdprkit_msgs/msg/FkStatus"
+    assert (first.status, first.method, first.boxes, first.enclosure_width, first.iterations) == ("unique", "certified", 4, 1e-9, -1)
+    assert (last.status, last.message, last.header.stamp.nanosec) == ("none", "x", 20) and np.isnan(last.enclosure_width)
+    assert len(last.cable_residuals) == ipanema3.num_cables and np.isnan(last.max_cable_residual)
 
 
 def test_foxglove_output_read_back_as_plain_json(tmp_path, ipanema3):
     path = tmp_path / "out.mcap"
     positions, rotations = random_poses(5)
     with PoseLogWriter(path, ipanema3, format="foxglove") as out:
-        for i in range(5):
-            out.write_pose(i, (3, 500 + i), positions[i], rotations[i])
-            out.write_status(i, {"status": "certified"})
+        write_poses(out, np.arange(5), [(3, 500 + i) for i in range(5)], positions, rotations, {"status": ["unique"] * 5})
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -145,7 +151,7 @@ def test_foxglove_output_read_back_as_plain_json(tmp_path, ipanema3):
         "/cdpr/platform_pose": ("json", "foxglove.PoseInFrame", "jsonschema"),
         "/tf": ("json", "foxglove.FrameTransform", "jsonschema"),
         "/cdpr/scene": ("json", "foxglove.SceneUpdate", "jsonschema"),
-        "/cdpr/fk_status": ("json", "cdprkit.FkStatus", "jsonschema"),
+        "/cdpr/fk_status": ("json", "cdprkit_msgs/msg/FkStatus", "jsonschema"),
     }
     for _, schema in kinds.values():
         assert json.loads(schema.data)["title"] == schema.name
@@ -162,8 +168,9 @@ def test_foxglove_output_read_back_as_plain_json(tmp_path, ipanema3):
         assert tfs[i]["parent_frame_id"] == ipanema3.frame and tfs[i]["child_frame_id"] == "platform"
         t = tfs[i]["translation"]
         assert [t["x"], t["y"], t["z"]] == pytest.approx(positions[i].tolist(), abs=1e-12)
-        cables, platform = scenes[i]["entities"]
+        cables, platform, enclosure = scenes[i]["entities"]
         assert cables["frame_id"] == ipanema3.frame and platform["frame_id"] == "platform" and platform["frame_locked"]
+        assert enclosure["id"] == "enclosure" and enclosure["cubes"] == []  # no enclosure given: no box
         line = cables["lines"][0]
         assert line["type"] == 2 and len(line["points"]) == 2 * ipanema3.num_cables
         points = np.array([[p["x"], p["y"], p["z"]] for p in line["points"]])
@@ -191,7 +198,7 @@ def test_existing_output_is_refused_without_force_and_replaced_with_it(tmp_path,
         PoseLogWriter(path, ipanema3)
     assert path.read_bytes() == b"old"
     with PoseLogWriter(path, ipanema3, force=True) as out:
-        out.write_status(1, {"status": "certified"})
+        out.write_samples([1], [(0, 1)], [[np.nan] * 3], [[0, 0, 0, 1.0]], status={"status": ["none"]})
     assert path.read_bytes()[:8] == b"\x89MCAP0\r\n"
     assert os.listdir(tmp_path) == ["out.mcap"]
 
@@ -201,7 +208,7 @@ def test_an_interrupted_writer_leaves_no_file(tmp_path, ipanema3, error):
     path = tmp_path / "out.mcap"
     with pytest.raises(error):
         with PoseLogWriter(path, ipanema3, format="foxglove") as out:
-            out.write_pose(1, (0, 1), [0, 0, 1], np.eye(3))
+            out.write_samples([1], [(0, 1)], [[0, 0, 1]], rotations=[np.eye(3)])
             raise error("stop")
     assert os.listdir(tmp_path) == []
     with pytest.raises(error):
@@ -212,17 +219,22 @@ def test_an_interrupted_writer_leaves_no_file(tmp_path, ipanema3, error):
 def test_writer_rejects_a_non_finite_pose(tmp_path, ipanema3):
     with PoseLogWriter(tmp_path / "o.mcap", ipanema3) as out:
         with pytest.raises(ValueError, match="not finite"):
-            out.write_pose(1, (0, 0), [np.nan, 0, 0], np.eye(3))
+            out.write_samples([1], [(0, 0)], [[0, 0, 1]], [[np.nan, 0, 0, 1]])
 
 
 # --- CDR -----------------------------------------------------------------------------------------
 
+def generic(type_name, msg):
+    """msg (a dict) as CDR by mcap-ros2-support's public writer, cut back out of its MCAP file."""
+    out = io.BytesIO()
+    writer = Ros2Writer(out)
+    writer.write_message("/t", writer.register_msgdef(type_name, ROS2_MSGDEFS[type_name]), msg, log_time=1)
+    writer.finish()
+    ((_, _, message),) = make_reader(io.BytesIO(out.getvalue())).iter_messages()
+    return message.data
+
+
 def test_fast_cdr_encoders_match_mcap_ros2_byte_for_byte():
-    from mcap_ros2._dynamic import serialize_dynamic
-
-    def generic(type_name, msg):
-        return serialize_dynamic(type_name, ROS2_MSGDEFS[type_name])[type_name](msg)
-
     stamp = {"sec": 5, "nanosec": 7}
     for frame in ["", "w", "world", "odom_123"]:
         pose = {"position": {"x": 1.0, "y": -2.0, "z": 3.5}, "orientation": {"x": 0.0, "y": 0.6, "z": 0.0, "w": 0.8}}
@@ -245,9 +257,9 @@ def test_fast_cdr_encoders_match_mcap_ros2_byte_for_byte():
 
 
 def test_fast_decoder_handles_velocity_effort_and_changing_names():
-    from mcap_ros2._dynamic import serialize_dynamic
+    def encode(msg):
+        return generic(JOINT_STATE, msg)
 
-    encode = serialize_dynamic(JOINT_STATE, ROS2_MSGDEFS[JOINT_STATE])[JOINT_STATE]
     decoder = JointStateDecoder()
     for names in (["x", "y"], ["x", "y"], ["long_name", "y", "z"], ["x", "y"]):
         values = [float(len(n)) for n in names]
@@ -337,7 +349,7 @@ def test_several_channels_need_a_topic(tmp_path, ipanema3):
 def test_a_log_without_joint_states_lists_its_channels(tmp_path, ipanema3):
     path = tmp_path / "poses.mcap"
     with PoseLogWriter(path, ipanema3) as out:
-        out.write_status(1, {"status": "x"})
+        out.write_samples([1], [(0, 1)], [[np.nan] * 3], [[0, 0, 0, 1.0]], status={"status": ["x"]})
     with pytest.raises(LogError, match="no sensor_msgs/msg/JointState channel.*\n  /cdpr/fk_status"):
         CableLengthLog(path, ipanema3)
     with pytest.raises(LogError, match="'/cdpr/fk_status' is not a supported joint-state channel"):
@@ -384,10 +396,10 @@ def test_a_truncated_log_yields_every_readable_message_then_says_where_it_broke(
     samples = []
     log = CableLengthLog(cut, ipanema3)  # cdprkit writes its channels before the first chunk
     assert not log.has_summary and log.message_count is None
-    with pytest.raises(LogError, match=r"breaks at byte \d+ \(\w+ record\)") as info:
+    with pytest.raises(LogError, match=r"damaged:\n  \S+cut.mcap: bytes? \d+") as info:
         for sample in log:
             samples.append(sample)
-    assert f"{len(samples)} messages on /cdpr/joint_states were read before it" in str(info.value)
+    assert f"\n{len(samples)} messages on /cdpr/joint_states were read" in str(info.value)
     assert log.messages_read == len(samples)
     assert len(samples) <= len(complete)
     assert len(samples) > 0 or fraction < 0.5  # none only when cut inside the first compressed block
@@ -400,7 +412,7 @@ def test_a_truncated_log_yields_every_readable_message_then_says_where_it_broke(
 def test_a_log_cut_before_its_first_channel_is_a_clean_error(tmp_path, ipanema3, full_log):
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(full_log[0].read_bytes()[:40])
-    with pytest.raises(LogError, match="(?s)no sensor_msgs/msg/JointState channel.*breaks at byte 8"):
+    with pytest.raises(LogError, match="(?s)no sensor_msgs/msg/JointState channel.*breaks at bytes? 8"):
         CableLengthLog(cut, ipanema3)
 
 
@@ -411,34 +423,33 @@ def test_a_log_cut_inside_a_chunk_holding_its_channel_is_a_clean_error(tmp_path,
         chunk = make_reader(f).get_summary().chunk_indexes[0]
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(path.read_bytes()[: chunk.chunk_start_offset + 60])  # a few bytes into its zstd frame
-    with pytest.raises(LogError, match=r"(?s)no sensor_msgs/msg/JointState channel.*breaks at byte \d+ \(Chunk record\)"):
+    with pytest.raises(LogError, match=r"(?s)no sensor_msgs/msg/JointState channel.*breaks at bytes \d+-\d+ \(Chunk record\)"):
         CableLengthLog(cut, ipanema3)
 
 
-def test_record_runs_hold_the_same_messages_as_single_records(tmp_path, full_log):
-    from cdprkit.io.records import MessageRun, RawMessage, RecordReader
+def test_record_reader_reads_what_mcap_reads_and_a_prefix_of_it_when_cut(tmp_path, full_log):
+    from mcap.reader import NonSeekingReader
+
+    from cdprkit.io.records import MessageRun, RecordReader
 
     def flat(reader):
         out = []
         for record in reader:
             if isinstance(record, MessageRun):
-                out += [tuple(record.message(i)) for i in range(len(record))]
-            elif isinstance(record, RawMessage):
-                out.append(tuple(record))
-            else:
-                out.append((type(record).__name__, record.id))
-        return out, reader.broken
+                out += [(int(record.channels[i]), int(record.log_times[i]), bytes(record.message(i).data))
+                        for i in range(len(record))]  # fmt: skip
+        return out, reader.damage
 
     data = full_log[0].read_bytes()
-    counts = []
+    with open(full_log[0], "rb") as f:
+        oracle = [(c.id, m.log_time, m.data) for _, c, m in NonSeekingReader(f).iter_messages(log_time_order=False)]
+    assert len(oracle) == 6000  # 2 messages a sample
     for cut in (len(data), len(data) // 2, 2000):
         path = tmp_path / f"cut{cut}.mcap"
         path.write_bytes(data[:cut])
-        single, runs = flat(RecordReader(path)), flat(RecordReader(path, runs=True))
-        assert single == runs and (single[1] is None) == (cut == len(data))
-        counts.append(len(single[0]))
-    # 2 schemas and 2 channels (repeated in the summary), 2 messages a sample
-    assert counts[0] == 8 + 6000 and counts[0] > counts[1] > counts[2] >= 4
+        messages, damage = flat(RecordReader(path))
+        assert messages == oracle[: len(messages)] and (damage == []) == (cut == len(data))
+        assert len(messages) == 6000 if cut == len(data) else len(messages) < 6000
 
 
 def _joint_state_rows(names, good):
@@ -577,13 +588,73 @@ def test_json_reading_with_orjson_reads_what_json_alone_reads(tmp_path, ipanema3
     assert sum(p is None for p in problems) == 60 - 6
 
 
-def test_corrupt_bytes_in_a_chunk_are_reported(tmp_path, ipanema3, full_log):
-    path, _ = full_log
+def _chunks_holding(path, start, end, topic):
+    """Messages on `topic` in the chunks of an intact file that overlap bytes [start, end), by mcap's reader."""
+    from mcap.reader import SeekingReader, breakup_chunk
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    with open(path, "rb") as f:
+        summary = SeekingReader(f).get_summary()
+    ids = {c.id for c in summary.channels.values() if c.topic == topic}
+    data = path.read_bytes()
+    lost = []
+    for index in summary.chunk_indexes:
+        a, b = index.chunk_start_offset, index.chunk_start_offset + index.chunk_length
+        if a < end and start < b:
+            chunk = next(StreamReader(io.BytesIO(data[a:b]), skip_magic=True, emit_chunks=True).records)
+            assert isinstance(chunk, Chunk)
+            for record in breakup_chunk(chunk):
+                if getattr(record, "channel_id", None) in ids:
+                    lost.append(record.log_time)
+    return lost
+
+
+def test_corrupt_bytes_lose_only_the_chunk_they_are_in(tmp_path, ipanema3):
+    path = tmp_path / "full.mcap"
+    simulate_log(ipanema3, path, samples=20_000, seed=5)
+    complete = list(read_cable_lengths(path, ipanema3))
     data = bytearray(path.read_bytes())
-    middle = len(data) // 3
-    data[middle : middle + 16] = bytes(16)
+    middle = len(data) // 2
+    data[middle : middle + 64] = bytes(range(64))
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(bytes(data))
+    lost = _chunks_holding(path, middle, middle + 64, "/cdpr/joint_states")
+    assert 0 < len(lost) < 4000  # one chunk: 1 MiB of records, ~3,000 samples
     log = CableLengthLog(bad, ipanema3)
-    with pytest.raises(LogError, match=r"breaks at byte \d+ \(Chunk record\): (chunk fails its CRC|cannot decompress)"):
-        list(log)
+    samples = []
+    with pytest.raises(LogError, match=r"damaged:\n  \S+bad.mcap: bytes (\d+)-(\d+) \(Chunk record\): (chunk fails its CRC|cannot decompress)") as info:
+        for sample in log:
+            samples.append(sample)
+    start, end = map(int, re.search(r"bytes (\d+)-(\d+)", str(info.value)).groups())
+    assert start <= middle and middle + 64 <= end
+    assert f"({len(lost)} samples lost)" in str(info.value)
+    assert f"{20_000 - len(lost)} messages on /cdpr/joint_states were read, {len(lost)} lost" in str(info.value)
+    lost_times = set(lost)
+    kept = [s for s in complete if s.log_time not in lost_times]
+    assert len(samples) == len(kept) == 20_000 - len(lost)
+    assert all(a.log_time == b.log_time and np.array_equal(a.lengths, b.lengths) for a, b in zip(samples, kept))
+
+
+def test_a_corrupt_record_header_is_skipped_to_the_next_chunk(tmp_path, ipanema3):
+    path = tmp_path / "full.mcap"
+    simulate_log(ipanema3, path, samples=10_000, seed=5)
+    complete = list(read_cable_lengths(path, ipanema3))
+    with open(path, "rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert len(chunks) >= 3
+    data = bytearray(path.read_bytes())
+    second = chunks[1].chunk_start_offset
+    data[second : second + 9] = b"\x42" + (2**60).to_bytes(8, "little")  # opcode and length of a chunk destroyed
+    for summary in (True, False):  # resumed through the chunk index, and by a search without one
+        bad = tmp_path / f"bad{summary}.mcap"
+        bad.write_bytes(bytes(data) if summary else bytes(data[: chunks[-1].chunk_start_offset + chunks[-1].chunk_length]))
+        samples = []
+        with pytest.raises(LogError, match=r"corrupt record header.*resumed at byte (\d+)") as info:
+            for sample in CableLengthLog(bad, ipanema3):
+                samples.append(sample)
+        assert f"resumed at byte {chunks[2].chunk_start_offset}" in str(info.value)
+        lost = _chunks_holding(path, second, second + 1, "/cdpr/joint_states")
+        lost_times = set(lost)
+        kept = [s for s in complete if s.log_time not in lost_times]
+        assert [s.log_time for s in samples] == [s.log_time for s in kept]

@@ -3,8 +3,8 @@
 `check_mcap` reads a file the ways other tools do (seeking reader through the summary, the
 non-seeking stream reader) and checks the summary against the data itself: statistics, chunk
 indexes (offsets, lengths, CRCs), message indexes (every entry points at its message), summary
-offsets and the footer's CRC. `write_samples` is then compared message by message with the
-per-sample `write_pose` / `write_status` path.
+offsets and the footer's CRC. `write_samples` is then checked in chunks against one call, and
+its messages decoded by independent readers.
 """
 
 import io
@@ -24,7 +24,8 @@ from mcap_ros2.decoder import DecoderFactory
 
 from cdprkit.io import PoseLogWriter
 from cdprkit.io.cdr import PoseStampedEncoder, TFMessageEncoder
-from cdprkit.io.jsonrows import json_rows
+from cdprkit.io import schemas
+from cdprkit.io.jsontext import float_texts, int_texts
 from cdprkit.io.mcap_writer import McapWriter
 from cdprkit.model.rotations import quaternion_from_rotation, rotation_xyz
 
@@ -122,12 +123,11 @@ def test_batches_split_into_chunks_and_read_back_with_the_mcap_library(compressi
     w = McapWriter(out, profile="ros2", library="test", chunk_size=4000, compression=compression)
     schema = w.add_schema("s", "jsonschema", b"{}")
     a, b = w.add_channel("/a", "json", schema), w.add_channel("/b", "json", schema, {"k": "v"})
-    w.add_message(a, 5, b'{"first":1}')
-    w.add_message(b, 3, b'{"early":1}')  # out of log-time order within a chunk: indexed by its time
+    w.add_messages([a, b], [5, 3], [b'{"first":1}', b'{"early":1}'])  # out of log-time order: indexed by time
     payloads = [json.dumps({"i": i, "pad": "x" * (i % 50)}).encode() for i in range(700)]
     channels = np.where(np.arange(700) % 3 == 0, a, b)
     w.add_messages(channels, 10 + np.arange(700), payloads)
-    w.add_message(b, 10**6, b'{"last":1}')
+    w.add_messages(b, [10**6], [b'{"last":1}'])
     w.add_messages([], [], [])
     w.finish()
     data = out.getvalue()
@@ -168,100 +168,20 @@ def test_bad_batches_are_refused():
 
 # --- the pieces of write_samples ------------------------------------------------------------------
 
-def test_json_rows_are_json_dumps_byte_for_byte():
-    rng = np.random.default_rng(4)
-    n = 300
-    floats = rng.standard_normal(n) * 10.0 ** rng.integers(-12, 12, n)
-    floats[::17], floats[5::23], floats[7::29] = np.nan, np.inf, -0.0
-    words = np.array(["", "unique", 'quote " and \\ back', "caf\u00e9 \u2713", "tab\tnew\nline", "%s %d"], dtype=object)
-    mixed = [None, True, 3, 2.5, "x", float("nan"), np.int64(7), np.float64(1.5), {"a": [1, float("inf")]}] * (n // 9 + 1)
-    mask = rng.random(n) < 0.3
-    columns = {
-        "f": floats,
-        "i": rng.integers(-(2**40), 2**40, n),
-        "b": rng.random(n) < 0.5,
-        "s": words[rng.integers(0, len(words), n)],
-        "mixed": mixed[:n],
-        "masked_float": np.ma.masked_array(floats[::-1], mask=mask),
-        "masked_str": np.ma.masked_array(words[rng.integers(0, len(words), n)], mask=~mask),
-        "f32": floats.astype(np.float32),
-    }
-    rows = json_rows(columns, n)
-    for k in range(n):
-        row = {key: _finite(v) for key, v in column_row(columns, k).items()}
-        assert rows[k] == json.dumps(row, separators=(",", ":"), allow_nan=False)
-    lead = [f'"stamp":{{"sec":{k}}}' for k in range(3)]
-    assert json_rows({}, 3, lead) == ['{"stamp":{"sec":0}}', '{"stamp":{"sec":1}}', '{"stamp":{"sec":2}}']
-    assert json_rows({"a": np.ma.masked_array([1, 2], mask=[True, False])}, 2) == ["{}", '{"a":2}']
-    with pytest.raises(ValueError, match="expected"):
-        json_rows({"a": [1, 2]}, 3)
-
-
-def _edge_floats(rng, n):
-    """Floats where float_texts' two writers meet (1e-4 and 1e16, exponent form or not), random bit
-    patterns, short and 17-digit numbers, zeros, NaN and infinities."""
-    edges = np.array([1e-4, 1e16, 1e15, 1e-5, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308])
-    with np.errstate(over="ignore"):  # the largest double's next is inf
-        around = np.concatenate([edges, np.nextafter(edges, 0), np.nextafter(edges, np.inf), 10.0 ** np.arange(-25, 25)])
-    bits = rng.integers(0, 2**63, n, dtype=np.int64).view(np.float64)
-    scaled = rng.uniform(-1, 1, n) * 10.0 ** rng.integers(-8, 20, n)
-    short = np.round(rng.uniform(-100, 100, n), rng.integers(0, 6, n)[0])
-    return np.concatenate([around, -around, bits, scaled, short, [0.0, -0.0, np.nan, np.inf, -np.inf]])
-
-
-def test_float_texts_are_repr_byte_for_byte(monkeypatch):
-    from cdprkit.io import jsonrows
-
-    assert jsonrows._FAST == (jsonrows.orjson is not None)  # orjson, when installed, passed its check
-    values = _edge_floats(np.random.default_rng(3), 20_000)[:60_000]
-    want = [(repr(v) if math.isfinite(v) else "null") for v in values.tolist()]
-    assert jsonrows.float_texts(values, as_str=True) == want
-    assert jsonrows.float_texts(values.reshape(-1, 5)[:, ::2]) == [t.encode() for t in np.array(want).reshape(-1, 5)[:, ::2].ravel()]
-    assert jsonrows.float_texts(values[:0]) == [] and jsonrows.float_texts([7.5]) == [b"7.5"]
-    assert jsonrows.int_texts(np.array([[0, -3], [2**40, 7]])) == [b"0", b"-3", b"1099511627776", b"7"]
-    monkeypatch.setattr(jsonrows, "_FAST", False)  # without orjson: repr for every number
-    assert jsonrows.float_texts(values, as_str=True) == want and jsonrows.float_texts(values[:0]) == []
-
-
-def test_slots_tables_join_to_what_fill_writes():
-    from cdprkit.io.jsonrows import SLOT, Slots
-
-    slots = Slots('{"a":' + SLOT + ',"b":[' + SLOT + "," + SLOT + "]}" + SLOT)
-    rows = [("1", "2.5", "x", ""), ("-0.0", "null", "3", "\u00e9")]
-    table = slots.table(2)
-    table[:, 1::2] = np.array([[v.encode() for v in row] for row in rows], dtype=object)
-    assert Slots.join(table) == [slots.fill(row) for row in rows]
-    assert Slots.join(slots.table(0)) == []
-
-
-def test_foxglove_output_is_the_same_without_orjson(tmp_path, ipanema3, monkeypatch):
-    """write_samples with orjson and with repr alone, on numbers of every notation."""
-    from cdprkit.io import jsonrows
-
-    rng = np.random.default_rng(8)
-    log_times, stamps, positions, quaternions, rotations, status = sample_chunk(300, 9, ipanema3)
-    scale = 10.0 ** rng.integers(-9, 18, (300, 1))  # platform points in the scene: huge, tiny, normal
-    positions = positions * scale
-    status["solve_time_us"] = np.ma.masked_array(_edge_floats(rng, 300)[-300:], mask=status["solve_time_us"].mask)
-    files = []
-    for fast in (True, False):
-        monkeypatch.setattr(jsonrows, "_FAST", fast and jsonrows.orjson is not None)
-        files.append(tmp_path / f"fast{fast}.mcap")
-        with PoseLogWriter(files[-1], ipanema3, format="foxglove") as out:
-            out.write_samples(log_times, stamps, positions, quaternions, rotations, status)
-    assert files[0].read_bytes() == files[1].read_bytes()
-    texts = b"".join(m[3] for m in check_mcap(files[0].read_bytes()))
-    assert b"e-" in texts and b"e+" in texts  # both exponent forms were written
-
-
-def _finite(v):
-    if isinstance(v, float):
-        return v if math.isfinite(v) else None
-    if isinstance(v, dict):
-        return {k: _finite(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_finite(x) for x in v]
-    return v
+def test_float_texts_are_json_numbers_that_read_back_exactly():
+    rng = np.random.default_rng(3)
+    bits = rng.integers(0, 2**63, 20_000, dtype=np.int64).view(np.float64)
+    values = np.concatenate([bits, rng.uniform(-1, 1, 1000) * 10.0 ** rng.integers(-12, 20, 1000),
+                             [0.0, -0.0, 1e-5, 1e16, 5e-324, np.nan, np.inf, -np.inf]])  # fmt: skip
+    texts = float_texts(values)
+    back = json.loads(b"[" + b",".join(texts) + b"]")
+    finite = np.isfinite(values)
+    assert np.array_equal(np.array(back, dtype=float)[finite], values[finite])  # shortest round-trip digits
+    assert all(back[i] is None for i in np.flatnonzero(~finite))  # JSON has no NaN: null
+    grid = values[:21_000].reshape(-1, 7)[:, ::2]  # a strided view: read in C order
+    assert float_texts(grid) == [texts[i] for i in np.arange(21_000).reshape(-1, 7)[:, ::2].ravel()]
+    assert float_texts(values[:0]) == [] and float_texts([7.5]) == [b"7.5"]
+    assert int_texts(np.array([[0, -3], [2**40, 7]])) == [b"0", b"-3", b"1099511627776", b"7"]
 
 
 def test_batch_cdr_encoding_is_the_per_message_encoding():
@@ -277,10 +197,10 @@ def test_batch_cdr_encoding_is_the_per_message_encoding():
             encoder.encode_many([2**31], [0], values[:1])  # numpy would wrap it silently
 
 
-# --- write_samples against write_pose / write_status ---------------------------------------------
+# --- write_samples -------------------------------------------------------------------------------
 
 def sample_chunk(n, seed, geometry):
-    """Arrays for n samples: some without a pose, statuses with masked, NaN and None fields."""
+    """Arrays for n samples: some without a pose, FkStatus columns with NaN and defaults."""
     rng = np.random.default_rng(seed)
     log_times = 1_000_000 + np.arange(n) * 1000
     stamps = np.stack([np.full(n, 7), np.arange(n) * 1000], axis=1)
@@ -294,56 +214,38 @@ def sample_chunk(n, seed, geometry):
     residual[rng.random(n) < 0.2] = np.nan
     status = {
         "status": np.where(invalid, "invalid_input", np.where(no_pose, "none", "unique")).astype(object),
-        "message": np.where(invalid, "missing cable(s) cable_3 \u00e9", "").astype(object),
-        "method": ["certified"] * n,
-        "boxes": np.ma.masked_array(rng.integers(1, 9, n), mask=invalid),
-        "solve_time_us": np.ma.masked_array(rng.uniform(1, 500, n), mask=invalid),
-        "max_cable_residual": np.ma.masked_array(residual, mask=invalid),
-        "note": [None if i % 3 else "x" for i in range(n)],
+        "message": np.where(invalid, "missing cable(s) cable_3 \u00e9 \"quoted\"", "").astype(object),
+        "method": "certified",
+        "boxes": np.where(invalid, -1, rng.integers(1, 9, n)),
+        "solve_time_us": np.where(invalid, np.nan, rng.uniform(1, 500, n)),
+        "max_cable_residual": residual,
+        "position_min": positions - 1e-3,
+        "position_max": positions + 2e-3,
+        "cable_residuals": rng.uniform(0, 1e-6, (n, geometry.num_cables)),
+        "certified": ~no_pose,
+        "has_pose": ~no_pose,
+        "worst_cable": np.where(no_pose, "", geometry.cable_names[0]).astype(object),
     }
     return log_times, stamps, positions, quaternions, rotations, status
 
 
-def column_row(columns, k):
-    """Row k of status columns as a plain dict, the way the per-sample path gets it: masked
-    entries left out, numpy scalars as Python ones."""
-    row = {}
-    for key, values in columns.items():
-        if isinstance(values, np.ma.MaskedArray):
-            if values.mask[k]:
-                continue
-            values = values.data
-        v = values[k]
-        row[key] = v.item() if isinstance(v, np.generic) else v
-    return row
-
-
-def per_sample_status(status, k, stamp):
-    return {"stamp": {"sec": int(stamp[0]), "nanosec": int(stamp[1])}, **column_row(status, k)}
-
-
 @pytest.mark.parametrize("format", ["ros2", "foxglove"])
-def test_write_samples_writes_what_the_per_sample_path_writes(tmp_path, ipanema3, format):
+def test_write_samples_in_chunks_writes_what_one_call_writes(tmp_path, ipanema3, format):
     n, chunk = 260, 100
     log_times, stamps, positions, quaternions, rotations, status = sample_chunk(n, 6, ipanema3)
-    batch, single = tmp_path / "batch.mcap", tmp_path / "single.mcap"
+    batch, whole = tmp_path / "batch.mcap", tmp_path / "whole.mcap"
     with PoseLogWriter(batch, ipanema3, format=format) as out:
         for a in range(0, n, chunk):
             b = a + chunk
             out.write_samples(log_times[a:b], stamps[a:b], positions[a:b], quaternions[a:b], rotations[a:b],
-                              {key: v[a:b] for key, v in status.items()})  # fmt: skip
+                              {key: v if isinstance(v, str) else v[a:b] for key, v in status.items()})  # fmt: skip
         out.write_samples(log_times[:0], stamps[:0], positions[:0], quaternions[:0], rotations[:0], {})
     assert out.poses == int(np.isfinite(positions[:, 0]).sum()) and out.statuses == n
-    with PoseLogWriter(single, ipanema3, format=format) as out:
-        for k in range(n):
-            if np.isfinite(positions[k, 0]):
-                out.write_pose(int(log_times[k]), stamps[k], positions[k], rotations[k], quaternions[k])
-            out.write_status(int(log_times[k]), per_sample_status(status, k, stamps[k]))
-    got, want = check_mcap(batch.read_bytes()), check_mcap(single.read_bytes())
+    with PoseLogWriter(whole, ipanema3, format=format) as out:
+        out.write_samples(log_times, stamps, positions, quaternions, rotations, status)
+    got, want = check_mcap(batch.read_bytes()), check_mcap(whole.read_bytes())
     assert len(got) == len(want) == n + (2 if format == "ros2" else 3) * out.poses
-    for g, w in zip(got, want):
-        assert g == w
-    assert batch.read_bytes() == single.read_bytes()  # same chunks too
+    assert got == want
     # The same messages written by mcap's own writer read back the same, summary included.
     reference = io.BytesIO()
     with open(batch, "rb") as f:
@@ -365,23 +267,40 @@ def test_write_samples_writes_what_the_per_sample_path_writes(tmp_path, ipanema3
     # and what they hold, decoded independently
     topics = Counter(m[0] for m in got)
     assert topics["/cdpr/fk_status"] == n and topics["/cdpr/platform_pose"] == out.poses == topics["/tf"]
-    statuses = [json.loads(m[3]) for m in got if m[0] == "/cdpr/fk_status"]
-    invalid = status["status"] == "invalid_input"
-    k = int(np.flatnonzero(invalid)[0])
-    assert statuses[k]["status"] == "invalid_input" and "boxes" not in statuses[k] and "solve_time_us" not in statuses[k]
-    nan = np.isnan(status["max_cable_residual"].data) & ~invalid
-    assert all(statuses[i]["max_cable_residual"] is None for i in np.flatnonzero(nan))
-    assert all(("note" in s) and (s["note"] is None) == bool(i % 3) for i, s in enumerate(statuses))
-    if format == "ros2":
-        factory = DecoderFactory()
-        with open(batch, "rb") as f:
-            reader = make_reader(f)
-            poses = [factory.decoder_for("cdr", s)(m.data) for s, c, m in reader.iter_messages(topics=["/cdpr/platform_pose"])]
-        rows = np.flatnonzero(np.isfinite(positions[:, 0]))
-        for msg, i in zip(poses, rows):
+    factory = DecoderFactory()
+    with open(batch, "rb") as f:
+        reader = make_reader(f)
+        decoded = [(c.topic, json.loads(m.data) if format == "foxglove" else factory.decoder_for("cdr", s)(m.data))
+                   for s, c, m in reader.iter_messages(log_time_order=False)]  # fmt: skip
+    statuses = [v for t, v in decoded if t == "/cdpr/fk_status"]
+    field = (lambda v, k: v[k]) if format == "foxglove" else getattr
+    for i, v in enumerate(statuses):
+        for name, kind in schemas.FK_STATUS_FIELDS:
+            expected = status.get(name, schemas.FK_STATUS_DEFAULTS[kind])
+            expected = expected if isinstance(expected, str) or np.ndim(expected) == 0 else expected[i]
+            value = field(v, name)
+            if kind.startswith("f8"):
+                value = np.array(value, dtype=float)  # JSON null: NaN
+                np.testing.assert_array_equal(value, np.broadcast_to(np.asarray(expected, dtype=float), value.shape))
+            else:
+                assert value == expected, (i, name)
+    poses = [v for t, v in decoded if t == "/cdpr/platform_pose"]
+    rows = np.flatnonzero(np.isfinite(positions[:, 0]))
+    for msg, i in zip(poses, rows):
+        if format == "ros2":
             p, q = msg.pose.position, msg.pose.orientation
             assert [p.x, p.y, p.z, q.x, q.y, q.z, q.w] == [*positions[i], *quaternions[i]]
             assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == tuple(stamps[i])
+        else:
+            p, q = msg["pose"]["position"], msg["pose"]["orientation"]
+            assert [p["x"], p["y"], p["z"], q["x"], q["y"], q["z"], q["w"]] == [*positions[i], *quaternions[i]]
+
+
+def test_write_samples_refuses_unknown_status_fields(tmp_path, ipanema3):
+    log_times, stamps, positions, quaternions, rotations, _ = sample_chunk(5, 7, ipanema3)
+    with PoseLogWriter(tmp_path / "a.mcap", ipanema3) as out:
+        with pytest.raises(ValueError, match="unknown FkStatus field.*statis"):
+            out.write_samples(log_times, stamps, positions, quaternions, rotations, {"statis": ["x"] * 5})
 
 
 def test_write_samples_derives_what_it_is_not_given_and_refuses_bad_poses(tmp_path, ipanema3):

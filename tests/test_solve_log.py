@@ -4,6 +4,7 @@ inputs, bad samples, refused outputs. One quick-pipeline bundle is trained per s
 import json
 import math
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,7 @@ from cdprkit.cli import cli
 from cdprkit.errors import LogError
 from cdprkit.io import read_cable_lengths
 from cdprkit.apps import simulate_log, solve_log
-from cdprkit.io.schemas import JOINT_STATE, ROS2_MSGDEFS
+from cdprkit.io.schemas import FK_STATUS, FK_STATUS_FIELDS, JOINT_STATE, ROS2_MSGDEFS
 from cdprkit.model.rotations import rotation_from_quaternion
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -58,6 +59,10 @@ def decoded(path):
                 value = json.loads(message.data)
             else:
                 value = factory.decoder_for(channel.message_encoding, schema)(message.data)
+                if schema.name == FK_STATUS:  # fields by name, as the JSON of the foxglove format has them
+                    stamp = {"sec": value.header.stamp.sec, "nanosec": value.header.stamp.nanosec}
+                    value = {"header": {"stamp": stamp, "frame_id": value.header.frame_id},
+                             **{name: getattr(value, name) for name, _ in FK_STATUS_FIELDS}}
             out.append((channel.topic, schema.name, message.log_time, value))
         return out
 
@@ -104,7 +109,7 @@ def test_round_trip_recovers_the_true_poses(tmp_path, bundle_dir, sim_format, ou
         assert status["status"] == "unique" and status["method"] == "certified" and status["boxes"] >= 1
         assert status["max_cable_residual"] < 1e-6 and status["solve_time_us"] > 0 and status["enclosure_width"] > 0
         sec, nanosec = divmod(t, 10**9)
-        assert status["stamp"] == {"sec": sec, "nanosec": nanosec}
+        assert status["header"]["stamp"] == {"sec": sec, "nanosec": nanosec}
 
 
 def test_tracking_starts_odd_samples_from_their_neighbours(tmp_path, bundle):
@@ -154,10 +159,12 @@ def test_bad_samples_get_a_status_and_no_pose_and_the_others_go_on(tmp_path, bun
     assert s[1]["message"] == "invalid cable length(s): cable_3 = nan"
     assert s[2]["message"] == "missing cable(s) cable_3"
     assert s[3]["message"] == "invalid cable length(s): cable_5 = -1 < 0"
-    assert s[4]["message"] and s[4]["max_cable_residual"] is None
-    solved_keys = ["stamp", "status", "message", "method", "boxes", "solve_time_us", "max_cable_residual", "enclosure_width", "start"]
-    assert [list(x) for x in s] == [solved_keys] + [["stamp", "status", "message", "method"]] * 3 + [solved_keys] * 2
-    assert s[0]["message"] == "" and s[5]["start"] in ("network", "neighbours") and s[1]["stamp"] == {"sec": 7, "nanosec": 1}
+    assert s[4]["message"] and math.isnan(s[4]["max_cable_residual"]) and not s[4]["has_pose"]
+    for x in s[1:4]:  # unreadable: not solved, so the numbers are NaN and -1
+        assert x["boxes"] == -1 and math.isnan(x["solve_time_us"]) and np.isnan(x["cable_residuals"]).all()
+        assert x["start"] == "" and x["worst_cable"] == "" and not x["certified"]
+    assert s[0]["message"] == "" and s[5]["start"] in ("network", "neighbours") and s[0]["certified"] and s[0]["boxes"] >= 1
+    assert s[0]["worst_cable"] in g.cable_names and len(s[0]["cable_residuals"]) == g.num_cables
     for t in (1000, 1005):
         p, q = pose_of(poses[t], "ros2")
         assert np.max(np.abs(p - centre)) < 1e-6 and np.max(np.abs(rotation_from_quaternion(q) - np.eye(3))) < 1e-6
@@ -179,8 +186,8 @@ def test_a_truncated_input_is_solved_as_far_as_it_reads_then_exit_1(tmp_path, bu
     out = tmp_path / "out.mcap"
     result = run("solve", bundle_dir, cut, "-o", out, "--no-progress")
     assert result.exit_code == 1, result.output
-    assert "breaks at byte" in result.output and "messages on /cdpr/joint_states were read before it" in result.output
-    read = int(result.output.split(" messages on /cdpr/joint_states were read")[0].rsplit(" ", 1)[1])
+    assert "damaged:" in result.output and "messages on /cdpr/joint_states were read" in result.output
+    read = int(re.search(r"\n(\d+) messages on /cdpr/joint_states were read", result.output).group(1))
     assert 0 < read <= 60 and (read == 60 if fraction > 0.99 else read < 60)
     assert f"the {read} samples read were solved and written to {out}" in result.output
     messages = decoded(out)

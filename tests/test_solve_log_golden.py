@@ -22,7 +22,7 @@ from cdprkit.apps import solve_log
 from cdprkit.io.schemas import JOINT_STATE
 from cdprkit.model.rotations import rotation_xyz
 
-DIGEST = "d49562cd46742bb3ab50f1b3926462a18530f7a24f24ebe33fac1d33ba0cda50"
+DIGEST = "cc972f323d70c0b50d83ec16e0314829d329d59325b38dfd262eaa606ee56708"
 N = 2500
 
 

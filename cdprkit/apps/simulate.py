@@ -137,11 +137,12 @@ def simulate_log(
                 lengths = lengths + rng.normal(0.0, noise, lengths.shape)
             quaternions = quaternion_from_rotation(rotations)
             poses = np.concatenate([positions, quaternions], axis=1).tolist()
-            for offset, row, pose in zip(offsets.tolist(), lengths.tolist(), poses):
-                log_time = START_TIME_NS + offset
+            log_times = (START_TIME_NS + offsets).tolist()
+            payloads = []
+            for log_time, row, pose in zip(log_times, lengths.tolist(), poses):
                 sec, nsec = divmod(log_time, 10**9)
-                out.add(joints, log_time, encode_joints(sec, nsec, row))
-                out.add(truth, log_time, encode_pose(sec, nsec, *pose))
+                payloads += (encode_joints(sec, nsec, row), encode_pose(sec, nsec, *pose))
+            out.add_many(np.tile([joints, truth], len(index)), np.repeat(log_times, 2), payloads)
             if progress is not None:
                 progress(len(index))
         out.close()

@@ -96,16 +96,22 @@ def solve_log(
     chunk: int = DEFAULT_CHUNK,
     tracking: bool = True,
     max_time_s: float | None = None,
+    bag: bool | None = None,
 ) -> SolveLogSummary:
     """Solve every joint-state sample of `input` and write the poses to `output` (MCAP).
+
+    input: an MCAP file or a rosbag2 folder (its files, in order, as one log: tracking and
+    progress run across the splits). bag: write `output` as a rosbag2 folder (ros2 format);
+    None: when `output` is an existing folder or ends with a path separator.
 
     format: 'ros2' or 'foxglove'; None picks ros2 for a CDR input, foxglove for a JSON one.
     max_time_s: time limit of each interval search of one sample (the solver's own default, 60 s,
     when None); a sample that hits it is `undecided`. Widening runs one search per step.
     progress(n) is called after each chunk with the number of samples it held; expect(count) once
     the input is open, with its message count from the summary (None without one). A truncated or
-    corrupt input does not raise: the summary's `input_error` says where it broke (the output
-    holds everything read before). Any other error removes the partial output and raises.
+    damaged input (corrupt bytes, a truncated or missing file) does not raise: everything readable
+    is solved and written, and the summary's `input_error` lists the damage and the samples lost.
+    Any other error removes the partial output and raises.
     """
     if method not in METHODS:
         raise LogError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
@@ -114,6 +120,9 @@ def solve_log(
     if chunk < 1:
         raise ValueError("chunk must be >= 1")
     input, output = os.fspath(input), os.fspath(output)
+    if bag is None:
+        bag = os.path.isdir(output) or output.endswith(os.sep)
+    output = os.path.normpath(output) if bag else output
     if os.path.exists(output) and _same_file(input, output):
         raise LogError(f"{output}: the output is the input log; choose another output name")
     log = CableLengthLog(input, bundle.geometry, topic)
@@ -149,7 +158,10 @@ def solve_log(
         busy += time.perf_counter() - t0
         waiting += t1 - t0
 
-    with PoseLogWriter(output, bundle.geometry, format=format, force=force) as writer, \
+    if bag and format != "ros2":
+        raise LogError(f"{output}: a rosbag2 bag holds ROS 2 (CDR) messages; use --format ros2 (a JSON input solves to "
+                       f"foxglove by default)")  # fmt: skip
+    with PoseLogWriter(output, bundle.geometry, format=format, force=force, bag=bag) as writer, \
             ThreadPoolExecutor(max_workers=1, thread_name_prefix="cdprkit-solve") as pool:  # fmt: skip
         pending, queued = [], None
         loop = time.perf_counter()
@@ -163,7 +175,7 @@ def solve_log(
                         finish(queued)
                     queued = ahead
         except LogError as exc:
-            if log.broken is None:  # not a damaged file (e.g. cable names): nothing is committed
+            if not log.damaged:  # not a damaged file (e.g. cable names): nothing is committed
                 raise
             summary.input_error = str(exc)
         summary.read_seconds = time.perf_counter() - loop - busy
@@ -185,6 +197,9 @@ class _ChunkSolver:
     def __init__(self, bundle, method, tolerance, threads, tracking, extra=None):
         self.bundle, self.method, self.tolerance, self.threads, self.tracking = bundle, method, tolerance, threads, tracking
         self.extra = extra or {}
+        # the tolerance certifying methods solve with (NaN for the others, which use none)
+        self.tolerance_used = (float(bundle.geometry.cable_length_tolerance if tolerance is None else tolerance)
+                               if method in CERTIFYING else float("nan"))  # fmt: skip
         self.seconds = 0.0
         self.pose_seconds = 0.0
         self.tracked = 0
@@ -242,6 +257,10 @@ def _arrays(result) -> dict:
         "max_residual": result.max_residual,
         "enclosure_width": result.enclosure_width,
         "reason": np.asarray(result.reason, dtype=object),
+        "position_box": getattr(result, "position_box", None),
+        # fields the solver's result may give (the core's noisy-length work): used where present
+        "rotation_max_angle_deg": getattr(result, "rotation_max_angle_deg", None),
+        "injective": getattr(result, "injective", None),
     }
 
 
@@ -268,19 +287,18 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
            progress) -> None:
     """Write one solved chunk: solved = (result, tracked) of `solver.solve(lengths[index])`, or
     (None, None) when nothing in it was readable."""
-    # Columns for the whole chunk, then one write_samples call: per-sample Python work here and in
-    # the writer is what made writing cost more than solving.
+    # FkStatus columns for the whole chunk, then one write_samples call: per-sample Python work
+    # here and in the writer is what made writing cost more than solving.
     log_times, stamps, problems, index = chunk.log_times, chunk.stamps, chunk.problems, chunk.index
     n = len(log_times)
-    invalid = np.ones(n, dtype=bool)
-    invalid[index] = False
+    geometry = solver.bundle.geometry
     result, tracked = solved
     positions = np.full((n, 3), np.nan)
     quaternions = np.full((n, 4), np.nan)
     rotations = np.full((n, 3, 3), np.nan)
     status = np.full(n, "invalid_input", dtype=object)
-    message = problems  # the reader's problem for an unreadable sample
-    columns = {"status": status, "message": message, "method": np.full(n, solver.method, dtype=object)}
+    message = problems.copy()  # the reader's problem for an unreadable sample
+    columns = {"status": status, "message": message, "method": solver.method}
     if result is not None:
         has_pose = np.all(np.isfinite(result["position"]), axis=1)
         posed = index[has_pose]
@@ -294,20 +312,40 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
         reasons[unexplained] = [f"no pose ({name})" for name in names[unexplained]]
         status[index], message[index] = names, reasons
 
-        def column(values, dtype):  # the solved samples' values; the key is absent for invalid ones
-            full = np.zeros(n, dtype=dtype)
-            full[index] = values
-            return np.ma.masked_array(full, mask=invalid)
+        def column(values, fill, dtype=np.float64):  # the solved samples' values, `fill` for the others
+            full = np.full((n,) + np.shape(values)[1:], fill, dtype=dtype)
+            if values is not None:
+                full[index] = values
+            return full
 
         if result["boxes"] is not None:
-            columns["boxes"] = column(result["boxes"], np.int64)
+            columns["boxes"] = column(result["boxes"], -1, np.int32)
         if result["iterations"] is not None:
-            columns["iterations"] = column(result["iterations"], np.int64)
-        columns["solve_time_us"] = column(result["time_s"] * 1e6, np.float64)  # NaN/inf are written null
-        columns["max_cable_residual"] = column(result["max_residual"], np.float64)
+            columns["iterations"] = column(result["iterations"], -1, np.int32)
+        columns["solve_time_us"] = column(result["time_s"] * 1e6, np.nan)
+        columns["max_cable_residual"] = column(result["max_residual"], np.nan)
         if result["enclosure_width"] is not None:
-            columns["enclosure_width"] = column(result["enclosure_width"], np.float64)
-        columns["start"] = column(np.where(tracked, "neighbours", "network"), object)
+            columns["enclosure_width"] = column(result["enclosure_width"], np.nan)
+        if result["position_box"] is not None:
+            columns["position_min"] = column(result["position_box"][:, :, 0], np.nan)
+            columns["position_max"] = column(result["position_box"][:, :, 1], np.nan)
+        if result["rotation_max_angle_deg"] is not None:  # where the solver's result gives them
+            columns["rotation_max_angle_deg"] = column(result["rotation_max_angle_deg"], np.nan)
+        if result["injective"] is not None:
+            columns["injective"] = column(result["injective"], False, bool)
+        columns["tolerance"] = column(np.broadcast_to(solver.tolerance_used, len(index)), np.nan)
+        columns["start"] = column(np.where(tracked, "neighbours", "network"), "", object)
+        columns["certified"] = status == "unique"
+        # Per-cable residuals at the pose: which cable fits worst is how a broken encoder shows.
+        residuals = np.full((n, geometry.num_cables), np.nan)
+        if len(posed):
+            residuals[posed] = np.abs(geometry.inverse_kinematics(positions[posed], rotations[posed]) - chunk.lengths[posed])
+        columns["cable_residuals"] = residuals
+        worst = np.full(n, "", dtype=object)
+        if len(posed):
+            worst[posed] = np.asarray(geometry.cable_names, dtype=object)[np.argmax(residuals[posed], axis=1)]
+        columns["worst_cable"] = worst
+        columns["has_pose"] = np.isfinite(positions).all(axis=1)
         summary.poses += len(posed)
     writer.write_samples(log_times, stamps, positions, quaternions, rotations, columns)
     counts = summary.counts

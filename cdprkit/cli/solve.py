@@ -27,8 +27,10 @@ METHOD_CHOICES = ["certified", "nn-interval", "interval", "lm", "nn"]  # cdprkit
 
 @click.command()
 @click.argument("bundle", type=click.Path(file_okay=False, path_type=str))
-@click.argument("input", type=click.Path(dir_okay=False, path_type=str))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False, path_type=str), help="The MCAP log to write.")
+@click.argument("input", type=click.Path(path_type=str))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=str),
+              help="The MCAP file to write, or a rosbag2 folder (a folder name ending in /, an existing folder, or --bag).")
+@click.option("--bag", is_flag=True, default=None, help="Write OUTPUT as a rosbag2 folder (metadata.yaml and the .mcap file; ros2 format).")
 @click.option("--method", default="certified", show_default=True, type=click.Choice(METHOD_CHOICES), help="Solver: certified, nn-interval, interval certify; lm, nn do not (docs/user-guide.md).")
 @click.option("--topic", default=None, help="Joint-state topic to read (default: the log's only JointState channel).")
 @click.option(
@@ -46,15 +48,16 @@ METHOD_CHOICES = ["certified", "nn-interval", "interval", "lm", "nn"]  # cdprkit
 @click.option("--force", is_flag=True, help="Replace OUTPUT if it exists.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar (samples/s) on stderr.")
 @domain_errors
-def solve(bundle, input, output, method, topic, fmt, tolerance, max_time, threads, chunk, tracking, force, progress) -> None:
+def solve(bundle, input, output, bag, method, topic, fmt, tolerance, max_time, threads, chunk, tracking, force, progress) -> None:
     """Solve the forward kinematics of every sample of INPUT (an MCAP log of
-    sensor_msgs/msg/JointState) with BUNDLE and write OUTPUT.
+    sensor_msgs/msg/JointState, or a rosbag2 folder of them) with BUNDLE and write OUTPUT.
 
     OUTPUT holds, at each sample's log time, the pose (/cdpr/platform_pose, /tf, and /cdpr/scene
-    in foxglove format) and its status (/cdpr/fk_status: status, boxes or iterations, solve time,
-    largest cable residual, enclosure width). A sample that cannot be solved gets a status and no
-    pose. OUTPUT appears only when complete. A truncated input: everything readable is solved and
-    written, then the exit code is 1. Formats: docs/logs.md.
+    in foxglove format) and its status (/cdpr/fk_status, cdprkit_msgs/msg/FkStatus: status, position enclosure,
+    per-cable residuals, boxes or iterations, solve time). A sample that cannot be solved gets a status and no
+    pose. OUTPUT appears only when complete. A damaged input (corrupt bytes, a truncated file, a
+    missing split of a bag): everything readable is solved and written, the damage is listed,
+    and the exit code is 1. Formats: docs/logs.md.
     """
     from ..bundle import load_bundle
     from ..apps import solve_log
@@ -65,7 +68,7 @@ def solve(bundle, input, output, method, topic, fmt, tolerance, max_time, thread
     try:
         summary = solve_log(
             loaded, input, output, method=method, topic=topic, format=fmt, tolerance=tolerance, force=force,
-            progress=bar.update if bar else None, expect=bar.expect if bar else None, threads=threads, chunk=chunk, tracking=tracking, max_time_s=max_time,
+            progress=bar.update if bar else None, expect=bar.expect if bar else None, threads=threads, chunk=chunk, tracking=tracking, max_time_s=max_time, bag=bag,
         )  # fmt: skip
     finally:
         if previous is not None:

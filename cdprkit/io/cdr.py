@@ -174,3 +174,68 @@ class JointStateDecoder:
             raise ValueError(f"truncated JointState: {exc}") from None
         self._prefix, self._names, self._positions = bytes(data[12:position]), names, positions
         return names, values
+
+
+class FkStatusEncoder:
+    """cdprkit_msgs/msg/FkStatus (schemas.FK_STATUS_FIELDS) for a fixed frame_id and cable count.
+
+    The numbers, flags and per-cable residuals sit at fixed offsets (a numpy structured array over
+    copies of one encoded head, filled column by column for a whole batch); the strings come last
+    and are encoded once per distinct (status, worst_cable, method, start, message) tuple."""
+
+    def __init__(self, fields, frame_id: str, num_cables: int):
+        frame, size = _string_field(frame_id)
+        names, formats, offsets = ["sec", "nanosec"], ["<i4", "<u4"], [4, 8]
+        position = 12 + size  # absolute offsets; CDR aligns relative to byte 4
+        width = {"f8": 8, "f8[3]": 8, "f8[]": 8, "i4": 4, "bool": 1}
+        self._strings = []
+        for name, kind in fields:
+            if kind == "str":
+                self._strings.append(name)
+                continue
+            if kind == "f8[]":  # a sequence: uint32 count, then the values
+                position += (-(position - 4)) % 4
+                names.append(name + "__count"), formats.append("<u4"), offsets.append(position)
+                position += 4
+            position += (-(position - 4)) % width[kind]
+            shape = {"f8[3]": (3,), "f8[]": (num_cables,)}.get(kind)
+            fmt = {"i4": "<i4", "bool": "u1"}.get(kind, "<f8")
+            names.append(name), formats.append((fmt, shape) if shape else fmt), offsets.append(position)
+            position += width[kind] * (shape[0] if shape else 1)
+        self.size = position
+        self._dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": position})
+        head = bytearray(position)
+        head[:4], head[12 : 12 + size] = ENCAPSULATION, frame
+        self._head = bytes(head)
+        self._num_cables = num_cables
+        self._tails: dict[tuple, bytes] = {}
+
+    def encode_many(self, secs, nanosecs, columns: dict) -> list[bytes]:
+        """N messages; columns: every field of `fields` as an array of N (rows for f8[3] and f8[])."""
+        n = len(secs)
+        rows = np.frombuffer(bytearray(self._head * n), dtype=self._dtype)
+        rows["sec"], rows["nanosec"] = secs, nanosecs
+        for name in self._dtype.names[2:]:
+            if name.endswith("__count"):
+                rows[name] = self._num_cables
+            else:
+                rows[name] = columns[name]
+        blob = rows.tobytes()
+        size = self.size
+        keys = zip(*(columns[name] for name in self._strings))
+        tails = list(map(self._tail, keys))
+        return [blob[i * size : (i + 1) * size] + tail for i, tail in enumerate(tails)]
+
+    def _tail(self, key: tuple) -> bytes:
+        tail = self._tails.get(key)
+        if tail is None:
+            out, position = bytearray(), self.size
+            for text in key:
+                pad = (-(position - 4)) % 4
+                field, length = _string_field(text)
+                out += b"\x00" * pad + field
+                position += pad + length
+            if len(self._tails) > 4096:  # messages may quote values: keep the cache bounded
+                self._tails.clear()
+            tail = self._tails[key] = bytes(out)
+        return tail

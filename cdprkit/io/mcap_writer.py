@@ -26,16 +26,11 @@ from typing import BinaryIO, Sequence
 
 import numpy as np
 
-MAGIC = b"\x89MCAP0\r\n"
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_SUMMARY_OFFSET, OP_DATA_END = 0x07, 0x08, 0x0B, 0x0E, 0x0F
-COMPRESSIONS = ("zstd", "lz4", "")
+from .mcap_spec import (
+    COMPRESSIONS, MAGIC, MESSAGE_FIELDS_SIZE, MESSAGE_HEAD, MESSAGE_HEAD_SIZE, OP_CHANNEL, OP_CHUNK, OP_CHUNK_INDEX,
+    OP_DATA_END, OP_FOOTER, OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_SCHEMA, OP_STATISTICS, OP_SUMMARY_OFFSET,
+)  # fmt: skip
 
-# A Message record up to its data: opcode, record length, channel id, sequence, log and publish time.
-MESSAGE_HEAD = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
-                         ("log_time", "<u8"), ("publish_time", "<u8")])  # fmt: skip
-MESSAGE_HEAD_SIZE = MESSAGE_HEAD.itemsize  # 31, packed (numpy adds no padding without align=True)
-_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 _INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
 
 
@@ -53,8 +48,7 @@ class McapWriter:
 
     >>> w = McapWriter(f, profile="ros2", library="cdprkit/1.0")
     >>> channel = w.add_channel("/tf", "cdr", w.add_schema("tf2_msgs/msg/TFMessage", "ros2msg", msgdef))
-    >>> w.add_message(channel, log_time, data)                  # one message
-    >>> w.add_messages(channels, log_times, payloads)           # a batch, in file order
+    >>> w.add_messages(channels, log_times, payloads)           # messages in file order
     >>> w.finish()                                              # summary and footer; f stays open
     """
 
@@ -109,20 +103,6 @@ class McapWriter:
         return channel_id
 
     # --- messages --------------------------------------------------------------------------------
-    def add_message(self, channel: int, log_time: int, data: bytes) -> None:
-        """One message; for a few. Batches go through `add_messages`."""
-        self._parts.append(_MESSAGE_HEAD.pack(OP_MESSAGE, 22 + len(data), channel, 0, log_time, log_time))
-        self._parts.append(data)
-        self._single.append((channel, log_time, self._size))
-        self._size += MESSAGE_HEAD_SIZE + len(data)
-        self._counts[channel] = self._counts.get(channel, 0) + 1
-        self.message_count += 1
-        if self._start_time is None or log_time < self._start_time:
-            self._start_time = log_time
-        self._end_time = max(self._end_time, log_time)
-        if self._size > self.chunk_size:
-            self._finish_chunk()
-
     def add_messages(self, channels, log_times, payloads: Sequence[bytes]) -> None:
         """Messages in file order: channels (K,) ids, log_times (K,) ns, payloads K bytes objects."""
         k = len(payloads)
@@ -137,7 +117,7 @@ class McapWriter:
         sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=k)
         heads = np.empty(k, dtype=MESSAGE_HEAD)
         heads["op"] = OP_MESSAGE
-        heads["length"] = sizes + 22
+        heads["length"] = sizes + MESSAGE_FIELDS_SIZE
         heads["channel"] = channels
         heads["sequence"] = 0
         heads["log_time"] = heads["publish_time"] = log_times
@@ -168,28 +148,27 @@ class McapWriter:
             self._start_time = lo
         self._end_time = max(self._end_time, hi)
 
+    @property
+    def channel_counts(self) -> dict[int, int]:
+        """Messages written so far per channel id."""
+        return dict(self._counts)
+
+    @property
+    def time_range(self) -> tuple[int, int]:
+        """(first, last) log time written so far, ns; (0, 0) before any message."""
+        return (self._start_time or 0, self._end_time)
+
     # --- chunks ----------------------------------------------------------------------------------
     def _new_chunk(self) -> None:
         self._parts: list[bytes] = []
         self._size = 0  # uncompressed bytes of the chunk's records
-        self._single: list[tuple[int, int, int]] = []  # (channel, log_time, offset) of add_message
         self._batches: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
     def _finish_chunk(self) -> None:
         if not self._parts:
             return
         records = b"".join(self._parts)
-        channels = [b[0] for b in self._batches]
-        times = [b[1] for b in self._batches]
-        offsets = [b[2] for b in self._batches]
-        if self._single:
-            c, t, o = zip(*self._single)
-            channels.append(np.array(c, dtype=np.uint16))
-            times.append(np.array(t, dtype=np.int64))
-            offsets.append(np.array(o, dtype=np.int64))
-        channels, times, offsets = np.concatenate(channels), np.concatenate(times), np.concatenate(offsets)
-        order = np.argsort(offsets, kind="stable")  # single messages and batches may interleave
-        channels, times, offsets = channels[order], times[order], offsets[order]
+        channels, times, offsets = (np.concatenate(column) for column in zip(*self._batches))  # in file order
         data = self._compress(records) if self._compress is not None else records
         start, end = int(times.min()), int(times.max())
         body = (struct.pack("<QQQI", start, end, len(records), zlib.crc32(records)) + _string(self.compression)

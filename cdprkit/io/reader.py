@@ -4,9 +4,10 @@
 chunk in memory at a time). Log-wide problems raise `LogError` before the first sample: no
 supported channel, several without `topic`, or cable names on the first message that do not match
 the geometry's. Per-sample problems (NaN, negative, a cable missing from one message, an
-undecodable message) come back in `Sample.problem` and reading goes on. A truncated or corrupt
-file yields every complete message, then raises `LogError` saying where it broke and how many
-messages were read.
+undecodable message) come back in `Sample.problem` and reading goes on. A damaged file (corrupt
+bytes, a truncated end) or a missing split of a rosbag2 folder loses only what is damaged: every
+readable message is yielded, then `LogError` lists each damaged byte range and how many samples
+were read and lost.
 """
 
 from __future__ import annotations
@@ -23,10 +24,16 @@ try:
 except ImportError:  # optional: json alone reads the same, slower
     orjson = None
 
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Schema
+from mcap_ros2.decoder import DecoderFactory
+
 from ..errors import LogError
 from ..model.geometry import Geometry
+from .bag import is_bag, read_metadata
 from .cdr import JointStateDecoder
-from .records import Break, MessageRun, RawMessage, RecordReader
+from .mcap_spec import MAGIC
+from .records import Damage, MessageRun, RawMessage, RecordReader
 
 ROS2_JOINT_STATE_NAMES = {"sensor_msgs/msg/JointState", "sensor_msgs/JointState"}
 
@@ -70,84 +77,127 @@ def channel_kind(channel: ChannelInfo, explicit: bool = False) -> str | None:
     return None
 
 
-def _channels_from_summary(path: str) -> tuple[list[ChannelInfo], dict[int, int]] | None:
-    """Channels and per-channel message counts from the summary section, or None without one."""
-    from mcap.reader import SeekingReader
+class _FileIndex(NamedTuple):
+    """What the summary section of one MCAP file says, or what a scan of its data section found."""
 
+    channels: list[ChannelInfo]
+    counts: dict[int, int] | None  # channel id -> messages (None without a summary)
+    chunk_offsets: tuple[int, ...]
+    damage: tuple[Damage, ...]  # a scan's damage (empty with a summary)
+
+
+def _index(path: str) -> _FileIndex:
+    """Channels from the summary section, or from scanning the data section without one."""
     try:
         with open(path, "rb") as f:
             summary = SeekingReader(f).get_summary()
-    except Exception:  # any damage: fall back to scanning the data section
-        return None
-    if summary is None or not summary.channels:
-        return None
-    channels = []
-    for channel in summary.channels.values():
-        schema = summary.schemas.get(channel.schema_id)
-        channels.append(
-            ChannelInfo(channel.id, channel.topic, channel.message_encoding, schema.name if schema else "", schema.encoding if schema else "")
-        )
-    counts = dict(summary.statistics.channel_message_counts) if summary.statistics else {}
-    return channels, counts
-
-
-def _channels_from_scan(path: str) -> tuple[list[ChannelInfo], Break | None]:
-    schemas: dict[int, object] = {}
-    channels: dict[int, ChannelInfo] = {}
-    from mcap.records import Channel, Schema
-
+    except Exception:  # any damage there: scan the data section
+        summary = None
+    if summary is not None and summary.channels:
+        channels = []
+        for channel in summary.channels.values():
+            schema = summary.schemas.get(channel.schema_id)
+            channels.append(ChannelInfo(channel.id, channel.topic, channel.message_encoding, schema.name if schema else "",
+                                        schema.encoding if schema else ""))  # fmt: skip
+        counts = dict(summary.statistics.channel_message_counts) if summary.statistics else None
+        offsets = tuple(c.chunk_start_offset for c in summary.chunk_indexes)
+        return _FileIndex(channels, counts, offsets, ())
+    schemas: dict[int, Schema] = {}
+    found: dict[int, ChannelInfo] = {}
     reader = RecordReader(path, validate_crcs=False)
     for record in reader:
         if isinstance(record, Schema):
             schemas[record.id] = record
-        elif isinstance(record, Channel) and record.id not in channels:
+        elif isinstance(record, Channel) and record.id not in found:
             schema = schemas.get(record.schema_id)
-            channels[record.id] = ChannelInfo(
-                record.id, record.topic, record.message_encoding, getattr(schema, "name", ""), getattr(schema, "encoding", "")
-            )
-    return list(channels.values()), reader.broken
+            found[record.id] = ChannelInfo(record.id, record.topic, record.message_encoding, getattr(schema, "name", ""),
+                                           getattr(schema, "encoding", ""))  # fmt: skip
+    return _FileIndex(list(found.values()), None, (), tuple(reader.damage))
+
+
+class FileDamage(NamedTuple):
+    """Damage in one file of a log: `damage` lists the skipped byte ranges (empty for a missing or
+    unreadable file, which `reason` describes); `lost`: the samples of the chosen topic lost
+    there, None where the file does not say."""
+
+    path: str
+    damage: tuple[Damage, ...]
+    lost: int | None
+    reason: str = ""
+
+    def describe(self) -> str:
+        parts = [self.reason] if self.reason else []
+        parts += [d.describe() for d in self.damage]
+        lost = "" if self.lost is None else f" ({self.lost} samples lost)"
+        return f"{self.path}: " + "; ".join(parts) + lost
 
 
 class CableLengthLog:
     """An opened log: the chosen channel is known (and checked) before iteration starts.
 
-    `topic`, `kind` ('ros2' or 'json'), `message_count` (from the summary, None when the file has
-    none, e.g. truncated) and, during and after iteration, `messages_read`.
+    `path`: one MCAP file, or a rosbag2 folder (metadata.yaml and the MCAP files it lists, read in
+    order as one log). `topic`, `kind` ('ros2' or 'json'), `message_count` (from the summaries or
+    metadata.yaml, None when unknown, e.g. a truncated file) and, during and after iteration,
+    `messages_read` and `damage` (a `FileDamage` per damaged or missing file). Iteration yields
+    every readable sample, then raises LogError listing the damage, if any.
     """
 
     def __init__(self, path, geometry: Geometry, topic: str | None = None):
         self.path = os.fspath(path)
         self.geometry = geometry
-        if not os.path.isfile(self.path):
+        self.bag = read_metadata(self.path) if is_bag(self.path) else None
+        files = self.bag.files if self.bag else (self.path,)
+        if self.bag is None and not os.path.isfile(self.path):
             raise LogError(f"{self.path}: no such file")
-        with open(self.path, "rb") as f:
-            if f.read(8) != b"\x89MCAP0\r\n":
-                raise LogError(f"{self.path}: not an MCAP file (bad magic bytes)")
-        found = _channels_from_summary(self.path)
-        self._scan_break: Break | None = None
-        if found is None:
-            (channels, self._scan_break), counts, self.has_summary = _channels_from_scan(self.path), {}, False
-        else:
-            (channels, counts), self.has_summary = found, True
-        self.channels, self.kind = self._select(channels, topic)
-        self.topic = self.channels[0].topic
-        ids = {c.id for c in self.channels}
-        self.message_count = sum(counts.get(i, 0) for i in ids) if counts else None
+        self._indexes: dict[str, _FileIndex] = {}
+        self._problems: dict[str, str] = {}  # file -> why it cannot be read at all
+        for file in files:
+            problem = _unreadable(file)
+            if problem:
+                self._problems[file] = problem
+            else:
+                self._indexes[file] = _index(file)
+        if not self._indexes:
+            raise LogError("; ".join(f"{f}: {p}" for f, p in self._problems.items()))
+        self.files = files
+        first = next(iter(self._indexes))
+        self._scan_damage = self._indexes[first].damage
+        chosen, self.kind = self._select(self._indexes[first].channels, topic, first)
+        self.channels = chosen
+        self.topic = chosen[0].topic
+        self.has_summary = all(i.counts is not None for i in self._indexes.values()) and not self._problems
+        self.message_count = self._count()
         self.messages_read = 0
-        self.broken: Break | None = None
+        self.damage: list[FileDamage] = []
 
-    def _select(self, channels: list[ChannelInfo], topic: str | None) -> tuple[list[ChannelInfo], str]:
+    def _count(self) -> int | None:
+        if self.bag is not None and self.topic in self.bag.counts:
+            return self.bag.counts[self.topic]
+        if not self.has_summary:
+            return None
+        return sum(self._file_count(file) or 0 for file in self.files)
+
+    def _file_count(self, file: str) -> int | None:
+        index = self._indexes[file]
+        if index.counts is None:
+            return None
+        return sum(index.counts.get(c.id, 0) for c in self._matching(index.channels))
+
+    def _matching(self, channels: list[ChannelInfo]) -> list[ChannelInfo]:
+        return [c for c in channels if c.topic == self.topic and channel_kind(c, explicit=True) == self.kind]
+
+    def _select(self, channels: list[ChannelInfo], topic: str | None, path: str) -> tuple[list[ChannelInfo], str]:
         listing = "\n".join(f"  {c.describe()}" for c in sorted(channels, key=lambda c: c.topic)) or "  (none)"
-        if self._scan_break is not None:
-            listing += f"\n(the file has no summary and breaks {self._scan_break.describe()})"
+        for damage in self._scan_damage[:1]:
+            listing += f"\n(the file has no summary and breaks at {damage.describe()})"
         if topic is not None:
             chosen = [c for c in channels if c.topic == topic]
             if not chosen:
-                raise LogError(f"{self.path}: no channel on topic {topic!r}; channels in the log:\n{listing}")
+                raise LogError(f"{path}: no channel on topic {topic!r}; channels in the log:\n{listing}")
             kinds = {channel_kind(c, explicit=True) for c in chosen}
             if None in kinds or len(kinds) != 1:
                 raise LogError(
-                    f"{self.path}: topic {topic!r} is not a supported joint-state channel "
+                    f"{path}: topic {topic!r} is not a supported joint-state channel "
                     f"({', '.join(c.describe() for c in chosen)}); cdprkit reads sensor_msgs/msg/JointState "
                     f"in CDR (ROS 2) or JSON"
                 )
@@ -155,12 +205,10 @@ class CableLengthLog:
         supported = [c for c in channels if channel_kind(c)]
         topics = sorted({c.topic for c in supported})
         if not topics:
-            raise LogError(
-                f"{self.path}: no sensor_msgs/msg/JointState channel (CDR or JSON); channels in the log:\n{listing}"
-            )
+            raise LogError(f"{path}: no sensor_msgs/msg/JointState channel (CDR or JSON); channels in the log:\n{listing}")
         if len(topics) > 1:
             raise LogError(
-                f"{self.path}: several joint-state channels, choose one with --topic:\n"
+                f"{path}: several joint-state channels, choose one with --topic:\n"
                 + "\n".join(f"  {c.describe()}" for c in sorted(supported, key=lambda c: c.topic))
             )
         chosen = [c for c in supported if c.topic == topics[0]]
@@ -168,33 +216,57 @@ class CableLengthLog:
 
     # --- iteration ---------------------------------------------------------------------------
     def __iter__(self) -> Iterator[Sample]:
-        from mcap.records import Channel, Schema
-
-        ids = {c.id for c in self.channels}
-        id_array = np.array(sorted(ids), dtype=np.uint16)
-        decode = self._decoder()
-        samples = _Samples(self, decode)
-        schemas: dict[int, Schema] = {}
-        reader = RecordReader(self.path, runs=True)
+        samples = _Samples(self)
         self.messages_read = 0
-        for record in reader:
-            if type(record) is MessageRun:
-                index = np.flatnonzero(np.isin(record.channels, id_array))
-                if len(index):
-                    yield from samples.run(record, index)
-            elif isinstance(record, Schema):
-                schemas[record.id] = record
-            elif isinstance(record, Channel) and record.id in ids:
-                decode.prepare(record, schemas.get(record.schema_id))
-        self.broken = reader.broken
-        if reader.broken is not None:
+        self.damage = []
+        for file in self.files:
+            if file in self._problems:
+                self.damage.append(FileDamage(file, (), None, self._problems[file]))
+                continue
+            before = self.messages_read
+            index = self._indexes[file]
+            mine = self._matching(index.channels)
+            if not mine:
+                self.damage.append(FileDamage(file, (), None, f"no channel {self.topic} ({self.kind}) in this file"))
+                continue
+            yield from samples.file(file, mine, index.chunk_offsets)
+            reader = samples.reader
+            if reader.damage:
+                count = self._file_count(file)
+                ids = {c.id for c in mine}
+                if count is not None:
+                    lost = count - (self.messages_read - before)
+                elif all(d.counted or d.end == d.start for d in reader.damage):
+                    lost = sum(n for d in reader.damage for c, n in d.lost.items() if c in ids)
+                else:
+                    lost = None
+                self.damage.append(FileDamage(file, tuple(reader.damage), lost))
+        if self.damage:
+            listing = "\n  ".join(d.describe() for d in self.damage)
+            known = [d.lost for d in self.damage if d.lost is not None]
+            lost = f", {sum(known)} lost" if len(known) == len(self.damage) else ""
             raise LogError(
-                f"{self.path}: the file breaks {reader.broken.describe()}; "
-                f"{self.messages_read} messages on {self.topic} were read before it"
+                f"{self.path}: damaged:\n  {listing}\n{self.messages_read} messages on {self.topic} were read{lost}"
             )
 
-    def _decoder(self) -> "_Decoder":
-        return _Ros2Decoder() if self.kind == "ros2" else _JsonDecoder()
+    @property
+    def damaged(self) -> bool:
+        return bool(self.damage)
+
+
+def _unreadable(file: str) -> str:
+    """Why `file` cannot be opened as an MCAP file ('' when it can)."""
+    if not os.path.exists(file):
+        return "missing"
+    if not os.path.isfile(file):
+        return "not a file"
+    try:
+        with open(file, "rb") as f:
+            if f.read(8) != MAGIC:
+                return "not an MCAP file (bad magic bytes)"
+    except OSError as exc:
+        return f"cannot be read: {exc.strerror}"
+    return ""
 
 
 def read_cable_lengths(path, geometry: Geometry, topic: str | None = None) -> Iterator[Sample]:
@@ -267,13 +339,31 @@ class _Samples:
 
     MIN_RUN = 8  # fewer messages: numpy's per-call overhead costs more than it saves
 
-    def __init__(self, log: CableLengthLog, decode: "_Decoder"):
-        self.log, self.decode = log, decode
+    def __init__(self, log: CableLengthLog):
+        self.log = log
         self.names = log.geometry.cable_names
         self.m = len(self.names)
         self.index_of = {n: i for i, n in enumerate(self.names)}
         self.cache: dict[tuple, tuple] = {}  # message names -> (gather indices, problem)
-        self.first = True
+        self.first = True  # the first decodable message of the log (not of each file) decides the names
+        self.reader: RecordReader | None = None
+
+    def file(self, path: str, channels: list[ChannelInfo], chunk_offsets) -> Iterator[Sample]:
+        """The samples of one MCAP file of the log, from its `channels` (ids are per file)."""
+        ids = {c.id for c in channels}
+        id_array = np.array(sorted(ids), dtype=np.uint16)
+        self.decode = _Ros2Decoder() if self.log.kind == "ros2" else _JsonDecoder()
+        schemas: dict[int, Schema] = {}
+        self.reader = RecordReader(path, chunk_offsets=chunk_offsets)
+        for record in self.reader:
+            if type(record) is MessageRun:
+                index = np.flatnonzero(np.isin(record.channels, id_array))
+                if len(index):
+                    yield from self.run(record, index)
+            elif isinstance(record, Schema):
+                schemas[record.id] = record
+            elif isinstance(record, Channel) and record.id in ids:
+                self.decode.prepare(record, schemas.get(record.schema_id))
 
     def entry(self, key: tuple):
         entry = self.cache.get(key)
@@ -358,18 +448,16 @@ class _Ros2Decoder(_Decoder):
     (compiled once per schema) for anything the fast one declines."""
 
     def __init__(self):
+        self._factory = DecoderFactory()  # mcap-ros2-support's public decoder, compiled once per schema
         self._by_channel: dict[int, object] = {}
         self._fast: dict[int, JointStateDecoder] = {}
 
     def prepare(self, channel, schema) -> None:
-        from mcap_ros2._dynamic import generate_dynamic
-
         if schema is None:
             raise LogError(f"channel {channel.topic!r} has no schema record before its messages")
         if channel.id in self._by_channel:
             return
-        types = generate_dynamic(schema.name, schema.data.decode())
-        self._by_channel[channel.id] = types[schema.name]
+        self._by_channel[channel.id] = self._factory.decoder_for(channel.message_encoding, schema)
         self._fast[channel.id] = JointStateDecoder()
 
     def decode_run(self, run: MessageRun, index: np.ndarray):

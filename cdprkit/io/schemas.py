@@ -10,6 +10,8 @@ the full schema decode these messages unchanged.
 from __future__ import annotations
 
 import json
+import re
+from importlib.resources import files
 
 SEPARATOR = "=" * 80 + "\n"
 
@@ -33,6 +35,29 @@ _TRANSFORM_STAMPED = (
     "std_msgs/Header header\nstring child_frame_id\nTransform transform",
 )
 
+FK_STATUS = "cdprkit_msgs/msg/FkStatus"
+# The definition, as ros2/cdprkit_msgs/msg/FkStatus.msg ships it for ROS 2 workspaces (a test keeps
+# the two the same).
+FK_STATUS_MSG = files(__package__).joinpath("FkStatus.msg").read_text(encoding="utf-8")
+
+
+def msg_fields(text: str) -> list[tuple[str, str]]:
+    """(type, name) of each field of a .msg text, comments and blank lines left out."""
+    fields = []
+    for line in text.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line:
+            type_name, name = line.split()[:2]
+            fields.append((type_name, name))
+    return fields
+
+
+# Per-sample fields after the header, for the encoders: (name, kind, the default of a sample
+# that lacks it). Kinds: f8 (NaN default), f8[3], f8[] (one per cable), i4, bool, str.
+_KINDS = {"float64": "f8", "float64[3]": "f8[3]", "float64[]": "f8[]", "int32": "i4", "bool": "bool", "string": "str"}
+FK_STATUS_FIELDS = tuple((name, _KINDS[t]) for t, name in msg_fields(FK_STATUS_MSG)[1:])
+FK_STATUS_DEFAULTS = {"f8": float("nan"), "f8[3]": float("nan"), "f8[]": float("nan"), "i4": -1, "bool": False, "str": ""}
+
 JOINT_STATE = "sensor_msgs/msg/JointState"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
@@ -44,6 +69,7 @@ ROS2_MSGDEFS = {
         _TIME,
     ),
     POSE_STAMPED: _msgdef("std_msgs/Header header\nPose pose", _HEADER, _TIME, _POSE, _POINT, _QUATERNION),
+    FK_STATUS: _msgdef(re.sub(r"(?m)^#.*\n|[ \t]*#.*$", "", FK_STATUS_MSG).strip(), _HEADER, _TIME),
     TF_MESSAGE: _msgdef(
         "geometry_msgs/TransformStamped[] transforms",
         _TRANSFORM_STAMPED,
@@ -208,24 +234,37 @@ JOINT_STATE_SCHEMA = {
     "required": ["header", "name", "position"],
 }
 
-FK_STATUS = "cdprkit.FkStatus"
+_NUMBER_OR_NULL = {"type": ["number", "null"]}  # JSON has no NaN: a number a method does not give is null
+_JSON_KINDS = {
+    "f8": _NUMBER_OR_NULL,
+    "f8[3]": {"type": "array", "items": _NUMBER_OR_NULL, "minItems": 3, "maxItems": 3},
+    "f8[]": {"type": "array", "items": _NUMBER_OR_NULL},
+    "i4": {"type": "integer"},
+    "bool": {"type": "boolean"},
+    "str": {"type": "string"},
+}
+
+
+def _comments(text: str) -> dict[str, str]:
+    out = {}
+    for line in text.splitlines():
+        code, _, comment = line.partition("#")
+        if code.strip() and comment.strip():
+            out[code.split()[1]] = comment.strip()
+    return out
+
+
+_DESCRIPTIONS = _comments(FK_STATUS_MSG)
 FK_STATUS_SCHEMA = {
     "title": FK_STATUS,
-    "description": "Outcome of one forward-kinematics solve (one per input sample)",
+    "description": "Outcome of one forward-kinematics solve by cdprkit (one per input sample); the fields of FkStatus.msg",
     "type": "object",
     "properties": {
-        "stamp": _ROS_TIME,
-        "status": {"type": "string", "description": "e.g. certified, no_solution, invalid_input"},
-        "message": {"type": "string", "description": "Why a sample has no pose (empty when it has one)"},
-        "method": {"type": "string"},
-        "boxes": {"type": ["integer", "null"], "description": "Boxes processed (interval methods)"},
-        "iterations": {"type": ["integer", "null"], "description": "Iterations (iterative methods)"},
-        "solve_time_us": {"type": ["number", "null"]},
-        "max_cable_residual": {"type": ["number", "null"], "description": "max_i | l_i(pose) - l_i |, metres"},
-        "enclosure_width": {"type": ["number", "null"], "description": "Width of the certified box, metres/radians"},
+        "header": {"type": "object", "properties": {"stamp": _ROS_TIME, "frame_id": {"type": "string"}},
+                   "required": ["stamp", "frame_id"]},  # fmt: skip
+        **{name: {**_JSON_KINDS[kind], "description": _DESCRIPTIONS.get(name, "")} for name, kind in FK_STATUS_FIELDS},
     },
-    "required": ["status"],
-    "additionalProperties": True,
+    "required": ["header", *(name for name, _ in FK_STATUS_FIELDS)],
 }
 
 JSON_SCHEMAS = {

@@ -3,28 +3,33 @@
 Topics (both formats):
   /cdpr/platform_pose  geometry_msgs/msg/PoseStamped (ros2, CDR) | foxglove.PoseInFrame (JSON)
   /tf                  tf2_msgs/msg/TFMessage        (ros2, CDR) | foxglove.FrameTransform (JSON)
-  /cdpr/scene          foxglove.SceneUpdate (JSON), foxglove format only: cables and platform
-  /cdpr/fk_status      cdprkit.FkStatus (JSON), one per input sample, in both formats
+  /cdpr/scene          foxglove.SceneUpdate (JSON), foxglove format only: cables, platform and
+                       the position enclosure
+  /cdpr/fk_status      cdprkit_msgs/msg/FkStatus (ros2: CDR; foxglove: JSON with the same fields),
+                       one per input sample
 The pose's frame is the geometry's `frame`; the transform goes from it to `child_frame`
-("platform" unless told otherwise). The file appears under its name only when the writer closes
-without an exception (see `AtomicFile`).
+("platform" unless told otherwise). The output appears under its name only when the writer
+closes without an exception: one file, or (`bag=True`) a rosbag2 folder holding metadata.yaml
+and the MCAP file.
 """
 
 from __future__ import annotations
 
-import json
-import math
+import contextlib
+import os
 
 import numpy as np
+import orjson
 
-from ..util.version import __version__
 from ..errors import LogError
 from ..model.geometry import Geometry
 from ..model.rotations import quaternion_from_rotation, rotation_from_quaternion
+from ..util.atomic import AtomicFile, atomic_dir
+from ..util.version import __version__
 from . import schemas
-from ..util.atomic import AtomicFile
-from .cdr import PoseStampedEncoder, TFMessageEncoder
-from .jsonrows import SLOT, Slots, float_texts, int_texts, json_safe, json_rows
+from .bag import METADATA, bag_metadata, qos_metadata
+from .cdr import FkStatusEncoder, PoseStampedEncoder, TFMessageEncoder
+from .jsontext import SLOT, Slots, bool_texts, float_texts, int_texts, string_texts
 from .mcap_writer import McapWriter
 from .scene import SceneRenderer
 
@@ -38,111 +43,194 @@ JOINT_STATES_TOPIC = "/cdpr/joint_states"
 LIBRARY = f"cdprkit/{__version__}"
 
 
-def quaternion_of(rotation) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of one rotation matrix: `quaternion_from_rotation` without numpy's per-call cost."""
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(rotation, dtype=float).tolist()
-    trace = m00 + m11 + m22
-    if trace >= max(m00, m11, m22):
-        q = (m21 - m12, m02 - m20, m10 - m01, 1.0 + trace)
-    elif m00 >= m11 and m00 >= m22:
-        q = (1.0 + m00 - m11 - m22, m01 + m10, m02 + m20, m21 - m12)
-    elif m11 >= m22:
-        q = (m01 + m10, 1.0 - m00 + m11 - m22, m12 + m21, m02 - m20)
-    else:
-        q = (m02 + m20, m12 + m21, 1.0 - m00 - m11 + m22, m10 - m01)
-    s = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    if q[3] < 0:
-        s = -s
-    return (q[0] / s, q[1] / s, q[2] / s, q[3] / s)
-
-
-def _json(value) -> bytes:
-    try:
-        return json.dumps(value, separators=(",", ":"), allow_nan=False).encode()
-    except ValueError:  # NaN/inf somewhere: JSON has no such numbers, write null
-        return json.dumps(json_safe(value), separators=(",", ":"), allow_nan=False).encode()
-
-
 class McapOutput:
-    """An MCAP writer (`McapWriter`, zstd chunks) on an `AtomicFile`, with channel
-    registration by (topic, type)."""
+    """An MCAP writer (`McapWriter`, zstd chunks) writing atomically, with channel registration.
 
-    def __init__(self, path, force: bool, profile: str):
-        self.out = AtomicFile(path, force, error=LogError)
-        try:
-            self.writer = McapWriter(self.out.file, profile=profile, library=LIBRARY)
-        except BaseException:
-            self.out.abort()
-            raise
-        self.channels: dict[str, int] = {}
-        self.path = self.out.path
+    path: the output file, or with `bag=True` the rosbag2 folder (its MCAP file is NAME_0.mcap;
+    ROS 2 messages only, since rosbag2 plays CDR)."""
+
+    def __init__(self, path, force: bool, profile: str, bag: bool = False):
+        self.path = os.fspath(path)
+        self.bag = bag
+        self._types: dict[int, tuple[str, str]] = {}  # channel -> (topic, type name)
         self.messages = 0
+        if bag:
+            self._folder = _BagFolder(self.path, force)
+            self.out = None
+            self.file = open(os.path.join(self._folder.temp, self._folder.mcap_name), "wb")
+        else:
+            self.out = AtomicFile(path, force, error=LogError)
+            self.file = self.out.file
+            self.path = self.out.path
+        try:
+            self.writer = McapWriter(self.file, profile=profile, library=LIBRARY)
+        except BaseException:
+            self.abort()
+            raise
 
     def channel_ros2(self, topic: str, type_name: str) -> int:
         schema = self.writer.add_schema(type_name, "ros2msg", schemas.ROS2_MSGDEFS[type_name].encode())
-        return self._channel(topic, "cdr", schema)
+        # rosbag2 keeps each topic's QoS in its channel's metadata (and `ros2 bag play` offers it)
+        metadata = {"offered_qos_profiles": qos_metadata()} if self.bag else None
+        return self._channel(topic, "cdr", schema, type_name, metadata)
 
     def channel_json(self, topic: str, type_name: str) -> int:
+        if self.bag:
+            raise LogError(f"{self.path}: a rosbag2 bag holds ROS 2 (CDR) messages; use the ros2 format")
         schema = self.writer.add_schema(type_name, "jsonschema", schemas.json_schema_bytes(type_name))
-        return self._channel(topic, "json", schema)
+        return self._channel(topic, "json", schema, type_name, None)
 
-    def _channel(self, topic: str, encoding: str, schema_id: int) -> int:
-        channel = self.writer.add_channel(topic, encoding, schema_id)
-        self.channels[topic] = channel
+    def _channel(self, topic: str, encoding: str, schema_id: int, type_name: str, metadata) -> int:
+        channel = self.writer.add_channel(topic, encoding, schema_id, metadata)
+        self._types[channel] = (topic, type_name)
         return channel
 
-    def add(self, channel: int, log_time: int, data: bytes) -> None:
-        self.writer.add_message(channel, log_time, data)
-        self.messages += 1
-
     def add_many(self, channels, log_times, payloads) -> None:
-        """Messages in file order: channel ids (K,), log times (K,), K payloads."""
+        """Messages in file order: channel ids (K,) (or one id), log times (K,), K payloads."""
         self.writer.add_messages(channels, log_times, payloads)
         self.messages += len(payloads)
 
     def close(self) -> None:
         try:
             self.writer.finish()
+            if self.bag:
+                self.file.close()
+                counts = self.writer.channel_counts
+                topics = [(topic, type_name, "", counts.get(c, 0)) for c, (topic, type_name) in self._types.items()]
+                text = bag_metadata(self._folder.mcap_name, topics, *self.writer.time_range)
+                with open(os.path.join(self._folder.temp, METADATA), "w", encoding="utf-8") as f:
+                    f.write(text)
+                self._folder.commit()
+            else:
+                self.out.commit()
         except BaseException:
-            self.out.abort()
+            self.abort()
             raise
-        self.out.commit()
 
     def abort(self) -> None:
-        self.out.abort()
+        if self.bag:
+            self.file.close()
+            self._folder.abort()
+        else:
+            self.out.abort()
+
+
+class _BagFolder:
+    """A rosbag2 folder built beside its name and moved into place whole (`util.atomic.atomic_dir`)."""
+
+    def __init__(self, path: str, force: bool):
+        if os.path.exists(path) and not force:
+            raise LogError(f"{path}: already exists; use --force to replace it")
+        if os.path.isfile(path):
+            raise LogError(f"{path}: is a file, expected a bag folder name")
+        if not os.path.isdir(os.path.dirname(os.path.abspath(path))):
+            raise LogError(f"{path}: the folder {os.path.dirname(os.path.abspath(path))} does not exist")
+        self.mcap_name = os.path.basename(os.path.normpath(path)) + "_0.mcap"
+        self._stack = contextlib.ExitStack()
+        self.temp = os.fspath(self._stack.enter_context(atomic_dir(path)))
+
+    def commit(self) -> None:
+        self._stack.close()
+
+    def abort(self) -> None:
+        self._stack.__exit__(LogError, LogError("aborted"), None)  # atomic_dir removes the folder
+
+
+def _fk_status_columns(status: dict, n: int, num_cables: int) -> dict:
+    """Every FkStatus field as an array of n rows; fields `status` lacks get their defaults."""
+    unknown = set(status) - {name for name, _ in schemas.FK_STATUS_FIELDS}
+    if unknown:
+        raise ValueError(f"unknown FkStatus field(s) {', '.join(sorted(unknown))}")
+    out = {}
+    for name, kind in schemas.FK_STATUS_FIELDS:
+        shape = {"f8[3]": (n, 3), "f8[]": (n, num_cables)}.get(kind, (n,))
+        value = status.get(name, schemas.FK_STATUS_DEFAULTS[kind])
+        if kind == "str":
+            column = [value] * n if isinstance(value, str) else [str(v) for v in value]
+            if len(column) != n:
+                raise ValueError(f"FkStatus field {name!r} has {len(column)} values for {n} samples")
+        else:
+            dtype = {"i4": np.int32, "bool": bool}.get(kind, np.float64)
+            column = np.broadcast_to(np.asarray(value, dtype=dtype), shape)
+        out[name] = column
+    return out
+
+
+class _JsonFkStatus:
+    """FkStatus as JSON, the fields in FkStatus.msg's order, from a `Slots` template."""
+
+    def __init__(self, frame: str, num_cables: int):
+        parts, self._slots = [], []  # self._slots: (field, kind, number of slots)
+        for name, kind in schemas.FK_STATUS_FIELDS:
+            count = {"f8[3]": 3, "f8[]": num_cables}.get(kind, 1)
+            value = ",".join([SLOT] * count)
+            parts.append(f'"{name}":' + (f"[{value}]" if kind in ("f8[3]", "f8[]") else value))
+            self._slots.append((name, kind, count))
+        head = '{"header":{"stamp":{"sec":' + SLOT + ',"nanosec":' + SLOT + '},"frame_id":' + orjson.dumps(frame).decode() + "},"
+        self._template = Slots(head + ",".join(parts) + "}")
+
+    def encode_many(self, secs, nanosecs, columns: dict) -> list[bytes]:
+        n = len(secs)
+        if not n:
+            return []
+        table = self._template.table(n)
+        table[:, 1], table[:, 3] = int_texts(secs), int_texts(nanosecs)
+        floats = [(name, count) for name, kind, count in self._slots if kind.startswith("f8")]
+        matrix = np.concatenate([np.asarray(columns[name], dtype=np.float64).reshape(n, count) for name, count in floats], axis=1)
+        texts = np.array(float_texts(matrix), dtype=object).reshape(n, -1)
+        column, used = 5, 0  # slot j of the fields sits in table column 2 * (j + 2) + 1
+        for name, kind, count in self._slots:
+            if kind.startswith("f8"):
+                table[:, column : column + 2 * count : 2] = texts[:, used : used + count]
+                used += count
+            elif kind == "i4":
+                table[:, column] = int_texts(columns[name])
+            elif kind == "bool":
+                table[:, column] = bool_texts(columns[name])
+            else:
+                table[:, column] = string_texts(columns[name])
+            column += 2 * count
+        return Slots.join(table)
 
 
 class PoseLogWriter:
     """Context manager writing poses and per-sample status; see the module docstring.
 
     >>> with PoseLogWriter("out.mcap", geometry, format="foxglove") as out:
-    ...     out.write_pose(log_time, (sec, nanosec), position, rotation)
-    ...     out.write_status(log_time, {"status": "certified", ...})
+    ...     out.write_samples(log_times, stamps, positions, quaternions, status={"status": statuses, ...})
     """
 
-    def __init__(self, path, geometry: Geometry, format: str = "ros2", force: bool = False, child_frame: str = "platform"):
+    def __init__(self, path, geometry: Geometry, format: str = "ros2", force: bool = False, child_frame: str = "platform",
+                 bag: bool = False):  # fmt: skip
         if format not in FORMATS:
             raise LogError(f"unknown output format {format!r}; choose one of {', '.join(FORMATS)}")
         if child_frame == geometry.frame:
             raise LogError(f"the platform frame {child_frame!r} must differ from the geometry's frame")
+        if bag and format != "ros2":
+            raise LogError(f"{os.fspath(path)}: a rosbag2 bag holds ROS 2 (CDR) messages; use the ros2 format")
         self.geometry, self.format, self.child_frame = geometry, format, child_frame
         self.poses = self.statuses = 0
-        self._out = McapOutput(path, force, profile="ros2" if format == "ros2" else "")
+        self._out = McapOutput(path, force, profile="ros2" if format == "ros2" else "", bag=bag)
         self.path = self._out.path
         out = self._out
+        m = geometry.num_cables
         try:
             if format == "ros2":
                 self._pose = out.channel_ros2(POSE_TOPIC, schemas.POSE_STAMPED)
                 self._tf = out.channel_ros2(TF_TOPIC, schemas.TF_MESSAGE)
+                self._status = out.channel_ros2(STATUS_TOPIC, schemas.FK_STATUS)
                 self._pose_encoder = PoseStampedEncoder(geometry.frame)
                 self._tf_encoder = TFMessageEncoder(geometry.frame, child_frame)
+                self._status_encoder = FkStatusEncoder(schemas.FK_STATUS_FIELDS, geometry.frame, m)
             else:
                 self._pose = out.channel_json(POSE_TOPIC, "foxglove.PoseInFrame")
                 self._tf = out.channel_json(TF_TOPIC, "foxglove.FrameTransform")
                 self._scene = out.channel_json(SCENE_TOPIC, "foxglove.SceneUpdate")
+                self._status = out.channel_json(STATUS_TOPIC, schemas.FK_STATUS)
                 self._scene_renderer = SceneRenderer(geometry, child_frame)
-                frame, child = json.dumps(geometry.frame), json.dumps(child_frame)
-                # Slots: sec, nsec, then x y z qx qy qz qw as repr() texts (what json.dumps writes).
+                self._status_encoder = _JsonFkStatus(geometry.frame, m)
+                frame, child = orjson.dumps(geometry.frame).decode(), orjson.dumps(child_frame).decode()
+                # Slots: sec, nsec, then x y z qx qy qz qw.
                 stamp = '{"sec":' + SLOT + ',"nsec":' + SLOT + "}"
                 xyz = '{"x":' + SLOT + ',"y":' + SLOT + ',"z":' + SLOT + "}"
                 xyzw = '{"x":' + SLOT + ',"y":' + SLOT + ',"z":' + SLOT + ',"w":' + SLOT + "}"
@@ -150,56 +238,23 @@ class PoseLogWriter:
                                             + ',"orientation":' + xyzw + "}}")  # fmt: skip
                 self._tf_template = Slots('{"timestamp":' + stamp + ',"parent_frame_id":' + frame + ',"child_frame_id":' + child
                                           + ',"translation":' + xyz + ',"rotation":' + xyzw + "}")  # fmt: skip
-            self._status = out.channel_json(STATUS_TOPIC, schemas.FK_STATUS)
         except BaseException:
             out.abort()
             raise
 
     # --- writing -------------------------------------------------------------------------------
-    def write_pose(self, log_time: int, stamp, position, rotation=None, quaternion=None) -> None:
-        """One pose: position (3,) metres, and rotation (3, 3) or quaternion (x, y, z, w)."""
-        x, y, z = (float(v) for v in position)
-        q = quaternion_of(rotation) if quaternion is None else tuple(float(v) for v in quaternion)
-        values = (x, y, z, *q)
-        if not all(math.isfinite(v) for v in values):
-            raise ValueError(f"pose at log time {log_time} is not finite: {values}")
-        sec, nanosec = int(stamp[0]), int(stamp[1])
-        out = self._out
-        if self.format == "ros2":
-            out.add(self._pose, log_time, self._pose_encoder.encode(sec, nanosec, *values))
-            out.add(self._tf, log_time, self._tf_encoder.encode(sec, nanosec, *values))
-        else:
-            texts = (str(sec), str(nanosec), *map(float.__repr__, values))
-            out.add(self._pose, log_time, self._pose_template.fill(texts))
-            out.add(self._tf, log_time, self._tf_template.fill(texts))
-            R = rotation if rotation is not None else _rotation(q)
-            out.add(self._scene, log_time, self._scene_renderer.render(sec, nanosec, (x, y, z), R))
-        self.poses += 1
-
-    def write_poses(self, log_times, stamps, positions, rotations) -> None:
-        """A batch: log_times (N,), stamps (N, 2), positions (N, 3), rotations (N, 3, 3)."""
-        quaternions = quaternion_from_rotation(rotations)
-        rotations = np.asarray(rotations)
-        for i, t in enumerate(np.asarray(log_times).tolist()):
-            self.write_pose(t, stamps[i], positions[i], rotations[i] if self.format == "foxglove" else None, quaternions[i])
-
-    def write_status(self, log_time: int, status: dict) -> None:
-        """The outcome of one sample on /cdpr/fk_status (a JSON object; NaN/inf become null)."""
-        self._out.add(self._status, log_time, _json(status))
-        self.statuses += 1
-
     def write_samples(self, log_times, stamps, positions, quaternions=None, rotations=None, status=None) -> None:
-        """A chunk of samples at once: the messages that `write_pose` and `write_status` write for
-        each sample, in the same order (pose, transform, scene, status), from arrays.
+        """Samples, as arrays: for each, its pose messages (pose, transform, and in foxglove the
+        scene) when it has a pose, then its status; the one way poses are written.
 
         log_times (N,) ns; stamps (N, 2) (sec, nanosec); positions (N, 3), a row with NaN meaning
         no pose for that sample (its status is still written); quaternions (N, 4) (x, y, z, w)
         and/or rotations (N, 3, 3): either one is enough (rotations are only needed for the
         foxglove scene; missing quaternions come from `quaternion_from_rotation`, missing
-        rotations from `rotation_from_quaternion`). Only rows with a pose are read. status: None (no
-        status messages) or columns {key: N values} (see `jsonrows`): each status is
-        {"stamp": {"sec", "nanosec"}, then the columns in order}; NaN/inf and None are written
-        null, a masked entry (numpy.ma) leaves its key out of that sample's status.
+        rotations from `rotation_from_quaternion`). Only rows with a pose are read. status: None
+        (no status messages) or {FkStatus field: N values} (schemas.FK_STATUS_FIELDS; a field
+        left out gets its default: NaN, -1, False or ''). Its position_min / position_max, where
+        finite, are drawn in the foxglove scene as a translucent box.
         """
         log_times = np.asarray(log_times, dtype=np.int64)
         n = len(log_times)
@@ -223,6 +278,7 @@ class PoseLogWriter:
             raise ValueError(f"pose at log time {log_times[i]} is not finite: quaternion {q[np.argmax(bad)].tolist()}")
         secs, nanosecs = stamps[rows, 0], stamps[rows, 1]
         values = np.concatenate([positions[rows], q], axis=1)  # (P, 7): x y z qx qy qz qw
+        columns = _fk_status_columns(status, n, self.geometry.num_cables) if status is not None else None
         if self.format == "ros2":
             per_pose = [(self._pose, self._pose_encoder.encode_many(secs, nanosecs, values)),
                         (self._tf, self._tf_encoder.encode_many(secs, nanosecs, values))]  # fmt: skip
@@ -236,12 +292,14 @@ class PoseLogWriter:
                 table[:, 1::2] = slots
             poses, tfs = map(Slots.join, tables)
             R = rotation_from_quaternion(q) if rotations is None else np.asarray(rotations, dtype=np.float64)[rows]
-            scenes = self._scene_renderer.render_many(secs, nanosecs, positions[rows], R) if p else []
+            boxes = None
+            if columns is not None:
+                boxes = np.stack([columns["position_min"][rows], columns["position_max"][rows]], axis=2)  # (P, 3, 2)
+            scenes = self._scene_renderer.render_many(secs, nanosecs, positions[rows], R, boxes) if p else []
             per_pose = [(self._pose, poses), (self._tf, tfs), (self._scene, scenes)]
         statuses = []
-        if status is not None:
-            lead = ['"stamp":{"sec":%d,"nanosec":%d}' % s for s in map(tuple, stamps.tolist())]
-            statuses = [text.encode() for text in json_rows(status, n, lead)]
+        if columns is not None:
+            statuses = self._status_encoder.encode_many(stamps[:, 0], stamps[:, 1], columns)
         # File order: each sample's pose messages, then its status.
         k = len(per_pose)
         counts = has_pose * k + (status is not None)
@@ -279,6 +337,3 @@ class PoseLogWriter:
         else:
             self.abort()
 
-
-def _rotation(q) -> np.ndarray:
-    return rotation_from_quaternion(np.asarray(q))

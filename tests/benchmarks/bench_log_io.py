@@ -1,12 +1,11 @@
 """Benchmark (not a test): log I/O alone, no solver: reading joint states, writing poses + status.
 
     python tests/benchmarks/bench_log_io.py [--samples 20000] [--chunk 2000] [--geometry geometries/ipanema3.yaml]
-        [--repeat 3] [--per-sample]
+        [--repeat 3]
 
 Reading: `CableLengthLog` over a simulated log (ros2 and json), consumed the way `solve_log`
 consumes it (a list per chunk). Writing: `PoseLogWriter.write_samples` once per chunk with the
-columns `cdprkit solve` writes (ros2 and foxglove); `--per-sample` also times the per-sample
-`write_pose` + `write_status` path. Prints the best of `--repeat` runs in us per sample.
+FkStatus columns `cdprkit solve` writes (ros2 and foxglove). Prints the best of `--repeat` runs in us per sample.
 The issue's budget: read <= 5 us and write <= 10 us a sample (ros2).
 """
 
@@ -22,7 +21,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def fake_results(n: int, rng):
+def fake_results(n: int, rng, num_cables: int):
     """Columns shaped like a certified solve's: 2 % invalid samples, 1 % without a pose."""
     from cdprkit.model.rotations import quaternion_from_rotation, rotation_xyz
 
@@ -33,20 +32,28 @@ def fake_results(n: int, rng):
     positions[invalid | no_pose] = np.nan
     quaternions = quaternion_from_rotation(rotations)
 
-    def masked(values):
-        return np.ma.masked_array(values, mask=invalid)
+    def solved(values, fill=np.nan):
+        return np.where(invalid.reshape((n,) + (1,) * (np.ndim(values) - 1)), fill, values)
 
     status = np.where(invalid, "invalid_input", np.where(no_pose, "none", "unique")).astype(object)
     message = np.where(invalid, "invalid cable length(s): cable_3 = nan", np.where(no_pose, "no pose (none)", "")).astype(object)
+    has_pose = np.isfinite(positions[:, 0])
     columns = {
         "status": status,
         "message": message,
-        "method": np.full(n, "certified", dtype=object),
-        "boxes": masked(rng.integers(1, 5, n)),
-        "solve_time_us": masked(rng.uniform(50, 400, n)),
-        "max_cable_residual": masked(rng.uniform(0, 1e-9, n)),
-        "enclosure_width": masked(rng.uniform(0, 1e-9, n)),
-        "start": masked(np.where(rng.random(n) < 0.5, "neighbours", "network").astype(object)),
+        "method": "certified",
+        "boxes": solved(rng.integers(1, 5, n), -1),
+        "solve_time_us": solved(rng.uniform(50, 400, n)),
+        "max_cable_residual": solved(rng.uniform(0, 1e-9, n)),
+        "enclosure_width": solved(rng.uniform(0, 1e-9, n)),
+        "position_min": solved(positions - 1e-9),
+        "position_max": solved(positions + 1e-9),
+        "tolerance": solved(np.full(n, 1e-9)),
+        "cable_residuals": solved(rng.uniform(0, 1e-9, (n, num_cables))),
+        "worst_cable": np.where(has_pose, "cable_3", "").astype(object),
+        "certified": status == "unique",
+        "has_pose": has_pose,
+        "start": np.where(invalid, "", np.where(rng.random(n) < 0.5, "neighbours", "network")).astype(object),
     }
     return positions, quaternions, rotations, columns
 
@@ -57,7 +64,6 @@ def main() -> None:
     parser.add_argument("--chunk", type=int, default=2000)
     parser.add_argument("--geometry", default=str(ROOT / "geometries" / "ipanema3.yaml"))
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--per-sample", action="store_true")
     args = parser.parse_args()
 
     from cdprkit import Geometry
@@ -70,7 +76,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     log_times = 1_704_067_200 * 10**9 + np.arange(n, dtype=np.int64) * 1_000_000
     stamps = np.stack(np.divmod(log_times, 10**9), axis=1)
-    positions, quaternions, rotations, columns = fake_results(n, rng)
+    positions, quaternions, rotations, columns = fake_results(n, rng, geometry.num_cables)
 
     def best(run) -> float:
         times = []
@@ -104,22 +110,6 @@ def main() -> None:
                     w.write_samples(log_times[a:b], stamps[a:b], positions[a:b], quaternions[a:b], rotations[a:b], cols)
 
         print(f"write {fmt:8s} {best(write):6.2f} us/sample (write_samples), {out.stat().st_size / n:.0f} bytes/sample")
-        if args.per_sample:
-            rows = [{k: (None if np.ma.is_masked(v[i]) else v[i]) for k, v in columns.items()} for i in range(n)]
-            for row in rows:
-                for k in [k for k, v in row.items() if v is None]:
-                    del row[k]
-                for k, v in row.items():
-                    row[k] = v.item() if isinstance(v, np.generic) else v
-
-            def write_one():
-                with PoseLogWriter(out, geometry, format=fmt, force=True) as w:
-                    for i in range(n):
-                        if np.isfinite(positions[i, 0]):
-                            w.write_pose(int(log_times[i]), stamps[i], positions[i], rotations[i], quaternions[i])
-                        w.write_status(int(log_times[i]), rows[i])
-
-            print(f"write {fmt:8s} {best(write_one):6.2f} us/sample (write_pose + write_status)")
     for path in folder.iterdir():
         path.unlink()
     folder.rmdir()
