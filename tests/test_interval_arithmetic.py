@@ -149,8 +149,17 @@ def test_sqr_backward_keeps_every_compatible_point(ax, z_hi):
         assert encloses((lo, hi), x)  # x is compatible with x^2 in z: it must stay
 
 
+def tight(result, exact_lo, exact_hi) -> bool:
+    """Each bound at most two ulps outside the exact range (an enclosure that is too wide, e.g. the
+    whole line, passes `encloses` but fails here)."""
+    lo, hi = result
+    return (Fraction(np.nextafter(np.nextafter(lo, INF), INF)) >= exact_lo
+            and Fraction(np.nextafter(np.nextafter(hi, -INF), -INF)) <= exact_hi)
+
+
 def test_bulk_random_enclosures():
-    """Many random cases at once (vectorised), endpoints and interior points checked exactly."""
+    """Many random cases at once (vectorised): endpoints and interior points enclosed exactly, and
+    every bound within two ulps of the exact range (computed from the endpoints in Fraction)."""
     rng = np.random.default_rng(20240607)
     n = 4000
     scale = 10.0 ** rng.uniform(-30, 30, size=(n, 4))
@@ -159,18 +168,28 @@ def test_bulk_random_enclosures():
     b = np.sort(raw[:, 2:], axis=1)
     results = {name: _core.interval_op(name, a, b) for name in ("add", "sub", "mul", "div")}
     t = rng.uniform(size=(n, 2))
-    checked = 0
+    divided = 0
     for i in range(n):
+        ends_a, ends_b = [Fraction(v) for v in a[i]], [Fraction(v) for v in b[i]]
         for ta, tb in ((0.0, 0.0), (1.0, 1.0), (t[i, 0], t[i, 1]), (0.0, 1.0)):
-            x = Fraction(a[i, 0]) + Fraction(ta) * (Fraction(a[i, 1]) - Fraction(a[i, 0]))
-            y = Fraction(b[i, 0]) + Fraction(tb) * (Fraction(b[i, 1]) - Fraction(b[i, 0]))
+            x = ends_a[0] + Fraction(ta) * (ends_a[1] - ends_a[0])
+            y = ends_b[0] + Fraction(tb) * (ends_b[1] - ends_b[0])
             assert encloses(results["add"][i], x + y)
             assert encloses(results["sub"][i], x - y)
             assert encloses(results["mul"][i], x * y)
             if y != 0 and not (b[i, 0] <= 0 <= b[i, 1]):
                 assert encloses(results["div"][i], x / y)
-            checked += 1
-    assert checked == 4 * n
+        products = [p * q for p in ends_a for q in ends_b]
+        assert tight(results["add"][i], ends_a[0] + ends_b[0], ends_a[1] + ends_b[1])
+        assert tight(results["sub"][i], ends_a[0] - ends_b[1], ends_a[1] - ends_b[0])
+        if all(abs(p) < Fraction(1e300) for p in products) and all(p == 0 or abs(p) > Fraction(1e-290) for p in products):
+            assert tight(results["mul"][i], min(products), max(products))
+        if not (b[i, 0] <= 0 <= b[i, 1]):
+            quotients = [p / q for p in ends_a for q in ends_b]
+            if all(Fraction(1e-290) < abs(q) < Fraction(1e300) for q in quotients):
+                assert tight(results["div"][i], min(quotients), max(quotients))
+                divided += 1
+    assert divided > n // 4  # the divisor excluded zero often enough for the division checks to matter
 
 
 def test_rounding_is_outward_but_tight():

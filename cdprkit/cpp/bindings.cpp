@@ -169,15 +169,48 @@ Owned interval_op(const std::string& op, Matrix a, Matrix b) {
     return make_array(out, {n, 2});
 }
 
+// The kernels compiled for one target each, so that a test can run both clones on one machine.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define CDPRKIT_HAS_AVX2_KERNELS 1
+__attribute__((target("avx2"))) void point_times_avx2(int n, int k, int p, const double* Y, const double* Mm,
+                                                      const double* Mr, double* Om, double* Or, double* W) {
+    cdprkit::midrad::point_times_body(n, k, p, Y, Mm, Mr, Om, Or, W);
+}
+__attribute__((target("avx2"))) void times_vector_avx2(int n, int k, const double* Am, const double* Ar,
+                                                       const double* vm, const double* vr, double* om, double* orad) {
+    cdprkit::midrad::times_vector_body(n, k, Am, Ar, vm, vr, om, orad);
+}
+#endif
+
+bool kernel_avx2(const std::string& kernel) {
+    if (kernel == "auto" || kernel == "default") return false;
+#ifdef CDPRKIT_HAS_AVX2_KERNELS
+    if (kernel == "avx2") {
+        if (!__builtin_cpu_supports("avx2")) throw std::invalid_argument("this CPU has no AVX2");
+        return true;
+    }
+#endif
+    throw std::invalid_argument("kernel must be 'auto', 'default' or 'avx2' (on x86-64)");
+}
+
 // Midpoint-radius products (for tests): intervals given as (..., 2) arrays of [lo, hi].
-Owned midrad_product(Matrix Y, Tensor3 M) {
+// kernel: "auto" (the clone the loader picked), "default" or "avx2" (that body, compiled for it).
+Owned midrad_product(Matrix Y, Tensor3 M, const std::string& kernel) {
+    const bool avx2 = kernel_avx2(kernel);
     const std::size_t n = Y.shape(0), k = Y.shape(1), p = M.shape(1);
     if (M.shape(0) != k || M.shape(2) != 2 || p > std::size_t(cdprkit::midrad::max_vector))
         throw std::invalid_argument("need Y (n, k) and M (k, p, 2) with p <= 64");
     std::vector<double> Mm(k * p), Mr(k * p), Om(n * p), Or(n * p), W(k * p), out(2 * n * p);
     for (std::size_t i = 0; i < k * p; ++i)
         cdprkit::midrad::split(Interval(M.data()[2 * i], M.data()[2 * i + 1]), Mm[i], Mr[i]);
-    cdprkit::midrad::point_times(int(n), int(k), int(p), Y.data(), Mm.data(), Mr.data(), Om.data(), Or.data(), W.data());
+    if (kernel == "default")
+        cdprkit::midrad::point_times_body(int(n), int(k), int(p), Y.data(), Mm.data(), Mr.data(), Om.data(), Or.data(), W.data());
+#ifdef CDPRKIT_HAS_AVX2_KERNELS
+    else if (avx2)
+        point_times_avx2(int(n), int(k), int(p), Y.data(), Mm.data(), Mr.data(), Om.data(), Or.data(), W.data());
+#endif
+    else
+        cdprkit::midrad::point_times(int(n), int(k), int(p), Y.data(), Mm.data(), Mr.data(), Om.data(), Or.data(), W.data());
     for (std::size_t i = 0; i < n * p; ++i) {
         Interval v = cdprkit::midrad::join(Om[i], Or[i]);
         out[2 * i] = v.lo;
@@ -186,7 +219,8 @@ Owned midrad_product(Matrix Y, Tensor3 M) {
     return make_array(out, {n, p, 2});
 }
 
-Owned midrad_times_vector(Tensor3 A, Matrix v) {
+Owned midrad_times_vector(Tensor3 A, Matrix v, const std::string& kernel) {
+    const bool avx2 = kernel_avx2(kernel);
     const std::size_t n = A.shape(0), k = A.shape(1);
     if (A.shape(2) != 2 || v.shape(0) != k || v.shape(1) != 2 || k > std::size_t(cdprkit::midrad::max_vector))
         throw std::invalid_argument("need A (n, k, 2) and v (k, 2) with k <= 64");
@@ -194,7 +228,14 @@ Owned midrad_times_vector(Tensor3 A, Matrix v) {
     for (std::size_t i = 0; i < n * k; ++i)
         cdprkit::midrad::split(Interval(A.data()[2 * i], A.data()[2 * i + 1]), Am[i], Ar[i]);
     for (std::size_t j = 0; j < k; ++j) cdprkit::midrad::split(Interval(v.data()[2 * j], v.data()[2 * j + 1]), vm[j], vr[j]);
-    cdprkit::midrad::times_vector(int(n), int(k), Am.data(), Ar.data(), vm.data(), vr.data(), om.data(), orad.data());
+    if (kernel == "default")
+        cdprkit::midrad::times_vector_body(int(n), int(k), Am.data(), Ar.data(), vm.data(), vr.data(), om.data(), orad.data());
+#ifdef CDPRKIT_HAS_AVX2_KERNELS
+    else if (avx2)
+        times_vector_avx2(int(n), int(k), Am.data(), Ar.data(), vm.data(), vr.data(), om.data(), orad.data());
+#endif
+    else
+        cdprkit::midrad::times_vector(int(n), int(k), Am.data(), Ar.data(), vm.data(), vr.data(), om.data(), orad.data());
     for (std::size_t i = 0; i < n; ++i) {
         Interval w = cdprkit::midrad::join(om[i], orad[i]);
         out[2 * i] = w.lo;
@@ -259,10 +300,10 @@ NB_MODULE(_core, mod) {
             "Elementwise interval operation on (N, 2) arrays (for tests): add, sub, mul, div, scale, neg, "
             "sqr, sqrt, sin, cos, sqr_backward, intersect, hull. Empty results are [inf, -inf].");
 
-    mod.def("midrad_product", &midrad_product, nb::arg("Y"), nb::arg("M"),
+    mod.def("midrad_product", &midrad_product, nb::arg("Y"), nb::arg("M"), nb::arg("kernel") = "auto",
             "Enclosure (n, p, 2) of Y M for a point matrix Y (n, k) and an interval matrix M (k, p, 2), "
             "computed in midpoint-radius form (for tests).");
-    mod.def("midrad_times_vector", &midrad_times_vector, nb::arg("A"), nb::arg("v"),
+    mod.def("midrad_times_vector", &midrad_times_vector, nb::arg("A"), nb::arg("v"), nb::arg("kernel") = "auto",
             "Enclosure (n, 2) of A v for an interval matrix A (n, k, 2) and interval vector v (k, 2), "
             "computed in midpoint-radius form (for tests).");
 

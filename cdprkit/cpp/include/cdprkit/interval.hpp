@@ -337,10 +337,11 @@ CDPRKIT_INLINE Interval join(double m, double r) { return Interval::outward(m - 
 // Om +- Or contains Y M for every M in Mm +- Mr: Y is a point n x k matrix, M k x p, row-major.
 // W is scratch of k * p values. The radius is |Y| Mr + g (|Y| |Mm|): g multiplies the finished
 // sum, never a single entry, so that it cannot underflow while the rounding it covers does not.
-CDPRKIT_VECTOR_KERNEL
-inline void point_times(int n, int k, int p, const double* __restrict Y, const double* __restrict Mm,
-                        const double* __restrict Mr, double* __restrict Om, double* __restrict Or,
-                        double* __restrict W) {
+// The bodies are inlined into each clone; the tests also compile them for one target each
+// (cdprkit._core midrad_* with kernel="default" / "avx2") to check that the clones agree.
+CDPRKIT_INLINE void point_times_body(int n, int k, int p, const double* __restrict Y, const double* __restrict Mm,
+                                     const double* __restrict Mr, double* __restrict Om, double* __restrict Or,
+                                     double* __restrict W) {
     const double g = gamma(k), factor = safety(k);
     double spread[max_vector], size[max_vector];  // one row of |Y| Mr and of |Y| |Mm|
     for (int i = 0; i < k * p; ++i) W[i] = std::fabs(Mm[i]);
@@ -363,11 +364,17 @@ inline void point_times(int n, int k, int p, const double* __restrict Y, const d
     }
 }
 
-// om +- or contains A v for every A in Am +- Ar (n x k) and v in vm +- vr (k).
 CDPRKIT_VECTOR_KERNEL
-inline void times_vector(int n, int k, const double* __restrict Am, const double* __restrict Ar,
-                         const double* __restrict vm, const double* __restrict vr, double* __restrict om,
-                         double* __restrict orad) {
+inline void point_times(int n, int k, int p, const double* __restrict Y, const double* __restrict Mm,
+                        const double* __restrict Mr, double* __restrict Om, double* __restrict Or,
+                        double* __restrict W) {
+    point_times_body(n, k, p, Y, Mm, Mr, Om, Or, W);
+}
+
+// om +- or contains A v for every A in Am +- Ar (n x k) and v in vm +- vr (k).
+CDPRKIT_INLINE void times_vector_body(int n, int k, const double* __restrict Am, const double* __restrict Ar,
+                                      const double* __restrict vm, const double* __restrict vr, double* __restrict om,
+                                      double* __restrict orad) {
     const double g = gamma(k), factor = safety(k);
     double av[max_vector], mv[max_vector];
     for (int j = 0; j < k; ++j) {
@@ -385,6 +392,13 @@ inline void times_vector(int n, int k, const double* __restrict Am, const double
         om[i] = s;
         orad[i] = radius_up(spread + g * size, k, factor);
     }
+}
+
+CDPRKIT_VECTOR_KERNEL
+inline void times_vector(int n, int k, const double* __restrict Am, const double* __restrict Ar,
+                         const double* __restrict vm, const double* __restrict vr, double* __restrict om,
+                         double* __restrict orad) {
+    times_vector_body(n, k, Am, Ar, vm, vr, om, orad);
 }
 
 // Om +- Or contains I - A for every A in Am +- Ar (n x n).
