@@ -1,0 +1,119 @@
+"""The tolerance edge (docs/interval.md: S is every pose with all lengths within eps_i; whatever the
+status, every point of S lies in a returned box, and `none` means S is empty).
+
+Lengths are computed with mpmath at 50 digits, then every cable is put at +-eps (1 - 1e-9) from
+them: the true pose stays in S by a hair, and for the all-plus and all-minus patterns S is a thin
+sliver around it. No method or limit may answer `none` (or an inconsistency status), some returned
+box must hold the true reference points (compared in mpmath), and a search stopped by a limit
+says `undecided`. How long these take without limits is measured by
+tests/benchmarks/bench_tolerance.py, not here.
+"""
+
+from pathlib import Path
+
+import mpmath
+import numpy as np
+import pytest
+
+import cdprkit
+from cdprkit import Workspace
+from cdprkit.fk import interval_model
+
+GEOMETRIES = Path(__file__).resolve().parent.parent / "geometries"
+EPSILONS = (1e-4, 5e-4, 2e-3)
+NOT_ALLOWED = {"none", "inconsistent", "invalid_input"}
+LIMIT = 0.3  # seconds: the slow thin cases end undecided here instead of at the 60 s default
+
+
+def mp_rotation(angles):
+    a, b, c = (mpmath.mpf(float(v)) for v in angles)
+    Rx = mpmath.matrix([[1, 0, 0], [0, mpmath.cos(a), -mpmath.sin(a)], [0, mpmath.sin(a), mpmath.cos(a)]])
+    Ry = mpmath.matrix([[mpmath.cos(b), 0, mpmath.sin(b)], [0, 1, 0], [-mpmath.sin(b), 0, mpmath.cos(b)]])
+    Rz = mpmath.matrix([[mpmath.cos(c), -mpmath.sin(c), 0], [mpmath.sin(c), mpmath.cos(c), 0], [0, 0, 1]])
+    return Rx * Ry * Rz
+
+
+def mp_vector(values):
+    return mpmath.matrix([mpmath.mpf(float(v)) for v in values])
+
+
+def exact_pose(geometry, reference, position, angles):
+    """Cable lengths and reference points of a pose (given as doubles) at 50 digits."""
+    with mpmath.workdps(50):
+        R, r = mp_rotation(angles), mp_vector(position)
+        lengths = [mpmath.norm(mp_vector(a) - r - R * mp_vector(b)) for a, b in zip(geometry.anchors, geometry.platform_points)]
+        points = [x for b in reference.points for x in (r + R * mp_vector(b))]
+    return lengths, points
+
+
+def edge_lengths(lengths, signs, eps):
+    with mpmath.workdps(50):
+        return np.array([float(L + int(s) * mpmath.mpf(eps) * (1 - mpmath.mpf("1e-9"))) for L, s in zip(lengths, signs)])
+
+
+def holds(box, points) -> bool:
+    return all(mpmath.mpf(float(lo)) <= x <= mpmath.mpf(float(hi)) for (lo, hi), x in zip(box, points))
+
+
+def sign_patterns(m):
+    rng = np.random.default_rng(15)
+    return [np.ones(m), -np.ones(m), np.resize([1.0, -1.0], m), rng.choice([-1.0, 1.0], m)]
+
+
+@pytest.fixture(scope="module")
+def edge_cases():
+    geometry = cdprkit.Geometry.from_yaml(GEOMETRIES / "ipanema3.yaml")
+    reference, _ = interval_model(geometry)
+    positions, angles = cdprkit.sample_poses(geometry.workspace.centred_box(np.array([4.0, 4.0, 3.0]), 10), 1, seed=5)
+    lengths, points = exact_pose(geometry, reference, positions[0], angles[0])
+    cases = [(eps, signs, edge_lengths(lengths, signs, eps)) for eps in EPSILONS for signs in sign_patterns(geometry.num_cables)]
+    return geometry, reference, positions[0], angles[0], points, cases
+
+
+def test_interval_solver_at_the_tolerance_edge_never_says_none(edge_cases):
+    geometry, reference, p, a, points, cases = edge_cases
+    float_points = np.array([float(x) for x in points])
+    local = Workspace(p - 0.02, p + 0.02, a - np.radians(1), a + np.radians(1))
+    guess = np.stack([float_points - 4e-4, float_points + 7e-4], axis=1)
+    region = geometry.workspace.centred_box(np.array([4.0, 4.0, 3.0]), 10)
+    settings = {
+        "local": dict(region=local, max_time_s=LIMIT),
+        "certified fast path": dict(region=guess, fast_proof=True, max_time_s=LIMIT),
+        "whole region": dict(region=region, max_time_s=LIMIT),
+        "box limit": dict(region=local, max_boxes=20),
+        "time limit": dict(region=region, max_time_s=0.005),
+        "widest, fifo": dict(region=local, bisector="widest", buffer="fifo", max_time_s=LIMIT),
+    }
+    statuses = set()
+    for eps, signs, lengths in cases:
+        for name, options in settings.items():
+            result = cdprkit.solve(geometry, lengths, tolerance=eps, **options)
+            where = (name, eps, signs.astype(int).tolist())
+            assert result.status not in NOT_ALLOWED, (where, result.status, result.reason)
+            assert any(holds(s.box, points) for s in result.solutions), where
+            assert any(np.all((s.position_box[:, 0] <= p) & (p <= s.position_box[:, 1])) for s in result.solutions), where
+            if "limit" in result.reason or (name == "box limit" and result.boxes >= 20):
+                # a stopped search is undecided and returns its unexplored boxes
+                assert result.status == "undecided" and "limit" in result.reason and result.solutions, where
+            if name == "time limit":  # 5 ms cannot search the whole region
+                assert result.status == "undecided" and "time limit" in result.reason, (where, result.status)
+            statuses.add(result.status)
+    assert "unique" in statuses  # the mixed-sign cases are proven; the thin ones may stay undecided
+
+
+@pytest.mark.parametrize("method", ["certified", "nn-interval"])
+def test_bundle_methods_at_the_tolerance_edge_never_say_none(ipanema3_bundle, method):
+    bundle = ipanema3_bundle
+    geometry = bundle.geometry
+    reference, _ = interval_model(geometry)
+    positions, angles = cdprkit.sample_poses(geometry.workspace.centred_box(np.array([4.0, 4.0, 3.0]), 10), 1, seed=6)
+    lengths, _ = exact_pose(geometry, reference, positions[0], angles[0])
+    for eps in EPSILONS:
+        rows = np.array([edge_lengths(lengths, s, eps) for s in sign_patterns(geometry.num_cables)])
+        for options in ({"max_time_s": LIMIT}, {"max_boxes": 20}):
+            batch = bundle.solve_many(rows, method=method, tolerance=eps, threads=1, **options)
+            for k in range(len(rows)):
+                r = batch[k]
+                assert r.status not in NOT_ALLOWED, (method, eps, k, options, r.status)
+                box = r.position_box
+                assert box is not None and np.all((box[:, 0] <= positions[0]) & (positions[0] <= box[:, 1])), (method, eps, k, options)
