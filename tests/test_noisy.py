@@ -83,7 +83,7 @@ def test_an_outlier_cable_is_inconsistent_and_named(ipanema3_bundle):
 
 def test_compiled_statuses_and_fields_of_the_enclose_path(ipanema3_bundle):
     from cdprkit import _core
-    from cdprkit.fk.interval import interval_model
+    from cdprkit.fk.interval import interval_model, solver_params
 
     geometry = ipanema3_bundle.geometry
     reference, model = interval_model(geometry)
@@ -91,11 +91,11 @@ def test_compiled_statuses_and_fields_of_the_enclose_path(ipanema3_bundle):
     _, _, lengths = poses(ipanema3_bundle, 1, seed=5)
     guess = ipanema3_bundle.predict_points(lengths).reshape(-1)
     region = np.stack([guess - 1e-3, guess + 1e-3], axis=1)
-    raw = model.solve(lengths[0] + 5e-4, region, {"enclose": True, "tolerance": 1e-3})
+    raw = model.solve(lengths[0] + 5e-4, region, solver_params({"enclose": True, "tolerance": 1e-3}))
     assert raw["status"] == "unique" and raw["searched"].shape == (6, 2) and raw["pose_box"].shape == (6, 2)
     assert np.all(raw["searched"][:, 0] <= raw["pose_box"][:, 0]) and np.all(raw["pose_box"][:, 1] <= raw["searched"][:, 1])
     assert raw["fit"].shape == (12,) and raw["boxes"] == 1
-    far = model.solve(lengths[0] + np.array([0.05] + [0.0] * 7), region, {"enclose": True, "tolerance": 1e-3})
+    far = model.solve(lengths[0] + np.array([0.05] + [0.0] * 7), region, solver_params({"enclose": True, "tolerance": 1e-3}))
     assert far["status"] == "inconsistent" and far["solutions"] == []
 
 

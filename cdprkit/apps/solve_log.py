@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import LogError
 from ..fk.certified import CERTIFYING, METHODS, estimate_tolerance
+from ..fk.results import Results
 from ..model.reference_points import pose_to_points
 from ..model.rotations import quaternion_from_rotation
 from ..io.reader import CableLengthLog
@@ -103,8 +104,13 @@ def solve_log(
     chunk: int = DEFAULT_CHUNK,
     tracking: bool = True,
     max_time_s: float | None = None,
+    bag: bool | None = None,
 ) -> SolveLogSummary:
     """Solve every joint-state sample of `input` and write the poses to `output` (MCAP).
+
+    input: an MCAP file or a rosbag2 folder (its files, in order, as one log: tracking and
+    progress run across the splits). bag: write `output` as a rosbag2 folder (ros2 format);
+    None: when `output` is an existing folder or ends with a path separator.
 
     format: 'ros2' or 'foxglove'; None picks ros2 for a CDR input, foxglove for a JSON one.
     max_time_s: time limit of each interval search of one sample (the solver's own default, 60 s,
@@ -113,8 +119,9 @@ def solve_log(
     readable samples (`estimate_tolerance`), in a first pass over the log.
     progress(n) is called after each chunk with the number of samples it held; expect(count) once
     the input is open, with its message count from the summary (None without one). A truncated or
-    corrupt input does not raise: the summary's `input_error` says where it broke (the output
-    holds everything read before). Any other error removes the partial output and raises.
+    damaged input (corrupt bytes, a truncated or missing file) does not raise: everything readable
+    is solved and written, and the summary's `input_error` lists the damage and the samples lost.
+    Any other error removes the partial output and raises.
     """
     if method not in METHODS:
         raise LogError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
@@ -123,6 +130,9 @@ def solve_log(
     if chunk < 1:
         raise ValueError("chunk must be >= 1")
     input, output = os.fspath(input), os.fspath(output)
+    if bag is None:
+        bag = os.path.isdir(output) or output.endswith(os.sep)
+    output = os.path.normpath(output) if bag else output
     if os.path.exists(output) and _same_file(input, output):
         raise LogError(f"{output}: the output is the input log; choose another output name")
     log = CableLengthLog(input, bundle.geometry, topic)
@@ -164,7 +174,10 @@ def solve_log(
         busy += time.perf_counter() - t0
         waiting += t1 - t0
 
-    with PoseLogWriter(output, bundle.geometry, format=format, force=force) as writer, \
+    if bag and format != "ros2":
+        raise LogError(f"{output}: a rosbag2 bag holds ROS 2 (CDR) messages; use --format ros2 (a JSON input solves to "
+                       f"foxglove by default)")  # fmt: skip
+    with PoseLogWriter(output, bundle.geometry, format=format, force=force, bag=bag) as writer, \
             ThreadPoolExecutor(max_workers=1, thread_name_prefix="cdprkit-solve") as pool:  # fmt: skip
         pending, queued = [], None
         loop = time.perf_counter()
@@ -178,7 +191,7 @@ def solve_log(
                         finish(queued)
                     queued = ahead
         except LogError as exc:
-            if log.broken is None:  # not a damaged file (e.g. cable names): nothing is committed
+            if not log.damaged:  # not a damaged file (e.g. cable names): nothing is committed
                 raise
             summary.input_error = str(exc)
         summary.read_seconds = time.perf_counter() - loop - busy
@@ -215,28 +228,31 @@ class _ChunkSolver:
     def __init__(self, bundle, method, tolerance, threads, tracking, extra=None):
         self.bundle, self.method, self.tolerance, self.threads, self.tracking = bundle, method, tolerance, threads, tracking
         self.extra = extra or {}
+        # the tolerance certifying methods solve with (NaN for the others, which use none)
+        self.tolerance_used = (float(bundle.geometry.cable_length_tolerance if tolerance is None else tolerance)
+                               if method in CERTIFYING else float("nan"))  # fmt: skip
         self.seconds = 0.0
         self.pose_seconds = 0.0
         self.tracked = 0
 
     def solve(self, lengths: np.ndarray):
-        """BatchResult-like arrays for lengths (n, m) and the start used per row ('network' or
-        'neighbours')."""
+        """Results for lengths (n, m), and per row whether it started from its neighbours' poses
+        (else from the network's guess)."""
         t0 = time.perf_counter()
         options = {"method": self.method, "tolerance": self.tolerance, "threads": self.threads, **self.extra}
         n = len(lengths)
         if not self.tracking or n < 2:
-            result = _arrays(self.bundle.solve_many(lengths, **options))
+            result = self.bundle.solve_many(lengths, **options)
             self.seconds += time.perf_counter() - t0
-            self.pose_seconds += float(np.sum(result["time_s"]))
+            self.pose_seconds += float(np.sum(result.time_s))
             return result, np.zeros(n, dtype=bool)
         even, odd = np.arange(0, n, 2), np.arange(1, n, 2)
-        first = _arrays(self.bundle.solve_many(lengths[even], **options))
+        first = self.bundle.solve_many(lengths[even], **options)
         f = self.bundle.reference.count
-        certified = first["status"] == "unique"
+        certified = first.status == "unique"
         points = np.full((len(even), f, 3), np.nan)
         if certified.any():
-            points[certified] = pose_to_points(self.bundle.reference, first["position"][certified], first["rotation"][certified])
+            points[certified] = pose_to_points(self.bundle.reference, first.position[certified], first.rotation[certified])
         # odd sample 2j+1 sits between even samples j and j+1 (the latter may be past the chunk)
         before = points[: len(odd)]
         after = np.full_like(before, np.nan)
@@ -244,36 +260,14 @@ class _ChunkSolver:
         both = np.isfinite(before[:, 0, 0]) & np.isfinite(after[:, 0, 0])
         start = np.where(np.isfinite(before[:, :1, :1]), before, after)  # one neighbour, or NaN (network)
         start[both] = 0.5 * (before[both] + after[both])
-        second = _arrays(self.bundle.solve_many(lengths[odd], start_points=start, **options))
+        second = self.bundle.solve_many(lengths[odd], start_points=start, **options)
         tracked = np.zeros(n, dtype=bool)
         tracked[odd] = np.isfinite(start[:, 0, 0])
         self.tracked += int(tracked.sum())
-        out = {}
-        for key, a in first.items():
-            if a is None:
-                out[key] = None
-                continue
-            merged = np.empty((n,) + a.shape[1:], dtype=a.dtype)
-            merged[even], merged[odd] = a, second[key]
-            out[key] = merged
+        out = Results.interleave([(even, first), (odd, second)], n)
         self.seconds += time.perf_counter() - t0
-        self.pose_seconds += float(np.sum(out["time_s"]))
+        self.pose_seconds += float(np.sum(out.time_s))
         return out, tracked
-
-
-def _arrays(result) -> dict:
-    return {
-        "status": np.asarray(result.status, dtype=object),
-        "position": result.position,
-        "rotation": result.rotation,
-        "boxes": result.boxes,
-        "iterations": result.iterations,
-        "time_s": result.time_s,
-        "max_residual": result.max_residual,
-        "enclosure_width": result.enclosure_width,
-        "reason": np.asarray(result.reason, dtype=object),
-        "residuals": getattr(result, "residuals", None),
-    }
 
 
 class _Chunk(NamedTuple):
@@ -299,50 +293,73 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
            progress) -> None:
     """Write one solved chunk: solved = (result, tracked) of `solver.solve(lengths[index])`, or
     (None, None) when nothing in it was readable."""
-    # Columns for the whole chunk, then one write_samples call: per-sample Python work here and in
-    # the writer is what made writing cost more than solving.
+    # FkStatus columns for the whole chunk, then one write_samples call: per-sample Python work
+    # here and in the writer is what made writing cost more than solving.
     log_times, stamps, problems, index = chunk.log_times, chunk.stamps, chunk.problems, chunk.index
     n = len(log_times)
-    invalid = np.ones(n, dtype=bool)
-    invalid[index] = False
+    geometry = solver.bundle.geometry
     result, tracked = solved
     positions = np.full((n, 3), np.nan)
     quaternions = np.full((n, 4), np.nan)
     rotations = np.full((n, 3, 3), np.nan)
     status = np.full(n, "invalid_input", dtype=object)
-    message = problems  # the reader's problem for an unreadable sample
-    columns = {"status": status, "message": message, "method": np.full(n, solver.method, dtype=object)}
+    message = problems.copy()  # the reader's problem for an unreadable sample
+    columns = {"status": status, "message": message, "method": solver.method}
     if result is not None:
-        has_pose = np.all(np.isfinite(result["position"]), axis=1)
+        has_pose = np.all(np.isfinite(result.position), axis=1)
         posed = index[has_pose]
-        positions[posed] = result["position"][has_pose]
-        rotations[posed] = result["rotation"][has_pose]
+        positions[posed] = result.position[has_pose]
+        rotations[posed] = result.rotation[has_pose]
         if len(posed):
-            quaternions[posed] = quaternion_from_rotation(result["rotation"][has_pose])
-        names = np.array([str(v) for v in result["status"]], dtype=object)
-        reasons = np.array([str(v) for v in result["reason"]], dtype=object)
+            quaternions[posed] = quaternion_from_rotation(result.rotation[has_pose])
+        names = np.array([str(v) for v in result.status], dtype=object)
+        reasons = np.array([str(v) for v in result.reason], dtype=object)
         unexplained = ~has_pose & (reasons == "")
         reasons[unexplained] = [f"no pose ({name})" for name in names[unexplained]]
         status[index], message[index] = names, reasons
 
-        def column(values, dtype):  # the solved samples' values; the key is absent for invalid ones
-            full = np.zeros(n, dtype=dtype)
-            full[index] = values
-            return np.ma.masked_array(full, mask=invalid)
+        def column(values, fill, dtype=np.float64):  # the solved samples' values, `fill` for the others
+            full = np.full((n,) + np.shape(values)[1:], fill, dtype=dtype)
+            if values is not None:
+                full[index] = values
+            return full
 
-        if result["boxes"] is not None:
-            columns["boxes"] = column(result["boxes"], np.int64)
-        if result["iterations"] is not None:
-            columns["iterations"] = column(result["iterations"], np.int64)
-        columns["solve_time_us"] = column(result["time_s"] * 1e6, np.float64)  # NaN/inf are written null
-        columns["max_cable_residual"] = column(result["max_residual"], np.float64)
-        if result["enclosure_width"] is not None:
-            columns["enclosure_width"] = column(result["enclosure_width"], np.float64)
-        columns["start"] = column(np.where(tracked, "neighbours", "network"), object)
+        if result.boxes is not None:
+            columns["boxes"] = column(result.boxes, -1, np.int32)
+        if result.iterations is not None:
+            columns["iterations"] = column(result.iterations, -1, np.int32)
+        columns["solve_time_us"] = column(result.time_s * 1e6, np.nan)
+        columns["max_cable_residual"] = column(result.max_residual, np.nan)
+        if result.enclosure_width is not None:
+            columns["enclosure_width"] = column(result.enclosure_width, np.nan)
+        if result.position_box is not None:
+            columns["position_min"] = column(result.position_box[:, :, 0], np.nan)
+            columns["position_max"] = column(result.position_box[:, :, 1], np.nan)
+        if getattr(result, "rotation_max_angle_deg", None) is not None:  # where the solver's result gives them
+            columns["rotation_max_angle_deg"] = column(getattr(result, "rotation_max_angle_deg", None), np.nan)
+        if getattr(result, "injective", None) is not None:
+            columns["injective"] = column(getattr(result, "injective", None), False, bool)
+        columns["tolerance"] = column(np.broadcast_to(solver.tolerance_used, len(index)), np.nan)
+        columns["start"] = column(np.where(tracked, "neighbours", "network"), "", object)
+        columns["certified"] = status == "unique"
+        # Per-cable residuals at the pose: which cable fits worst is how a broken encoder shows.
+        residuals = np.full((n, geometry.num_cables), np.nan)
+        if len(posed):
+            residuals[posed] = np.abs(geometry.inverse_kinematics(positions[posed], rotations[posed]) - chunk.lengths[posed])
+        columns["cable_residuals"] = residuals
+        worst = np.full(n, "", dtype=object)
+        if len(posed):
+            worst[posed] = np.asarray(geometry.cable_names, dtype=object)[np.argmax(residuals[posed], axis=1)]
+        named = getattr(result, "worst_cable", None)  # tolerance path: the most likely single outlier
+        if named is not None and (named >= 0).any():
+            worst[index[named >= 0]] = np.asarray(geometry.cable_names, dtype=object)[named[named >= 0]]
+        columns["worst_cable"] = worst
+        columns["has_pose"] = np.isfinite(positions).all(axis=1)
         summary.poses += len(posed)
-        if result.get("residuals") is not None and summary.tolerance is not None:
-            worst = np.max(np.abs(np.nan_to_num(result["residuals"], nan=0.0)), axis=1)
-            summary.over_tolerance += int(np.count_nonzero(worst > summary.tolerance))
+        fitted = getattr(result, "residuals", None)  # the tolerance path's least-squares residuals
+        if fitted is not None and summary.tolerance is not None:
+            largest = np.max(np.abs(np.nan_to_num(fitted, nan=0.0)), axis=1)
+            summary.over_tolerance += int(np.count_nonzero(largest > summary.tolerance))
     writer.write_samples(log_times, stamps, positions, quaternions, rotations, columns)
     counts = summary.counts
     for name, count in zip(*np.unique(status.astype(str), return_counts=True)):

@@ -12,6 +12,7 @@ recorded in each manifest) and for every geometry in a geometries folder that ha
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
@@ -22,6 +23,7 @@ from pathlib import Path
 from ..bundle import FORMAT_VERSION, MANIFEST, load_bundle, read_manifest, write_manifest
 from ..errors import BundleError, CdprkitError, GeometryError, PipelineError
 from ..fk.lm_casadi import build_lm_functions, generate_c, save_lm_functions
+from ..model.conditioning import Conditioning, workspace_conditioning
 from ..model.geometry import Geometry
 from . import stages as st
 from ..util.atomic import atomic_dir
@@ -29,8 +31,18 @@ from ..util.hashing import key_of
 from ..util.version import __version__
 from .cache import Cache
 from .params import Pipeline, default_pipeline, load_pipeline
+from .sizing import size_pipeline
 
 DEFAULT_PIPELINE = Path("pipelines") / "default.yaml"
+
+
+def require_training_extra() -> None:
+    """Training needs torch and matplotlib, which `pip install .` leaves out (solving does not
+    need them): say how to get them instead of failing inside a stage."""
+    missing = [name for name in ("torch", "matplotlib") if importlib.util.find_spec(name) is None]
+    if missing:
+        raise PipelineError(f"training needs {' and '.join(missing)}, which come with the train extra: "
+                            "pip install 'cdprkit[train]'")
 
 
 @dataclass
@@ -49,6 +61,8 @@ class RunResult:
     stages: list[StageReport] = field(default_factory=list)
     manifest: dict = field(default_factory=dict)
     note: str = ""
+    conditioning: Conditioning | None = None
+    sizing: list[str] = field(default_factory=list)   # why each `auto` field got its value
 
     @property
     def did_work(self) -> bool:
@@ -60,11 +74,18 @@ class RunResult:
 
     def summary(self) -> str:
         lines = [f"{self.geometry} with pipeline '{self.pipeline}' -> {self.output}"]
+        if self.sizing:
+            lines.append("  sized to the design:")
+            lines.extend(f"    {line}" for line in self.sizing)
         for s in self.stages:
             took = f"{s.seconds:7.1f} s" if s.status == "ran" else " " * 9
             lines.append(f"  {s.name:<11} {s.status:<11} {took}  key {s.key[:12]}")
         if self.note:
             lines.append(f"  {self.note}")
+        if self.conditioning is not None:
+            lines.append(f"  {self.conditioning.describe()}")
+            if self.conditioning.warning():
+                lines.append(f"  warning: {self.conditioning.warning()}")
         bounds, errors = self.manifest.get("bounds"), self.manifest.get("errors")
         if bounds and errors:
             lines.append(
@@ -138,14 +159,20 @@ def train_bundle(
     echo=None,
 ) -> RunResult:
     """Build (or confirm up to date) the solver bundle of one geometry. See the module docstring."""
+    require_training_extra()
     geometry = geometry if isinstance(geometry, Geometry) else Geometry.from_yaml(geometry)
+    echo = echo or (lambda message: None)
     pipeline = resolve_pipeline(pipeline)
+    pipeline, sizing = size_pipeline(geometry, pipeline, outputs=3 * st.conversion(geometry).count)
+    for line in sizing:
+        echo(f"sizing: {line}")
     output = Path(output) if output is not None else Path("bundles") / geometry.name
     cache = Cache(cache if cache is not None else output.parent / ".cache")
-    echo = echo or (lambda message: None)
     text = _geometry_text(geometry)
     keys, payloads = stage_keys(geometry, pipeline, text)
-    result = RunResult(output, geometry.name, pipeline.name)
+    result = RunResult(output, geometry.name, pipeline.name, conditioning=workspace_conditioning(geometry), sizing=sizing)
+    if result.conditioning.warning():  # said before a long run, not only after it
+        echo(f"warning: {geometry.name}: {result.conditioning.warning()}")
 
     existing, why = _existing_bundle_key(output)
     if existing == keys["bundle"]:
@@ -250,6 +277,7 @@ def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline:
                 "margin": report["margin"],
                 "margin_mode": report["margin_mode"],
                 "shape": report["bound_shape"],
+                "cells": report.get("cells"),
                 "meaning": "interval solver starting box: network guess ± bound, per reference point and coordinate",
             },
             "errors": {
@@ -307,6 +335,7 @@ def retrain(
     echo=None,
 ) -> RetrainResult:
     """Bring every bundle under `folder` up to date, and build one for each new geometry file."""
+    require_training_extra()
     folder = Path(folder)
     echo = echo or (lambda message: None)
     cache = cache if cache is not None else folder / ".cache"

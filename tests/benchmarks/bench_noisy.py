@@ -120,17 +120,17 @@ def main() -> None:
             clean = np.setdiff1d(np.arange(len(lengths)), bad)
             # CPU time of one compiled solve (thread_time around the call, Python call included):
             # wall times on a loaded machine include preemption
-            from cdprkit.fk.interval import interval_model
+            from cdprkit.fk.interval import interval_model, solver_params
 
             _, model = interval_model(geometry)
             rows = np.flatnonzero(inc)[:300]
             guess = bundle.predict_points(lengths[rows]).reshape(len(rows), -1)
             half = np.asarray(bundle.bound, dtype=float).reshape(-1)
-            cpu = []
+            cpu, params = [], solver_params({"tolerance": tol, "enclose": True})
             for k, row in enumerate(rows):
                 region = np.stack([guess[k] - half, guess[k] + half], axis=1)
                 c0 = time.thread_time()
-                model.solve(lengths[row], region, {"tolerance": tol, "enclose": True})
+                model.solve(lengths[row], region, params)
                 cpu.append(time.thread_time() - c0)
             cpu = np.array(cpu)
             print(f"          inconsistent samples, CPU time a solve: median {np.median(cpu) * 1e6:.0f} us, "
