@@ -1,10 +1,13 @@
 """Solver bundles: everything the forward-kinematics solver needs for one robot, in one folder.
 
-Layout (format 1)::
+Layout (format 2)::
 
     manifest.json              format version, versions, geometry sha256, pipeline params, stage keys,
                                calibrated bounds, test-set error statistics, sha256 of every other file
     geometry.yaml              copy of the robot description the bundle was trained for
+    core.json                  the same robot as the numbers the C++ library reads (it parses no YAML):
+                               the geometry's canonical numbers, the workspace angles in radians and
+                               the certified method's defaults (docs/user-guide.md, C++ controller)
     reference_points.json      reference points b_k, conversion matrix C, distances delta, handedness
     network.safetensors        network weights and normalisation (arrays only: loading runs no code)
     lm/{residual,jacobian,lm_step,lm_solve}.casadi   Levenberg-Marquardt functions, casadi serialisation
@@ -26,7 +29,9 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import BundleError, CdprkitError
-from ..fk.certified import solve_many
+from ..fk.certified import WIDENING_FACTOR, solve_many
+from ..fk.interval import WORKSPACE_SPLIT
+from ..fk.results import DEFAULT_ACCURACY
 from ..model.geometry import Geometry
 from ..fk.network import NumpyNetwork, load_network
 from ..model.reference_points import ReferencePoints, points_to_pose
@@ -34,15 +39,36 @@ from ..model.rotations import angles_xyz
 from ..util.hashing import key_of, sha256_file, tree_checksums
 from ..util.version import __version__
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: core.json added
 MANIFEST = "manifest.json"
+CORE = "core.json"
 SELF_HASH = "manifest_sha256"
-REQUIRED_FILES = ("geometry.yaml", "reference_points.json", "network.safetensors", "lm/lm_solve.casadi")
+REQUIRED_FILES = ("geometry.yaml", CORE, "reference_points.json", "network.safetensors", "lm/lm_solve.casadi")
 MANIFEST_KEYS = ("format_version", "cdprkit_version", "geometry", "pipeline", "stages", "bounds", "errors", "files", SELF_HASH)
 
 
 def manifest_self_hash(manifest: dict) -> str:
     return key_of({k: v for k, v in manifest.items() if k != SELF_HASH})
+
+
+def core_numbers(geometry: Geometry) -> dict:
+    """core.json: what the C++ library (cdprkit/cpp/src/bundle.cpp) reads instead of geometry.yaml.
+
+    "geometry" is exactly what `Geometry.sha256` hashes, so the C++ reader checks it against the
+    manifest as `load_bundle` checks geometry.yaml; the angles are repeated in radians as the
+    solver reads them (degrees and back would not give the same bits)."""
+    w = geometry.workspace
+    return {
+        "format_version": FORMAT_VERSION,
+        "geometry": geometry.canonical_numbers(),
+        "workspace_radians": {"rotation_min": w.rotation_min.tolist(), "rotation_max": w.rotation_max.tolist()},
+        "certified": {"accuracy": DEFAULT_ACCURACY, "fast_proof": True, "widening": WIDENING_FACTOR,
+                      "workspace_split": WORKSPACE_SPLIT},
+    }
+
+
+def write_core(folder: Path, geometry: Geometry) -> None:
+    (Path(folder) / CORE).write_text(json.dumps(core_numbers(geometry), indent=1) + "\n")
 
 
 def write_manifest(folder: Path, manifest: dict) -> None:
@@ -184,6 +210,12 @@ def load_bundle(path) -> Bundle:
         raise _fail(folder / "geometry.yaml", f"invalid geometry: {exc}") from None
     if geometry.sha256 != manifest["geometry"].get("sha256"):
         raise _fail(folder / "geometry.yaml", "its canonical numbers do not match the manifest's geometry sha256")
+    try:
+        core = json.loads((folder / CORE).read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise _fail(folder / CORE, f"malformed (truncated or corrupted?): {exc}") from None
+    if core != json.loads(json.dumps(core_numbers(geometry))):  # what C++ reads = what Python solves with
+        raise _fail(folder / CORE, "does not match geometry.yaml; rebuild the bundle with `cdprkit train` or `cdprkit retrain`")
     try:
         reference = ReferencePoints.from_dict(json.loads((folder / "reference_points.json").read_text()))
         network = load_network(folder / "network.safetensors")

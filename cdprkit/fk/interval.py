@@ -15,6 +15,7 @@ from .results import DEFAULT_ACCURACY, Result, Results, Solution, empty_results,
 _MODELS: dict[str, tuple[ReferencePoints, object]] = {}
 _WORKSPACE_BOXES: dict[tuple[str, int], np.ndarray] = {}
 _LOCK = threading.Lock()
+WORKSPACE_SPLIT = 4  # angle subdivisions per axis when enclosing the workspace (search_box)
 
 
 def interval_model(geometry: Geometry) -> tuple[ReferencePoints, "_core.IntervalModel"]:
@@ -37,7 +38,7 @@ def interval_model(geometry: Geometry) -> tuple[ReferencePoints, "_core.Interval
     return cached
 
 
-def search_box(geometry: Geometry, region=None, split: int = 4) -> np.ndarray:
+def search_box(geometry: Geometry, region=None, split: int = WORKSPACE_SPLIT) -> np.ndarray:
     """The (3f, 2) box of reference points that the interval solver searches.
 
     region: None (the geometry's workspace), a pose `Workspace` (enclosed by interval arithmetic:

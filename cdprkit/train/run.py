@@ -20,7 +20,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..bundle import FORMAT_VERSION, MANIFEST, load_bundle, read_manifest, write_manifest
+from ..bundle import FORMAT_VERSION, MANIFEST, load_bundle, read_manifest, write_core, write_manifest
 from ..errors import BundleError, CdprkitError, GeometryError, PipelineError
 from ..fk.lm_casadi import build_lm_functions, generate_c, save_lm_functions
 from ..model.geometry import Geometry
@@ -214,6 +214,7 @@ def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline:
     """Assemble the bundle in a temporary folder beside `output`, then rename it into place."""
     with atomic_dir(output) as tmp:
         (tmp / "geometry.yaml").write_text(geometry_text, encoding="utf-8")
+        write_core(tmp, geometry)
         shutil.copy2(folders["conversion"] / st.REFERENCE_FILE, tmp / st.REFERENCE_FILE)
         shutil.copy2(folders["train"] / st.NETWORK_FILE, tmp / st.NETWORK_FILE)
         (tmp / "report").mkdir()
