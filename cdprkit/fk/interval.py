@@ -84,6 +84,21 @@ def _check_lengths(geometry: Geometry, lengths) -> tuple[np.ndarray | None, str]
     return np.ascontiguousarray(values), ""
 
 
+def solver_params(options) -> "_core.SolverParams":
+    """The compiled solver's options from a mapping of option names (`_core.SolverParams.FIELDS`)."""
+    params = _core.SolverParams()
+    for name, value in options.items():
+        if name not in _core.SolverParams.FIELDS:
+            valid = ", ".join(_core.SolverParams.FIELDS)
+            raise ValueError(f"unknown solver option {name!r} (valid options: {valid})")
+        try:
+            setattr(params, name, value)
+        except TypeError:
+            kind = type(getattr(params, name)).__name__
+            raise ValueError(f"solver option {name!r} must be a {kind}, got {value!r}") from None
+    return params
+
+
 def _options(geometry: Geometry, accuracy: float, tolerance, options: dict) -> dict:
     merged = dict(options)
     merged["accuracy"] = float(accuracy)
@@ -144,7 +159,7 @@ def solve_interval(
     reference, model = interval_model(geometry)
     box = search_box(geometry, region)
     values, problem = _check_lengths(geometry, lengths)
-    params = _options(geometry, accuracy, tolerance, options)
+    params = solver_params(_options(geometry, accuracy, tolerance, options))
     if values is None:
         return Result(status="invalid_input", reason=problem, region=box)
     raw = model.solve(values, np.ascontiguousarray(box), params)
@@ -180,6 +195,6 @@ def solve_interval_batch(
         boxes = np.ascontiguousarray(search_box(geometry, region))
     problems = [_check_lengths(geometry, row)[1] for row in values]
     safe = np.ascontiguousarray(np.where(np.isfinite(values) & (values >= 0), values, 0.0))
-    raws = model.solve_batch(safe, boxes, _options(geometry, accuracy, tolerance, options), int(threads))
+    raws = model.solve_batch(safe, boxes, solver_params(_options(geometry, accuracy, tolerance, options)), int(threads))
     regions = boxes if boxes.ndim == 3 else np.broadcast_to(boxes, (len(values),) + boxes.shape)
     return _results(geometry, values, raws, problems, regions)

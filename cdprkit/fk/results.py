@@ -17,7 +17,7 @@ import numpy as np
 import cdprkit._core as _core
 
 STATUSES = tuple(_core.STATUS_NAMES)                    # the interval solver's statuses
-CERTIFYING_STATUSES = ("unique", "multiple", "none")    # statuses that state a proven fact
+CERTIFYING_STATUSES = tuple(_core.CERTIFYING_STATUSES)  # statuses that state a proven fact
 DEFAULT_ACCURACY = 1e-5  # metres, as in the paper
 
 
