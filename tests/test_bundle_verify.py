@@ -46,7 +46,7 @@ def test_pristine_bundle_loads(pristine):
 
 @pytest.mark.parametrize(
     "name",
-    ["manifest.json", "geometry.yaml", "reference_points.json", "network.safetensors", "lm/lm_solve.casadi", "report/report.png"],
+    ["manifest.json", "geometry.yaml", "core.json", "reference_points.json", "network.safetensors", "lm/lm_solve.casadi", "report/report.png"],
 )
 @pytest.mark.parametrize("where", [0.1, 0.5, 0.9])
 def test_one_flipped_byte_is_refused(bundle, name, where):

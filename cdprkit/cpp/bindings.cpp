@@ -380,7 +380,7 @@ void check_pose_lengths(const cdprkit::PoseSolver& s, const Vector& lengths) {
 
 void bind_pose_solver(nb::module_& mod) {
     using cdprkit::PoseSolver;
-    using cdprkit::Tracker;
+    using Tracker = cdprkit::PoseTracker;
     nb::class_<PoseSolver>(mod, "PoseSolver",
                            "The certified method for one pose at a time: network, box, solve, widening, rigid fit.")
         .def(

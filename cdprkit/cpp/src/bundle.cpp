@@ -453,7 +453,7 @@ struct BundleData {
 
 struct TrackerData {
     std::shared_ptr<const BundleData> bundle;
-    cdprkit::Tracker tracker;
+    PoseTracker tracker;
     TrackerData(std::shared_ptr<const BundleData> b, double v, double w)
         : bundle(std::move(b)), tracker(bundle->solver, v, w) {}
 };

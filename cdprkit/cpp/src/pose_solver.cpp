@@ -203,7 +203,7 @@ PoseResult PoseSolver::solve_in(const double* lengths, const Box& region, const 
     return out;
 }
 
-Tracker::Tracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed)
+PoseTracker::PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed)
     : solver_(std::move(solver)), max_speed_(max_speed), max_angular_speed_(max_angular_speed) {
     if (!(max_speed_ >= 0.0 && std::isfinite(max_speed_)) || !(max_angular_speed_ >= 0.0 && std::isfinite(max_angular_speed_)))
         throw std::invalid_argument("max_speed and max_angular_speed must be finite numbers >= 0");
@@ -214,7 +214,7 @@ Tracker::Tracker(std::shared_ptr<const PoseSolver> solver, double max_speed, dou
     }
 }
 
-PoseResult Tracker::solve(const double* lengths, double t, const SolverParams& params) {
+PoseResult PoseTracker::solve(const double* lengths, double t, const SolverParams& params) {
     const double dt = t - last_t_;
     PoseResult out;
     if (have_last_ && std::isfinite(t) && dt >= 0.0) {

@@ -4,7 +4,7 @@
 // steps and the same arithmetic as the batch path (cdprkit/fk/certified.py, solve_many), so
 // both give the same status and pose.
 //
-// A Tracker starts each solve from the previous certified pose instead, in a box that the speed
+// A PoseTracker starts each solve from the previous certified pose instead, in a box that the speed
 // limits allow for the elapsed time; whenever that box fails it falls back to PoseSolver::solve,
 // so its certificate is never weaker than the certified method's.
 #pragma once
@@ -72,10 +72,10 @@ class PoseSolver {
     double widening_;
 };
 
-class Tracker {
+class PoseTracker {  // cdprkit::Tracker (cdprkit.hpp) is the public wrapper
   public:
     // max_speed: bound of the platform's speed (m/s); max_angular_speed: of its angular speed (rad/s).
-    Tracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed);
+    PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed);
     // Lengths at time t (seconds, non-decreasing between calls; going back starts afresh).
     PoseResult solve(const double* lengths, double t, const SolverParams& params);
     void reset() { have_last_ = false; }
