@@ -4,13 +4,14 @@
 //
 // LENGTHS.csv: one sample a line, "t,l_1,...,l_m" (seconds, metres); lines starting with '#' are
 // skipped. Prints one line a sample: index, status, position (3), rotation (9, row-major), the
-// position enclosure (min 3, max 3), "tracked" (decided in the tracker's box) or "-", and the
-// solve time in microseconds; then a '#' line with the
+// position enclosure (min 3, max 3), "tracked" (decided in the tracker's box) or "-", the solve
+// time the library measured and the whole call's time, in microseconds; then a '#' line with the
 // number of heap allocations made inside the solve calls (a replaced global operator new counts
-// them), which the library promises to be zero after the first call.
+// them; docs/user-guide.md says where they come from).
 #include <cdprkit/cdprkit.hpp>
 
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -68,14 +69,17 @@ int main(int argc, char** argv) {
 
         const bool track = argc == 6;
         cdprkit::Tracker tracker = bundle.tracker(track ? std::atof(argv[4]) : 0.0, track ? std::atof(argv[5]) : 0.0);
+        std::vector<double> call_s(n);  // each call as the controller sees it
         long after_first = 0;
         for (std::size_t k = 0; k < n; ++k) {
+            const auto start = std::chrono::steady_clock::now();
             counting = true;
             if (track)
                 tracker.solve(&lengths[k * m], times[k], results[k]);
             else
                 bundle.solve(&lengths[k * m], results[k]);
             counting = false;
+            call_s[k] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
             if (k == 0) after_first = allocations.load();
         }
 
@@ -86,7 +90,7 @@ int main(int argc, char** argv) {
             for (double v : r.rotation) std::printf(" %.17g", v);
             for (double v : r.position_min) std::printf(" %.17g", v);
             for (double v : r.position_max) std::printf(" %.17g", v);
-            std::printf(" %s %.3f\n", r.tracked ? "tracked" : "-", r.time_s * 1e6);
+            std::printf(" %s %.3f %.3f\n", r.tracked ? "tracked" : "-", r.time_s * 1e6, call_s[k] * 1e6);
         }
         std::printf("# allocations: %ld in the first solve, %ld in the %zu solves after it\n", after_first,
                     allocations.load() - after_first, n ? n - 1 : 0);
