@@ -253,7 +253,7 @@ void verify_files(const std::string& folder, const json& manifest) {
     std::set<std::string> present;  // every regular file below the folder, by POSIX relative path
     std::error_code error;
     for (fs::recursive_directory_iterator it(folder, error), end; !error && it != end; it.increment(error))
-        if (it->is_regular_file()) present.insert(fs::relative(it->path(), folder).generic_string());
+        if (it->is_regular_file()) present.insert(it->path().lexically_relative(folder).generic_string());
     if (error) throw fail(folder, "cannot list the bundle's files: " + error.message());
     present.erase(manifest_name);
     std::vector<std::string> names;
