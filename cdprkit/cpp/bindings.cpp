@@ -403,7 +403,7 @@ void check_pose_lengths(const cdprkit::PoseSolver& s, const Vector& lengths) {
 struct LockedTracker {
     LockedTracker(std::shared_ptr<const cdprkit::PoseSolver> solver, double max_speed, double max_angular_speed)
         : tracker(std::move(solver), max_speed, max_angular_speed) {}
-    cdprkit::Tracker tracker;
+    cdprkit::PoseTracker tracker;
     std::mutex lock;
 };
 
