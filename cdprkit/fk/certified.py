@@ -150,7 +150,8 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | st
         params = _options(geometry, accuracy, tolerance, options)
         params.setdefault("fast_proof", method == "certified")
         # A length tolerance: witness and enclosure around the guess, no branching (docs/interval.md).
-        params.setdefault("enclose", method == "certified" and params["tolerance"] > 0)
+        # (It fits six pose coordinates: robots with fewer cables keep the branch and bound.)
+        params.setdefault("enclose", method == "certified" and params["tolerance"] > 0 and geometry.num_cables >= 6)
         solved = _search(bundle, method, rows, None if method == "interval" else points, params, threads)
         if prove_none and params["enclose"]:  # the whole workspace for what fits nowhere near the guess
             again = np.flatnonzero(solved.status == "inconsistent")
