@@ -128,7 +128,6 @@ void PoseSolver::solve_region(const double* lengths, const Box& region, const So
     out.reason = std::move(r.reason);
     out.boxes += r.boxes;
     out.time_s += r.time_s;
-    out.region = region;
     const bool with_pose = r.status == Status::unique || r.status == Status::multiple || r.status == Status::undecided;
     out.has_pose = with_pose && !r.solutions.empty();
     if (!out.has_pose) return;

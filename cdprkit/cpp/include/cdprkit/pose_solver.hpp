@@ -31,7 +31,6 @@ struct PoseResult {
     double enclosure_width = 0.0;   // widest side of position_box
     double max_residual = 0.0;      // largest |l_i(pose) - l_i| (metres)
     Box box;                        // first solution box (reference-point coordinates)
-    Box region;                     // the box finally searched
     long boxes = 0;                 // summed over every solve of this pose
     double time_s = 0.0;            // network + every solve, measured in C++
     double network_time_s = 0.0;
