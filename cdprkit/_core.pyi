@@ -110,6 +110,7 @@ class PoseSolver:
         bound: NDArray[np.float64],
         workspace: NDArray[np.float64],
         widening: float = 4.0,
+        cells: tuple[NDArray[np.float64], NDArray[np.float64], list[int], NDArray[np.float64]] | None = None,
     ) -> None: ...
     def solve(self, lengths: NDArray[np.float64], params: SolverParams) -> PoseTuple: ...
 

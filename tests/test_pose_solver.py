@@ -137,3 +137,29 @@ def test_rigid_fit_is_the_least_squares_fit_of_points_to_pose(f):
         np.testing.assert_allclose(np.linalg.det(rotation), 1.0, atol=1e-12)
         if noise == 0.0:
             np.testing.assert_allclose(rotation, rotations, rtol=0, atol=1e-12)
+
+
+def test_single_pose_path_uses_the_per_cell_bound_like_the_batch(ipanema3_bundle):
+    """A per-cell bound (fk/cell_bound.py) sets the first box in both paths: cells narrower than
+    the network's error make that box empty, so the widening runs too."""
+    import dataclasses
+
+    from cdprkit.fk.cell_bound import CellBound
+
+    positions, _, lengths = region_poses(ipanema3_bundle, 40, seed=24)
+    centroids = ipanema3_bundle.predict_points(lengths).mean(axis=1)
+    lower, upper = centroids.min(axis=0), centroids.max(axis=0)
+    small = 1e-3 * float(np.max(ipanema3_bundle.bound))  # far below the network's error
+    cells = CellBound(lower, upper, (2, 2, 2), np.array([small, np.nan, 0.5 * np.max(ipanema3_bundle.bound), small,
+                                                         np.nan, 0.8 * np.max(ipanema3_bundle.bound), small, np.nan]))
+    bundle = dataclasses.replace(ipanema3_bundle, cells=cells)
+    batch = bundle.solve_many(lengths, threads=1)
+    widened = 0
+    for k in range(len(lengths)):
+        one = bundle.solve(lengths[k])
+        assert_same(one, batch[k])
+        assert one.status == "unique"
+        widened += one.boxes > 1
+    assert widened > 0  # some guesses fell in the narrow cells and needed the widening
+    uniform = [ipanema3_bundle.solve(lengths[k]).boxes for k in range(len(lengths))]
+    assert uniform != [int(v) for v in batch.boxes]  # so the cells did decide those boxes

@@ -129,7 +129,7 @@ class Bundle:
 
     @functools.cached_property
     def _pose_solver(self) -> PoseSolver:  # the bundle is immutable: built once, on first use
-        return PoseSolver(self.geometry, self.reference, self.network, self.bound)
+        return PoseSolver(self.geometry, self.reference, self.network, self.bound, self.cells)
 
     def tracker(self, max_speed: float, max_angular_speed: float, **options) -> Tracker:
         """A streaming solver: `tracker.solve(lengths, t)` per sample (cdprkit.fk.pose_solver.Tracker).

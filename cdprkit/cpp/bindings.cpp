@@ -3,7 +3,9 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
+#include <nanobind/stl/tuple.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
@@ -11,6 +13,8 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <optional>
+#include <tuple>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -395,7 +399,19 @@ void bind_pose_solver(nb::module_& mod) {
         .def(
             "__init__",
             [](PoseSolver* self, const FKModel& model, const cdprkit::Network& network, Matrix platform, Vector bound,
-               Matrix workspace, double widening) {
+               Matrix workspace, double widening, std::optional<std::tuple<Vector, Vector, std::vector<int>, Vector>> cells) {
+                cdprkit::CellBound grid;
+                if (cells) {
+                    const auto& [lower, upper, shape, half] = *cells;
+                    if (lower.shape(0) != 3 || upper.shape(0) != 3 || shape.size() != 3)
+                        throw std::invalid_argument("cell bound: lower, upper and shape must have 3 values");
+                    for (int d = 0; d < 3; ++d) {
+                        grid.lower[d] = lower.data()[d];
+                        grid.upper[d] = upper.data()[d];
+                        grid.shape[d] = shape[d];
+                    }
+                    grid.bound.assign(half.data(), half.data() + half.size());
+                }
                 if (platform.shape(0) != static_cast<std::size_t>(model.m) || platform.shape(1) != 3)
                     throw std::invalid_argument("platform points must be (m, 3)");
                 if (bound.shape(0) != static_cast<std::size_t>(model.n))
@@ -403,10 +419,12 @@ void bind_pose_solver(nb::module_& mod) {
                 Box ws = box_argument(workspace, model.n, "workspace box");
                 new (self) PoseSolver(model, network, std::vector<double>(platform.data(), platform.data() + platform.size()),
                                       std::vector<double>(bound.data(), bound.data() + bound.size()), std::move(ws),
-                                      widening);
+                                      widening, std::move(grid));
             },
             nb::arg("model"), nb::arg("network"), nb::arg("platform"), nb::arg("bound"), nb::arg("workspace"),
-            nb::arg("widening") = 4.0)
+            nb::arg("widening") = 4.0, nb::arg("cells") = nb::none(),
+            "cells: the bundle's per-cell bound as (lower (3,), upper (3,), shape [3], bound (cells,), NaN: none), "
+            "or None.")
         .def(
             "solve",
             [](const PoseSolver& s, Vector lengths, const SolverParams& params) {

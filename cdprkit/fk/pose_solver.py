@@ -29,14 +29,17 @@ def _result(raw: tuple) -> Result:
 class PoseSolver:
     """`solve(lengths)` for one length vector (m,): the certified method's Result."""
 
-    def __init__(self, geometry, reference, network, bound):
+    def __init__(self, geometry, reference, network, bound, cells=None):
         _, model = interval_model(geometry)
+        grid = None if cells is None else (
+            np.ascontiguousarray(cells.lower, dtype=float), np.ascontiguousarray(cells.upper, dtype=float),
+            [int(v) for v in cells.shape], np.ascontiguousarray(cells.bound, dtype=float))
         self.num_cables = geometry.num_cables
         self._geometry = geometry
         self._compiled = _core.PoseSolver(
             model, network.compiled(), np.ascontiguousarray(geometry.platform_points),
             np.ascontiguousarray(np.asarray(bound, dtype=float).reshape(-1)),
-            np.ascontiguousarray(search_box(geometry, None)), WIDENING_FACTOR)
+            np.ascontiguousarray(search_box(geometry, None)), WIDENING_FACTOR, grid)
         self._default = self.params()
 
     def params(self, tolerance: float | None = None, accuracy: float = DEFAULT_ACCURACY, **options) -> _core.SolverParams:

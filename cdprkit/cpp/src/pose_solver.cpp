@@ -91,20 +91,41 @@ void rigid_fit(int f, const double* body, const double* points, double* position
     }
 }
 
+double CellBound::lookup(int f, const double* guess) const {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    if (empty()) return nan;
+    int ijk[3];
+    for (int d = 0; d < 3; ++d) {  // the same operations, in the same order, as CellBound.cell_of
+        double centroid = 0.0;
+        for (int k = 0; k < f; ++k) centroid += guess[3 * k + d];
+        centroid /= f;
+        const double span = upper[d] > lower[d] ? upper[d] - lower[d] : 1.0;
+        const double scaled = (centroid - lower[d]) / span * shape[d];
+        if (!std::isfinite(scaled) || scaled < 0.0 || scaled > shape[d]) return nan;
+        ijk[d] = std::min(std::max(static_cast<int>(std::floor(scaled)), 0), shape[d] - 1);
+    }
+    return bound[(std::size_t(ijk[0]) * shape[1] + ijk[1]) * shape[2] + ijk[2]];
+}
+
 PoseSolver::PoseSolver(FKModel model, Network network, std::vector<double> platform, std::vector<double> bound,
-                       Box workspace, double widening)
+                       Box workspace, double widening, CellBound cells)
     : model_(std::move(model)),
       network_(std::move(network)),
       platform_(std::move(platform)),
       bound_(std::move(bound)),
       workspace_(std::move(workspace)),
-      widening_(widening) {
+      widening_(widening),
+      cells_(std::move(cells)) {
     if (network_.inputs != model_.m || network_.outputs != model_.n)
         throw std::invalid_argument("the network does not match the model's cables and reference points");
     if (platform_.size() != std::size_t(3 * model_.m)) throw std::invalid_argument("platform points must be (m, 3)");
     if (bound_.size() != std::size_t(model_.n) || workspace_.size() != std::size_t(model_.n))
         throw std::invalid_argument("bound and workspace box must have 3f values");
     if (!(widening_ > 1.0)) throw std::invalid_argument("widening factor must be > 1");
+    if (!cells_.empty() &&
+        (cells_.shape[0] < 1 || cells_.shape[1] < 1 || cells_.shape[2] < 1 ||
+         cells_.bound.size() != std::size_t(cells_.shape[0]) * cells_.shape[1] * cells_.shape[2]))
+        throw std::invalid_argument("cell bound: shape does not match the number of cells");
 }
 
 bool PoseSolver::reject(const double* lengths, PoseResult& out) const {
@@ -168,8 +189,12 @@ PoseResult PoseSolver::solve(const double* lengths, const SolverParams& params) 
     network_.evaluate(lengths, guess, scratch);
     out.network_time_s = seconds_since(start);
     out.time_s = out.network_time_s;
+    const double cell = cells_.lookup(model_.f, guess);
     Box region(n);
-    for (int j = 0; j < n; ++j) region[j] = Interval(guess[j] - bound_[j], guess[j] + bound_[j]);
+    for (int j = 0; j < n; ++j) {
+        const double half = std::isfinite(cell) ? std::min(cell, bound_[j]) : bound_[j];
+        region[j] = Interval(guess[j] - half, guess[j] + half);
+    }
     solve_region(lengths, region, params, out);
     // Widen while the box holds no pose: centred on the guess, clipped into the workspace box.
     SolverParams wide_params = params;

@@ -4,6 +4,8 @@
 // steps and the same arithmetic as the batch path (cdprkit/fk/certified.py, solve_many), so
 // both give the same status and pose.
 //
+// The first box's half-width comes from the bundle's per-cell bound where it has one.
+//
 // A Tracker starts each solve from the previous certified pose instead, in a box that the speed
 // limits allow for the elapsed time; whenever that box fails it falls back to PoseSolver::solve,
 // so its certificate is never weaker than the certified method's.
@@ -41,12 +43,25 @@ struct PoseResult {
 // p_k, for f body points b and world points p (f x 3 each); always a proper rotation.
 void rigid_fit(int f, const double* body, const double* points, double* position, double* rotation);
 
+// Per-cell half-widths of the box around a guess (cdprkit/fk/cell_bound.py, the same lookup): a
+// grid over the guesses' centroids (mean of the f guessed reference points); a cell's bound, where
+// it has one (not NaN), replaces the uniform bound when smaller.
+struct CellBound {
+    double lower[3] = {0, 0, 0}, upper[3] = {0, 0, 0};
+    int shape[3] = {0, 0, 0};
+    std::vector<double> bound;  // shape[0] * shape[1] * shape[2] cells, C order; NaN: none
+
+    bool empty() const { return bound.empty(); }
+    // The cell's half-width for a guess (f x 3), NaN when outside the grid or without its own.
+    double lookup(int f, const double* guess) const;
+};
+
 class PoseSolver {
   public:
     // platform: m x 3 attachment points (for the residual); bound: 3f half-widths of the box around
     // a guess; workspace: the box the widening grows towards.
     PoseSolver(FKModel model, Network network, std::vector<double> platform, std::vector<double> bound,
-               Box workspace, double widening = 4.0);
+               Box workspace, double widening = 4.0, CellBound cells = {});
 
     // The certified method for one length vector (m values). params: the first solve's (fast_proof
     // as given); the widening solves run without fast_proof, as in the batch path.
@@ -69,6 +84,7 @@ class PoseSolver {
     std::vector<double> bound_;
     Box workspace_;
     double widening_;
+    CellBound cells_;
 };
 
 class Tracker {
