@@ -51,7 +51,7 @@ def test_cmake_dir_holds_the_package_config():
     assert (folder.parent.parent.parent / "include" / "cdprkit" / "cdprkit.hpp").is_file()
 
 
-def run_example(programs, bundle_path, lengths, times, *track) -> tuple[list[str], np.ndarray, list[bool], str]:
+def run_example(programs, bundle_path, lengths, times, *track) -> tuple[list[str], np.ndarray, list[bool], str, list[int]]:
     csv = Path(bundle_path).parent / "trajectory.csv"
     rows = ["# t, lengths"] + [",".join(repr(float(v)) for v in (t, *row)) for t, row in zip(times, lengths)]
     csv.write_text("\n".join(rows) + "\n")
@@ -64,7 +64,8 @@ def run_example(programs, bundle_path, lengths, times, *track) -> tuple[list[str
     statuses = [t[1] for t in table]
     numbers = np.array([[float(v) for v in t[2:20]] for t in table])  # position, rotation, enclosure
     tracked = [t[20] == "tracked" for t in table]
-    return statuses, numbers, tracked, lines[-1]
+    boxes = [int(t[21]) for t in table]
+    return statuses, numbers, tracked, lines[-1], boxes
 
 
 def expected(result) -> np.ndarray:
@@ -87,18 +88,19 @@ def test_example_solves_like_python(programs, ipanema3_bundle):
     t, lengths, _ = trajectory_lengths(ipanema3_bundle, 60)
     lengths[7, 2], lengths[11, 0] = np.nan, -1.0  # invalid samples
     lengths[20, 0] += 0.05  # no pose fits near the guess: the widening runs
-    statuses, numbers, _, summary = run_example(programs, ipanema3_bundle.path, lengths, t)
+    statuses, numbers, _, summary, boxes = run_example(programs, ipanema3_bundle.path, lengths, t)
     python = [ipanema3_bundle.solve(row) for row in lengths]
     assert statuses == [r.status for r in python]
     assert statuses.count("unique") >= 57 and statuses[7] == statuses[11] == "invalid_input"
     np.testing.assert_allclose(numbers, np.array([expected(r) for r in python]), rtol=0, atol=1e-9)
+    assert boxes == [r.boxes or 0 for r in python]
     assert summary.startswith("# allocations:")
 
 
 def test_example_tracks_like_python(programs, ipanema3_bundle):
     t, lengths, limits = trajectory_lengths(ipanema3_bundle, 80, seed=6)
     t[50:] -= 0.02  # time goes back once: the tracker starts afresh
-    statuses, numbers, tracked, _ = run_example(programs, ipanema3_bundle.path, lengths, t, "--track", *limits)
+    statuses, numbers, tracked, _, boxes = run_example(programs, ipanema3_bundle.path, lengths, t, "--track", *limits)
     tracker = ipanema3_bundle.tracker(*limits)
     python = [tracker.solve(row, s) for row, s in zip(lengths, t)]
     assert statuses == [r.status for r in python] and set(statuses) == {"unique"}
@@ -175,3 +177,26 @@ def test_pristine_bundle_loads_in_cpp(programs, ipanema3_bundle):
     assert (code, message) == (0, f"ok {ipanema3_bundle.name} 8 4")
     code, message = check_load(programs, str(ipanema3_bundle.path) + "/./")  # printed as pathlib prints it
     assert code == 0
+
+
+def test_example_uses_the_per_cell_bound_like_python(programs, ipanema3_bundle, tmp_path):
+    """The manifest's per-cell bound (fk/cell_bound.py) reaches the C++ library: cells far narrower
+    than the network's error make some first boxes empty, so both sides widen the same samples."""
+    from cdprkit.fk.cell_bound import CellBound
+
+    folder = tmp_path / "bundle"
+    shutil.copytree(ipanema3_bundle.path, folder)
+    t, lengths, _ = trajectory_lengths(ipanema3_bundle, 40, seed=9)
+    centroids = ipanema3_bundle.predict_points(lengths).mean(axis=1)
+    top = float(np.max(ipanema3_bundle.bound))
+    cells = CellBound(centroids.min(axis=0), centroids.max(axis=0), (2, 1, 1), np.array([1e-3 * top, np.nan]))
+    rewrite_manifest(folder, lambda m: m["bounds"].update(cells=cells.to_dict()))
+    narrowed = cdprkit.load_bundle(folder)
+    assert narrowed.cells is not None
+    statuses, numbers, _, _, boxes = run_example(programs, folder, lengths, t)
+    python = [narrowed.solve(row) for row in lengths]
+    assert statuses == [r.status for r in python] and set(statuses) == {"unique"}
+    np.testing.assert_allclose(numbers, np.array([expected(r) for r in python]), rtol=0, atol=1e-9)
+    assert boxes == [r.boxes for r in python]
+    uniform = [ipanema3_bundle.solve(row).boxes for row in lengths]
+    assert uniform != boxes  # the cells did change the first boxes

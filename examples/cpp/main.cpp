@@ -90,7 +90,7 @@ int main(int argc, char** argv) {
             for (double v : r.rotation) std::printf(" %.17g", v);
             for (double v : r.position_min) std::printf(" %.17g", v);
             for (double v : r.position_max) std::printf(" %.17g", v);
-            std::printf(" %s %.3f %.3f\n", r.tracked ? "tracked" : "-", r.time_s * 1e6, call_s[k] * 1e6);
+            std::printf(" %s %ld %.3f %.3f\n", r.tracked ? "tracked" : "-", r.boxes, r.time_s * 1e6, call_s[k] * 1e6);
         }
         std::printf("# allocations: %ld in the first solve, %ld in the %zu solves after it\n", after_first,
                     allocations.load() - after_first, n ? n - 1 : 0);

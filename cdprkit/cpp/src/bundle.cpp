@@ -440,6 +440,33 @@ void fill(const PoseResult& r, Result& out) {
     out.reason.assign(r.reason);  // keeps out's buffer when it is large enough
 }
 
+// The per-cell bound of manifest["bounds"]["cells"] (cdprkit/fk/cell_bound.py, to_dict), empty
+// when the bundle was calibrated without cells; the same lookup as Python's, in PoseSolver.
+CellBound read_cells(const json& manifest, const std::string& file) {
+    CellBound cells;
+    const json& b = manifest["bounds"];
+    if (!b.is_object() || !b.contains("cells") || b["cells"].is_null()) return cells;
+    try {
+        const json& c = b["cells"];
+        const std::vector<double> lower = numbers(c.at("lower"), 3, "lower"), upper = numbers(c.at("upper"), 3, "upper");
+        std::size_t count = 1;
+        for (int d = 0; d < 3; ++d) {
+            cells.lower[d] = lower[d];
+            cells.upper[d] = upper[d];
+            cells.shape[d] = c.at("shape").at(d).get<int>();
+            if (cells.shape[d] < 1) throw std::invalid_argument("cell shape must be positive");
+            count *= std::size_t(cells.shape[d]);
+        }
+        const json& bound = c.at("bound");
+        if (!bound.is_array() || bound.size() != count) throw std::invalid_argument("cell count does not match the shape");
+        for (const json& v : bound)
+            cells.bound.push_back(v.is_null() ? std::numeric_limits<double>::quiet_NaN() : v.get<double>());
+    } catch (const std::exception& exc) {
+        throw fail(file, std::string("malformed per-cell bound: ") + short_what(exc));
+    }
+    return cells;
+}
+
 }  // namespace
 
 namespace detail {
@@ -525,12 +552,14 @@ Bundle Bundle::load(const std::string& path) {
     if (network.inputs != data->m)
         throw fail(join(folder, "network.safetensors"), "network takes " + std::to_string(network.inputs) +
                                                            " lengths, the robot has " + std::to_string(data->m) + " cables");
+    CellBound cells = read_cells(manifest, join(folder, manifest_name));
     try {
         FKModel model = FKModel::build(data->m, data->f, anchors.data(), platform.data(), conversion.data(), body.data(),
                                        handedness);
         Box workspace = pose_region_box(model, pos_lo.data(), pos_hi.data(), ang_lo.data(), ang_hi.data(), split);
         data->solver = std::make_shared<const PoseSolver>(std::move(model), std::move(network), std::move(platform),
-                                                          std::move(bound), std::move(workspace), widening);
+                                                          std::move(bound), std::move(workspace), widening,
+                                                          std::move(cells));
     } catch (const std::exception& exc) {
         throw fail(folder, std::string("cannot build the solver: ") + exc.what());
     }
