@@ -27,7 +27,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from ..errors import LogError
-from ..fk.certified import CERTIFYING, METHODS
+from ..fk.certified import CERTIFYING, METHODS, estimate_tolerance
 from ..fk.results import Results
 from ..model.reference_points import pose_to_points
 from ..model.rotations import quaternion_from_rotation
@@ -58,6 +58,9 @@ class SolveLogSummary:
     pose_seconds: float = 0.0  # sum of the per-pose solve times (solve_many's time_s), all threads
     tracked: int = 0
     input_error: str | None = None
+    tolerance: float | None = None  # the length tolerance used (metres; chosen by the log for "auto")
+    auto_tolerance: bool = False
+    over_tolerance: int = 0  # solved samples whose least-squares pose misses some length by more
 
     @property
     def rate(self) -> float:
@@ -72,6 +75,10 @@ class SolveLogSummary:
             f"{self.write_seconds:.2f} s while the solver thread took {self.solve_seconds:.2f} s; {self.tracked} "
             f"samples started from their neighbours' certified poses)",
         ]
+        if self.tolerance is not None:
+            chosen = " (auto: 4 x the noise level of the least-squares residuals)" if self.auto_tolerance else ""
+            lines.append(f"tolerance {self.tolerance * 1e3:.3f} mm{chosen}; {self.over_tolerance} samples needed more "
+                         f"than the tolerance (least-squares residual above it)")
         return "\n".join(lines)
 
 
@@ -89,7 +96,7 @@ def solve_log(
     method: str = "certified",
     topic: str | None = None,
     format: str | None = None,
-    tolerance: float | None = None,
+    tolerance: float | str | None = None,
     force: bool = False,
     progress: Callable[[int], None] | None = None,
     expect: Callable[[int | None], None] | None = None,
@@ -108,6 +115,8 @@ def solve_log(
     format: 'ros2' or 'foxglove'; None picks ros2 for a CDR input, foxglove for a JSON one.
     max_time_s: time limit of each interval search of one sample (the solver's own default, 60 s,
     when None); a sample that hits it is `undecided`. Widening runs one search per step.
+    tolerance: metres, None (the geometry's), or "auto": estimated from the first AUTO_SAMPLES
+    readable samples (`estimate_tolerance`), in a first pass over the log.
     progress(n) is called after each chunk with the number of samples it held; expect(count) once
     the input is open, with its message count from the summary (None without one). A truncated or
     damaged input (corrupt bytes, a truncated or missing file) does not raise: everything readable
@@ -130,6 +139,12 @@ def solve_log(
     if format is None:
         format = "ros2" if log.kind == "ros2" else "foxglove"
     summary = SolveLogSummary(input, output, method, format, log.topic)
+    if tolerance == "auto":
+        tolerance = _auto_tolerance(bundle, input, topic, threads)
+        summary.auto_tolerance = True
+    elif isinstance(tolerance, str):
+        raise LogError(f"tolerance must be a number of metres or 'auto', got {tolerance!r}")
+    summary.tolerance = None if tolerance is None else float(tolerance)
     if expect is not None:
         expect(log.message_count)
     start = time.perf_counter()
@@ -192,6 +207,21 @@ def solve_log(
     summary.tracked = solver.tracked
     summary.pose_seconds = solver.pose_seconds
     return summary
+
+
+AUTO_SAMPLES = 20_000
+
+
+def _auto_tolerance(bundle, input, topic, threads) -> float:
+    rows = []
+    for _, _, lengths, problem in CableLengthLog(input, bundle.geometry, topic):
+        if problem is None:
+            rows.append(lengths)
+            if len(rows) >= AUTO_SAMPLES:
+                break
+    if not rows:
+        raise LogError(f"{input}: no readable sample to estimate a tolerance from")
+    return estimate_tolerance(bundle, np.asarray(rows, dtype=float).reshape(len(rows), -1), threads=threads)
 
 
 class _ChunkSolver:
@@ -320,9 +350,16 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
         worst = np.full(n, "", dtype=object)
         if len(posed):
             worst[posed] = np.asarray(geometry.cable_names, dtype=object)[np.argmax(residuals[posed], axis=1)]
+        named = getattr(result, "worst_cable", None)  # tolerance path: the most likely single outlier
+        if named is not None and (named >= 0).any():
+            worst[index[named >= 0]] = np.asarray(geometry.cable_names, dtype=object)[named[named >= 0]]
         columns["worst_cable"] = worst
         columns["has_pose"] = np.isfinite(positions).all(axis=1)
         summary.poses += len(posed)
+        fitted = getattr(result, "residuals", None)  # the tolerance path's least-squares residuals
+        if fitted is not None and summary.tolerance is not None:
+            largest = np.max(np.abs(np.nan_to_num(fitted, nan=0.0)), axis=1)
+            summary.over_tolerance += int(np.count_nonzero(largest > summary.tolerance))
     writer.write_samples(log_times, stamps, positions, quaternions, rotations, columns)
     counts = summary.counts
     for name, count in zip(*np.unique(status.astype(str), return_counts=True)):

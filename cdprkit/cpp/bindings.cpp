@@ -120,6 +120,10 @@ void bind_solver_params(nb::module_& mod) {
     field(cls, names, "max_boxes", &SolverParams::max_boxes, "boxes before giving up (undecided)");
     field(cls, names, "max_time_s", &SolverParams::max_time_s, "wall time before giving up (undecided)");
     field(cls, names, "fast_proof", &SolverParams::fast_proof, "Newton from the middle and one Krawczyk test first");
+    field(cls, names, "enclose", &SolverParams::enclose, "length tolerance: witness and enclosure, no branching");
+    field(cls, names, "growth", &SolverParams::growth, "enclose: pose box reach beyond the fit, in spreads");
+    field(cls, names, "enclose_ratio", &SolverParams::enclose_ratio, "enclose: contract again below this fraction");
+    field(cls, names, "fit_only", &SolverParams::fit_only, "enclose: only the least-squares pose");
     cls.attr("FIELDS") = nb::tuple(names);
     cls.def("__repr__", [](nb::handle self) {
         std::string out = "SolverParams(";
@@ -225,6 +229,10 @@ nb::dict result_dict(const cdprkit::SolveResult& r) {
     d["boxes"] = r.boxes;
     d["proofs"] = r.proofs;
     d["time_s"] = r.time_s;
+    d["injective"] = r.injective;
+    if (!r.fit.empty()) d["fit"] = make_array(r.fit, {r.fit.size()});
+    d["searched"] = box_array(r.searched);
+    if (!r.pose_box.empty()) d["pose_box"] = box_array(r.pose_box);
     nb::list sols;
     for (const auto& s : r.solutions) {
         nb::dict e;
@@ -324,7 +332,7 @@ void bind_model(nb::module_& mod) {
                      rs = cdprkit::solve_interval_batch(md, lengths.data(), count, boxes, p, threads);
                  }
                  std::vector<double> status(count), nboxes(count), time_s(count), nsol(count), box(count * n * 2, NAN),
-                     position(count * 6, NAN);
+                     position(count * 6, NAN), injective(count), fit(count * n, NAN), pose_box(count * 12, NAN);
                  nb::list reasons;
                  for (std::size_t i = 0; i < count; ++i) {
                      const cdprkit::SolveResult& r = rs[i];
@@ -333,6 +341,13 @@ void bind_model(nb::module_& mod) {
                      time_s[i] = r.time_s;
                      nsol[i] = static_cast<double>(r.solutions.size());
                      reasons.append(r.reason);
+                     injective[i] = r.injective ? 1.0 : 0.0;
+                     for (std::size_t j = 0; j < r.fit.size() && j < n; ++j) fit[i * n + j] = r.fit[j];
+                     if (r.pose_box.size() == 6 && !cdprkit::is_empty(r.pose_box))
+                         for (int j = 0; j < 6; ++j) {
+                             pose_box[i * 12 + 2 * j] = r.pose_box[j].lo;
+                             pose_box[i * 12 + 2 * j + 1] = r.pose_box[j].hi;
+                         }
                      if (r.solutions.empty()) continue;
                      const cdprkit::SolutionBox& s = r.solutions[0];
                      for (std::size_t j = 0; j < n; ++j) {
@@ -352,12 +367,16 @@ void bind_model(nb::module_& mod) {
                  d["box"] = make_array(box, {count, n, 2});
                  d["position"] = make_array(position, {count, 3, 2});
                  d["reason"] = reasons;
+                 d["injective"] = make_array(injective, {count});
+                 d["fit"] = make_array(fit, {count, n});
+                 d["pose_box"] = make_array(pose_box, {count, 6, 2});
                  return d;
              },
              nb::arg("lengths"), nb::arg("regions"), nb::arg("params"), nb::arg("threads") = 1,
              "solve_batch with array results: status codes (index into STATUS_NAMES), boxes, time_s, the "
              "number of solution boxes, the first solution box (N, 3f, 2) and its position enclosure "
-             "(N, 3, 2) (NaN without one), and the reasons (list of str).");
+             "(N, 3, 2) (NaN without one), the reasons (list of str); enclose: injective (N,), the fit's "
+             "reference points (N, 3f) and the pose enclosure (N, 6, 2) (NaN without).");
 }
 
 // ---- one pose at a time (pose_solver.hpp) -----------------------------------------------------------
