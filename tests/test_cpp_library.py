@@ -157,7 +157,17 @@ TAMPERING = {
     "unlisted required file": lambda b: (rewrite_manifest(b, lambda m: m["files"].pop("core.json")),
                                          b.joinpath("core.json").unlink()),
     "not a folder": lambda b: shutil.rmtree(b),
+    "core.json of another robot": lambda b: edit_core(b, lambda c: c["geometry"]["cables"][0]["anchor"].__setitem__(0, 9.0)),
 }
+
+
+def edit_core(folder: Path, change) -> None:
+    """Change core.json and re-checksum it in the manifest: only the geometry check can catch it."""
+    path = folder / "core.json"
+    core = json.loads(path.read_text())
+    change(core)
+    path.write_text(json.dumps(core, indent=1))
+    rewrite_manifest(folder, lambda m: m["files"].update({"core.json": hashlib.sha256(path.read_bytes()).hexdigest()}))
 
 
 @pytest.mark.parametrize("case", sorted(TAMPERING))
