@@ -44,7 +44,7 @@ class StubBundle:
             status=np.where(none, "none", "unique").tolist(), position=position, rotation=rotation,
             boxes=1 + (lengths[:, 2] * 10).astype(np.int64) % 4, iterations=None, time_s=lengths[:, 7] * 1.7e-5,
             max_residual=residual, enclosure_width=np.where(none, np.inf, lengths[:, 1] * 3.1e-11),
-            reason=[""] * n,
+            reason=[""] * n, position_box=None,
         )  # fmt: skip
 
 
