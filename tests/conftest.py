@@ -59,3 +59,21 @@ def other_robot_bundle(tmp_path_factory):
     path = tmp_path_factory.mktemp("other-robot") / "other.yaml"
     path.write_text(yaml.safe_dump(other_robot(), sort_keys=False))
     return _quick_bundle(tmp_path_factory, path, "other")
+
+
+@pytest.fixture(scope="session")
+def mirror_robot():
+    """All anchors in the plane z = 2 and a planar platform: a pose and its mirror image through
+    that plane (position z -> 4 - z, XYZ angles (a, b, c) -> (-a, -b, c)) have the same lengths."""
+    import numpy as np
+
+    import cdprkit
+
+    anchors = np.array(
+        [[-2, 1.5, 2], [0, 1.6, 2], [2, 1.5, 2], [2.1, 0, 2], [2, -1.5, 2], [0, -1.6, 2], [-2, -1.5, 2], [-2.1, 0, 2]],
+        dtype=float,
+    )
+    phi = np.radians(np.arange(8) * 45 + 10)
+    platform = np.stack([0.1 * np.cos(phi), 0.08 * np.sin(phi), np.zeros(8)], axis=1)
+    workspace = cdprkit.Workspace.from_degrees([-0.5, -0.5, 1.0], [0.5, 0.5, 3.0], [-15] * 3, [15] * 3)
+    return cdprkit.Geometry(name="mirror", anchors=anchors, platform_points=platform, workspace=workspace)

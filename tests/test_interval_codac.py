@@ -360,21 +360,8 @@ def test_codac_reproves_every_claimed_unique_domain():
     assert "krawczyk" in proofs and "injectivity" in proofs, proofs
 
 
-def mirror_robot():
-    """All anchors in the plane z = 2 and a planar platform: a pose and its mirror image through
-    that plane (z -> 4 - z, XYZ angles (a, b, c) -> (-a, -b, c)) have the same lengths."""
-    anchors = np.array(
-        [[-2, 1.5, 2], [0, 1.6, 2], [2, 1.5, 2], [2.1, 0, 2], [2, -1.5, 2], [0, -1.6, 2], [-2, -1.5, 2], [-2.1, 0, 2]],
-        dtype=float,
-    )
-    phi = np.radians(np.arange(8) * 45 + 10)
-    platform = np.stack([0.1 * np.cos(phi), 0.08 * np.sin(phi), np.zeros(8)], axis=1)
-    workspace = Workspace.from_degrees([-0.5, -0.5, 1.0], [0.5, 0.5, 3.0], [-15] * 3, [15] * 3)
-    return cdprkit.Geometry(name="mirror", anchors=anchors, platform_points=platform, workspace=workspace)
-
-
-def test_multiple_domains_are_disjoint_each_pose_in_exactly_one_and_reproven():
-    geometry = mirror_robot()
+def test_multiple_domains_are_disjoint_each_pose_in_exactly_one_and_reproven(mirror_robot):
+    geometry = mirror_robot
     reference, _ = interval_model(geometry)
     system = System(geometry, reference)
     position, angles = np.array([0.1, 0.2, 1.4]), np.radians([5, -3, 10])

@@ -151,22 +151,9 @@ def test_lengths_from_no_pose_give_none():
     assert result.status == "none", result.reason
 
 
-def mirror_robot():
-    """All anchors in the plane z = 2 and a planar platform: a pose and its mirror image through
-    that plane (position z -> 4 - z, XYZ angles (a, b, c) -> (-a, -b, c)) have the same lengths."""
-    anchors = np.array(
-        [[-2, 1.5, 2], [0, 1.6, 2], [2, 1.5, 2], [2.1, 0, 2], [2, -1.5, 2], [0, -1.6, 2], [-2, -1.5, 2], [-2.1, 0, 2]],
-        dtype=float,
-    )
-    phi = np.radians(np.arange(8) * 45 + 10)
-    platform = np.stack([0.1 * np.cos(phi), 0.08 * np.sin(phi), np.zeros(8)], axis=1)
-    workspace = Workspace.from_degrees([-0.5, -0.5, 1.0], [0.5, 0.5, 3.0], [-15] * 3, [15] * 3)
-    return cdprkit.Geometry(name="mirror", anchors=anchors, platform_points=platform, workspace=workspace)
-
-
 @pytest.mark.parametrize("pose", [([0.1, 0.2, 1.4], [5, -3, 10]), ([-0.3, 0.05, 1.7], [-8, 12, -4])])
-def test_two_solutions_are_both_found(pose):
-    geometry = mirror_robot()
+def test_two_solutions_are_both_found(pose, mirror_robot):
+    geometry = mirror_robot
     reference, _ = interval_model(geometry)
     position, angles = np.array(pose[0]), np.radians(pose[1])
     mirror_position = position * [1, 1, -1] + [0, 0, 4]
@@ -250,10 +237,10 @@ def test_batch_matches_single_solves_and_threads():
         assert a.boxes == b.boxes == c.boxes
 
 
-def test_injectivity_is_never_claimed_on_a_box_holding_two_poses_with_the_same_lengths():
+def test_injectivity_is_never_claimed_on_a_box_holding_two_poses_with_the_same_lengths(mirror_robot):
     """The uniqueness test used with a length tolerance (full column rank of the interval Jacobian)
     must fail on any box that holds two solutions: here the mirror robot's two poses."""
-    geometry = mirror_robot()
+    geometry = mirror_robot
     reference, model = interval_model(geometry)
     position, angles = np.array([0.1, 0.2, 1.4]), np.radians([5, -3, 10])
     a = cdprkit.pose_to_points(reference, position, cdprkit.rotation_xyz(angles)).ravel()

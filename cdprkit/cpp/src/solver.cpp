@@ -625,43 +625,6 @@ const std::vector<std::vector<int>>& pose_subsets(int m) {
     return table[m];
 }
 
-// Inverse of a 6 x 6 matrix (Gauss-Jordan, partial pivoting, on the stack); false if near singular.
-bool invert6(const double* A, double* inv) {
-    constexpr int n = pose_dim;
-    double a[n * n];
-    std::copy(A, A + n * n, a);
-    std::fill(inv, inv + n * n, 0.0);
-    double scale = 0.0;
-    for (int i = 0; i < n; ++i) inv[i * n + i] = 1.0;
-    for (int i = 0; i < n * n; ++i) scale = std::max(scale, std::fabs(a[i]));
-    if (!(scale > 0.0) || !std::isfinite(scale)) return false;
-    for (int c = 0; c < n; ++c) {
-        int p = c;
-        for (int r = c + 1; r < n; ++r)
-            if (std::fabs(a[r * n + c]) > std::fabs(a[p * n + c])) p = r;
-        if (!(std::fabs(a[p * n + c]) > 1e-13 * scale)) return false;
-        if (p != c)
-            for (int j = 0; j < n; ++j) {
-                std::swap(a[p * n + j], a[c * n + j]);
-                std::swap(inv[p * n + j], inv[c * n + j]);
-            }
-        const double d = 1.0 / a[c * n + c];
-        for (int j = 0; j < n; ++j) {
-            a[c * n + j] *= d;
-            inv[c * n + j] *= d;
-        }
-        for (int r = 0; r < n; ++r) {
-            if (r == c) continue;
-            const double f = a[r * n + c];
-            if (f == 0.0) continue;
-            for (int j = 0; j < n; ++j) {
-                a[r * n + j] -= f * a[c * n + j];
-                inv[r * n + j] -= f * inv[c * n + j];
-            }
-        }
-    }
-    return true;
-}
 }  // namespace
 
 ToleranceProver::ToleranceProver(const Problem& pb, const SolverParams& params)
@@ -821,7 +784,7 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
                 double A[pose_dim * pose_dim], Ainv[pose_dim * pose_dim];
                 for (int r = 0; r < pose_dim; ++r)
                     for (int b = 0; b < pose_dim; ++b) A[r * pose_dim + b] = J[rows[r] * pose_dim + b];
-                if (!invert6(A, Ainv)) continue;
+                if (!linalg::inverse(pose_dim, A, Ainv)) continue;
                 double* Z = inverses_.data() + count_ * size;
                 for (int a = 0; a < pose_dim; ++a) {
                     double sc = 0.0;

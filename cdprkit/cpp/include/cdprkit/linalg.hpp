@@ -10,10 +10,21 @@
 namespace cdprkit {
 namespace linalg {
 
+// Sizes up to this are worked on the stack (3 f with f <= 4, and the 6 pose coordinates: every
+// caller's), so the hot paths allocate nothing here.
+constexpr int stack_dim = 12;
+
 // Inverse of the n x n matrix A by Gauss-Jordan elimination with partial pivoting. Returns false
 // when a pivot is (relatively) negligible: the matrix is numerically singular.
 inline bool inverse(int n, const double* A, double* inv, double rel_tol = 1e-13) {
-    std::vector<double> a(A, A + n * n);
+    double stack[stack_dim * stack_dim];
+    std::vector<double> heap;
+    double* a = stack;
+    if (n > stack_dim) {
+        heap.resize(std::size_t(n) * n);
+        a = heap.data();
+    }
+    std::copy(A, A + n * n, a);
     std::fill(inv, inv + n * n, 0.0);
     for (int i = 0; i < n; ++i) inv[i * n + i] = 1.0;
     double scale = 0.0;
