@@ -8,8 +8,9 @@
 # on 16 cables degree 3.
 #
 # What differs from the paper (pipelines/paper.yaml) and why:
-# - inputs are the squared cable lengths, which are nearly linear in the reference-point positions,
-#   and the model is a polynomial in them, fitted by least squares in float64 with 2 Lawson
+# - inputs are the squared cable lengths, which are nearly linear in the reference-point positions
+#   (or the plain lengths where a pilot fit does better: suspended robots), and the model is a
+#   polynomial in them, fitted by least squares in float64 with 2 Lawson
 #   reweightings towards the smallest maximum error (the bound is set by the maximum), and frozen,
 #   plus a small MLP trained on what the polynomial misses. The polynomial is where the accuracy
 #   comes from: on IPAnema 3 it alone reaches a test maximum of ~1.6 mm in ~15 s, while an MLP of
@@ -33,7 +34,7 @@ train:
   networks: joint
   hidden: auto
   activation: tanh
-  features: squared
+  features: auto
   skip_degree: auto
   skip_reweightings: 2
   residual_init_scale: 0.0

@@ -43,7 +43,8 @@ def design(cables: int, flat: bool = False, name: str | None = None) -> cdprkit.
 @pytest.mark.parametrize("flat", [False, True])
 def test_default_sizing_fits_every_design_within_the_budget(cables, flat):
     geometry = design(cables, flat)
-    pipeline, reasons = size_pipeline(geometry, default_pipeline(), outputs=9 if flat else 12)
+    squared = parse_pipeline("name: s\ntrain: {features: squared}\n")  # the features pilot is tested below
+    pipeline, reasons = size_pipeline(geometry, squared, outputs=9 if flat else 12)
     train, sample, budget = pipeline.params["train"], pipeline.params["sample"], pipeline.params["sizing"]
     assert AUTO not in (train["skip_degree"], train["hidden"], train["epochs"], sample["train"], sample["test"])
     count = monomials(cables, train["skip_degree"])
@@ -74,6 +75,15 @@ def test_sizing_follows_the_design_and_the_budget(ipanema3):
     assert resolved.params["sample"]["train"] == 1234 and resolved.params["train"]["skip_degree"] == 1
     quick = cdprkit.train.params.load_pipeline(ROOT / "pipelines" / "quick.yaml")
     assert size_pipeline(ipanema3, quick, outputs=12) == (quick, [])
+
+
+def test_features_pilot_picks_plain_lengths_for_a_suspended_design(ipanema3):
+    caroca = cdprkit.Geometry.from_yaml(GEOMETRIES / "caroca.yaml")
+    pipeline, reasons = size_pipeline(caroca, default_pipeline(), outputs=12)
+    assert pipeline.params["train"]["features"] == "lengths"
+    assert reasons[0].startswith("train.features = lengths: pilot degree-2 fit, held-out maximum squared")
+    pipeline, _ = size_pipeline(ipanema3, default_pipeline(), outputs=12)
+    assert pipeline.params["train"]["features"] == "squared"
 
 
 def test_auto_is_refused_where_it_means_nothing():

@@ -57,8 +57,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
                           help="joint: one network for all reference points; per_point: one per point (paper)"),
         "hidden": Field("ints", AUTO, 1, auto=True, help="hidden layer widths"),
         "activation": Field("choice", "tanh", choices=("tanh", "relu", "silu", "gelu", "logistic")),
-        "features": Field("choice", "squared", choices=("lengths", "squared"),
-                          help="network inputs: cable lengths, or their squares (nearly linear in the positions)"),
+        "features": Field("choice", AUTO, choices=("lengths", "squared"), auto=True,
+                          help="network inputs: cable lengths, or their squares (nearly linear in the positions); "
+                               "auto: whichever a pilot degree-2 fit does better with"),
         "skip_degree": Field("int", AUTO, 0, 6, auto=True, help="add a polynomial of the inputs up to this degree, fitted by least squares and frozen (0: none)"),
         "skip_reweightings": Field("int", 2, 0, 20,
                                    help="Lawson reweighting steps of the polynomial fit towards a smaller maximum error (0: plain least squares)"),

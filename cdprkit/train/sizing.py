@@ -8,6 +8,11 @@ monomials) and rounded down, so estimates err long. The choice is deterministic 
 time), so a design and a pipeline always resolve to the same values and the same cache keys.
 
 Rules, in order:
+- features (`train.features: auto`): squared lengths or plain lengths, whichever gives the smaller
+  held-out maximum in a pilot: a degree-2 least-squares polynomial on PILOT_TRAIN seeded poses,
+  checked on PILOT_TEST others (a second or two). Squared lengths win on fully constrained robots
+  (nearly linear in the positions); on suspended ones (all anchors in one plane: CaRoCa, CoGiRo,
+  NIST, FAST) plain lengths do (CaRoCa, degree 5 on 60,000 poses: 89 mm with squares, 18 mm without);
 - polynomial (`train.skip_degree: auto`): the highest degree whose monomial count stays within
   MAX_MONOMIALS and the memory budget, and for which the polynomial's share of the budget affords at
   least SAMPLES_PER_MONOMIAL training samples per monomial (fewer would over-fit the maximum error);
@@ -26,7 +31,12 @@ import copy
 from dataclasses import replace
 from math import comb
 
+import numpy as np
+
+from ..fk.network import monomial_matrix
 from ..model.geometry import Geometry
+from ..model.reference_points import choose_reference_points
+from . import stages as st
 from .params import AUTO, Pipeline
 
 FLOPS = 20e9                # dense float64 matrix products, numpy, 2 cores
@@ -39,6 +49,7 @@ MIN_SAMPLES = 5_000
 MAX_MONOMIALS = 6000        # as stages.MAX_MONOMIALS: beyond it memory and time outgrow the gain
 MAX_DEGREE = 6
 CHUNK = 20_000              # rows per least-squares chunk (training.least_squares_polynomial)
+PILOT_TRAIN, PILOT_TEST, PILOT_DEGREE = 6000, 3000, 2
 
 
 def monomials(inputs: int, degree: int) -> int:
@@ -61,6 +72,24 @@ def mlp_parameters(inputs: int, hidden: list[int], outputs: int) -> int:
     return sum(a * b + b for a, b in zip(widths[:-1], widths[1:]))
 
 
+def pilot_errors(geometry: Geometry, sample_params: dict) -> dict[str, float]:
+    """Held-out maximum error (metres) of a degree-2 polynomial in each kind of input feature."""
+    params = dict(sample_params, train=PILOT_TRAIN, test=PILOT_TEST)
+    samples = st.sample(geometry, params)
+    reference = choose_reference_points(geometry)
+    fit_y = st.targets(reference, samples, "train").reshape(PILOT_TRAIN, -1)
+    test_y = st.targets(reference, samples, "test").reshape(PILOT_TEST, -1)
+    out = {}
+    for kind in ("squared", "lengths"):
+        fit_x, test_x = (samples[f"{split}_lengths"] ** (2 if kind == "squared" else 1) for split in ("train", "test"))
+        low, span = fit_x.min(axis=0), np.maximum(np.ptp(fit_x, axis=0), 1e-300)
+        design = monomial_matrix(2 * (fit_x - low) / span - 1, PILOT_DEGREE)
+        coeffs = np.linalg.lstsq(design, fit_y, rcond=None)[0]
+        predicted = monomial_matrix(2 * (test_x - low) / span - 1, PILOT_DEGREE) @ coeffs
+        out[kind] = float(np.max(np.abs(predicted - test_y)))
+    return out
+
+
 def size_pipeline(geometry: Geometry, pipeline: Pipeline, outputs: int) -> tuple[Pipeline, list[str]]:
     """The pipeline with every `auto` field resolved, and one line per choice saying why.
 
@@ -74,6 +103,11 @@ def size_pipeline(geometry: Geometry, pipeline: Pipeline, outputs: int) -> tuple
     reasons: list[str] = []
     if not any(v == AUTO for section in (sample, train) for v in section.values()):
         return pipeline, reasons
+    if train["features"] == AUTO:
+        errors = pilot_errors(geometry, sample)
+        train["features"] = min(errors, key=errors.get)
+        reasons.append(f"train.features = {train['features']}: pilot degree-{PILOT_DEGREE} fit, held-out maximum "
+                       + ", ".join(f"{k} {v * 1e3:.3g} mm" for k, v in errors.items()))
     poly_budget = POLYNOMIAL_SHARE * seconds if train["skip_degree"] != 0 else 0.0
     r = train["skip_reweightings"]
 
