@@ -23,17 +23,37 @@ def _terminate_cleanly():
     return signal.signal(signal.SIGTERM, handler)
 
 
+class _Tolerance(click.ParamType):
+    name = "METRES|auto"
+
+    def convert(self, value, param, ctx):
+        if value is None or value == "auto" or isinstance(value, float):
+            return value
+        try:
+            number = float(value)
+        except ValueError:
+            self.fail(f"{value!r} is neither a number of metres nor 'auto'", param, ctx)
+        if not number >= 0 or number == float("inf"):
+            self.fail(f"{value!r} must be a finite number >= 0", param, ctx)
+        return number
+
+
 @click.command()
 @click.argument("bundle", type=click.Path(file_okay=False, path_type=str))
-@click.argument("input", type=click.Path(dir_okay=False, path_type=str))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False, path_type=str), help="The MCAP log to write.")
+@click.argument("input", type=click.Path(path_type=str))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=str),
+              help="The MCAP file to write, or a rosbag2 folder (a folder name ending in /, an existing folder, or --bag).")
+@click.option("--bag", is_flag=True, default=None, help="Write OUTPUT as a rosbag2 folder (metadata.yaml and the .mcap file; ros2 format).")
 @click.option("--method", default="certified", show_default=True, type=click.Choice(METHODS), help="Solver: certified, nn-interval, interval certify; lm, nn do not (docs/user-guide.md).")
 @click.option("--topic", default=None, help="Joint-state topic to read (default: the log's only JointState channel).")
 @click.option(
     "--format", "fmt", default=None, type=click.Choice(["ros2", "foxglove"]),
     help="Output messages: ros2 (CDR) or foxglove (JSON, with a 3D scene). Default: ros2 for a CDR input, foxglove for JSON.",
 )  # fmt: skip
-@click.option("--tolerance", default=None, type=click.FloatRange(min=0), help="Cable-length tolerance in metres (default: the solver's).")
+@click.option(
+    "--tolerance", default=None, type=_Tolerance(),
+    help="Cable-length tolerance in metres, or 'auto' (4 x the noise level of a first pass's least-squares residuals); default: the geometry's.",
+)  # fmt: skip
 @click.option(
     "--max-time", "max_time", default=1.0, show_default=True, type=click.FloatRange(min=0, min_open=True),
     help="Time limit in seconds of each interval search of one sample (status undecided when hit).",
@@ -44,15 +64,16 @@ def _terminate_cleanly():
 @click.option("--force", is_flag=True, help="Replace OUTPUT if it exists.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar (samples/s) on stderr.")
 @domain_errors
-def solve(bundle, input, output, method, topic, fmt, tolerance, max_time, threads, chunk, tracking, force, progress) -> None:
+def solve(bundle, input, output, bag, method, topic, fmt, tolerance, max_time, threads, chunk, tracking, force, progress) -> None:
     """Solve the forward kinematics of every sample of INPUT (an MCAP log of
-    sensor_msgs/msg/JointState) with BUNDLE and write OUTPUT.
+    sensor_msgs/msg/JointState, or a rosbag2 folder of them) with BUNDLE and write OUTPUT.
 
     OUTPUT holds, at each sample's log time, the pose (/cdpr/platform_pose, /tf, and /cdpr/scene
-    in foxglove format) and its status (/cdpr/fk_status: status, boxes or iterations, solve time,
-    largest cable residual, enclosure width). A sample that cannot be solved gets a status and no
-    pose. OUTPUT appears only when complete. A truncated input: everything readable is solved and
-    written, then the exit code is 1. Formats: docs/logs.md.
+    in foxglove format) and its status (/cdpr/fk_status, cdprkit_msgs/msg/FkStatus: status, position enclosure,
+    per-cable residuals, boxes or iterations, solve time). A sample that cannot be solved gets a status and no
+    pose. OUTPUT appears only when complete. A damaged input (corrupt bytes, a truncated file, a
+    missing split of a bag): everything readable is solved and written, the damage is listed,
+    and the exit code is 1. Formats: docs/logs.md.
     """
     from ..bundle import load_bundle
     from ..apps import solve_log
@@ -63,7 +84,7 @@ def solve(bundle, input, output, method, topic, fmt, tolerance, max_time, thread
     try:
         summary = solve_log(
             loaded, input, output, method=method, topic=topic, format=fmt, tolerance=tolerance, force=force,
-            progress=bar.update if bar else None, expect=bar.expect if bar else None, threads=threads, chunk=chunk, tracking=tracking, max_time_s=max_time,
+            progress=bar.update if bar else None, expect=bar.expect if bar else None, threads=threads, chunk=chunk, tracking=tracking, max_time_s=max_time, bag=bag,
         )  # fmt: skip
     finally:
         if previous is not None:

@@ -3,13 +3,18 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
+#include <nanobind/stl/tuple.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <mutex>
+#include <optional>
+#include <tuple>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -115,6 +120,10 @@ void bind_solver_params(nb::module_& mod) {
     field(cls, names, "max_boxes", &SolverParams::max_boxes, "boxes before giving up (undecided)");
     field(cls, names, "max_time_s", &SolverParams::max_time_s, "wall time before giving up (undecided)");
     field(cls, names, "fast_proof", &SolverParams::fast_proof, "Newton from the middle and one Krawczyk test first");
+    field(cls, names, "enclose", &SolverParams::enclose, "length tolerance: witness and enclosure, no branching");
+    field(cls, names, "growth", &SolverParams::growth, "enclose: pose box reach beyond the fit, in spreads");
+    field(cls, names, "enclose_ratio", &SolverParams::enclose_ratio, "enclose: contract again below this fraction");
+    field(cls, names, "fit_only", &SolverParams::fit_only, "enclose: only the least-squares pose");
     cls.attr("FIELDS") = nb::tuple(names);
     cls.def("__repr__", [](nb::handle self) {
         std::string out = "SolverParams(";
@@ -220,6 +229,10 @@ nb::dict result_dict(const cdprkit::SolveResult& r) {
     d["boxes"] = r.boxes;
     d["proofs"] = r.proofs;
     d["time_s"] = r.time_s;
+    d["injective"] = r.injective;
+    if (!r.fit.empty()) d["fit"] = make_array(r.fit, {r.fit.size()});
+    d["searched"] = box_array(r.searched);
+    if (!r.pose_box.empty()) d["pose_box"] = box_array(r.pose_box);
     nb::list sols;
     for (const auto& s : r.solutions) {
         nb::dict e;
@@ -319,7 +332,7 @@ void bind_model(nb::module_& mod) {
                      rs = cdprkit::solve_interval_batch(md, lengths.data(), count, boxes, p, threads);
                  }
                  std::vector<double> status(count), nboxes(count), time_s(count), nsol(count), box(count * n * 2, NAN),
-                     position(count * 6, NAN);
+                     position(count * 6, NAN), injective(count), fit(count * n, NAN), pose_box(count * 12, NAN);
                  nb::list reasons;
                  for (std::size_t i = 0; i < count; ++i) {
                      const cdprkit::SolveResult& r = rs[i];
@@ -328,6 +341,13 @@ void bind_model(nb::module_& mod) {
                      time_s[i] = r.time_s;
                      nsol[i] = static_cast<double>(r.solutions.size());
                      reasons.append(r.reason);
+                     injective[i] = r.injective ? 1.0 : 0.0;
+                     for (std::size_t j = 0; j < r.fit.size() && j < n; ++j) fit[i * n + j] = r.fit[j];
+                     if (r.pose_box.size() == 6 && !cdprkit::is_empty(r.pose_box))
+                         for (int j = 0; j < 6; ++j) {
+                             pose_box[i * 12 + 2 * j] = r.pose_box[j].lo;
+                             pose_box[i * 12 + 2 * j + 1] = r.pose_box[j].hi;
+                         }
                      if (r.solutions.empty()) continue;
                      const cdprkit::SolutionBox& s = r.solutions[0];
                      for (std::size_t j = 0; j < n; ++j) {
@@ -347,12 +367,16 @@ void bind_model(nb::module_& mod) {
                  d["box"] = make_array(box, {count, n, 2});
                  d["position"] = make_array(position, {count, 3, 2});
                  d["reason"] = reasons;
+                 d["injective"] = make_array(injective, {count});
+                 d["fit"] = make_array(fit, {count, n});
+                 d["pose_box"] = make_array(pose_box, {count, 6, 2});
                  return d;
              },
              nb::arg("lengths"), nb::arg("regions"), nb::arg("params"), nb::arg("threads") = 1,
              "solve_batch with array results: status codes (index into STATUS_NAMES), boxes, time_s, the "
              "number of solution boxes, the first solution box (N, 3f, 2) and its position enclosure "
-             "(N, 3, 2) (NaN without one), and the reasons (list of str).");
+             "(N, 3, 2) (NaN without one), the reasons (list of str); enclose: injective (N,), the fit's "
+             "reference points (N, 3f) and the pose enclosure (N, 6, 2) (NaN without).");
 }
 
 // ---- one pose at a time (pose_solver.hpp) -----------------------------------------------------------
@@ -378,15 +402,35 @@ void check_pose_lengths(const cdprkit::PoseSolver& s, const Vector& lengths) {
                                     std::to_string(lengths.shape(0)));
 }
 
+// A tracker carries state from call to call and solves with the GIL released: the lock keeps two
+// Python threads sharing one tracker from racing on it.
+struct LockedTracker {
+    LockedTracker(std::shared_ptr<const cdprkit::PoseSolver> solver, double max_speed, double max_angular_speed)
+        : tracker(std::move(solver), max_speed, max_angular_speed) {}
+    cdprkit::PoseTracker tracker;
+    std::mutex lock;
+};
+
 void bind_pose_solver(nb::module_& mod) {
     using cdprkit::PoseSolver;
-    using cdprkit::Tracker;
     nb::class_<PoseSolver>(mod, "PoseSolver",
                            "The certified method for one pose at a time: network, box, solve, widening, rigid fit.")
         .def(
             "__init__",
             [](PoseSolver* self, const FKModel& model, const cdprkit::Network& network, Matrix platform, Vector bound,
-               Matrix workspace, double widening) {
+               Matrix workspace, double widening, std::optional<std::tuple<Vector, Vector, std::vector<int>, Vector>> cells) {
+                cdprkit::CellBound grid;
+                if (cells) {
+                    const auto& [lower, upper, shape, half] = *cells;
+                    if (lower.shape(0) != 3 || upper.shape(0) != 3 || shape.size() != 3)
+                        throw std::invalid_argument("cell bound: lower, upper and shape must have 3 values");
+                    for (int d = 0; d < 3; ++d) {
+                        grid.lower[d] = lower.data()[d];
+                        grid.upper[d] = upper.data()[d];
+                        grid.shape[d] = shape[d];
+                    }
+                    grid.bound.assign(half.data(), half.data() + half.size());
+                }
                 if (platform.shape(0) != static_cast<std::size_t>(model.m) || platform.shape(1) != 3)
                     throw std::invalid_argument("platform points must be (m, 3)");
                 if (bound.shape(0) != static_cast<std::size_t>(model.n))
@@ -394,10 +438,12 @@ void bind_pose_solver(nb::module_& mod) {
                 Box ws = box_argument(workspace, model.n, "workspace box");
                 new (self) PoseSolver(model, network, std::vector<double>(platform.data(), platform.data() + platform.size()),
                                       std::vector<double>(bound.data(), bound.data() + bound.size()), std::move(ws),
-                                      widening);
+                                      widening, std::move(grid));
             },
             nb::arg("model"), nb::arg("network"), nb::arg("platform"), nb::arg("bound"), nb::arg("workspace"),
-            nb::arg("widening") = 4.0)
+            nb::arg("widening") = 4.0, nb::arg("cells") = nb::none(),
+            "cells: the bundle's per-cell bound as (lower (3,), upper (3,), shape [3], bound (cells,), NaN: none), "
+            "or None.")
         .def(
             "solve",
             [](const PoseSolver& s, Vector lengths, const SolverParams& params) {
@@ -414,29 +460,38 @@ void bind_pose_solver(nb::module_& mod) {
             "Certified solve of one length vector (m,); a tuple (status code, reason, position, rotation, "
             "position_box, boxes, time_s, max_residual, enclosure_width, network_time_s, tracked).");
 
-    nb::class_<Tracker>(mod, "Tracker", "Streaming solves from the previous certified pose (pose_solver.hpp).")
+    nb::class_<LockedTracker>(mod, "Tracker", "Streaming solves from the previous certified pose (pose_solver.hpp).")
         .def(
             "__init__",
-            [](Tracker* self, const PoseSolver& solver, double max_speed, double max_angular_speed) {
+            [](LockedTracker* self, const PoseSolver& solver, double max_speed, double max_angular_speed) {
                 // Not owning: keep_alive below keeps the Python PoseSolver alive as long as the tracker.
                 std::shared_ptr<const PoseSolver> view(&solver, [](const PoseSolver*) {});
-                new (self) Tracker(std::move(view), max_speed, max_angular_speed);
+                new (self) LockedTracker(std::move(view), max_speed, max_angular_speed);
             },
             nb::arg("solver"), nb::arg("max_speed"), nb::arg("max_angular_speed"), nb::keep_alive<1, 2>())
         .def(
             "solve",
-            [](Tracker& tr, Vector lengths, double t, const SolverParams& params) {
+            [](LockedTracker& tr, Vector lengths, double t, const SolverParams& params) {
+                check_pose_lengths(tr.tracker.solver(), lengths);
                 const SolverParams p = params;
                 cdprkit::PoseResult r;
                 {
                     nb::gil_scoped_release release;
-                    r = tr.solve(lengths.data(), t, p);
+                    std::lock_guard<std::mutex> hold(tr.lock);
+                    r = tr.tracker.solve(lengths.data(), t, p);
                 }
                 return pose_tuple(r);
             },
             nb::arg("lengths"), nb::arg("t"), nb::arg("params"),
             "Solve lengths (m,) at time t (s); the same tuple as PoseSolver.solve.")
-        .def("reset", &Tracker::reset, "Forget the previous pose: the next solve starts from the network.");
+        .def(
+            "reset",
+            [](LockedTracker& tr) {
+                nb::gil_scoped_release release;
+                std::lock_guard<std::mutex> hold(tr.lock);
+                tr.tracker.reset();
+            },
+            "Forget the previous pose: the next solve starts from the network.");
 }
 
 }  // namespace

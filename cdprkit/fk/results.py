@@ -73,6 +73,10 @@ class Result:
     solutions: tuple[Solution, ...] = ()        # every solution box (cdprkit.solve / solve_batch)
     proofs: int | None = None                   # successful Krawczyk proofs (cdprkit.solve)
     region: np.ndarray | None = field(default=None, repr=False)  # the searched box (3f, 2)
+    residuals: np.ndarray | None = None          # (m,) least-squares pose's residuals (tolerance path)
+    worst_cable: int | None = None               # the cable that fits worst, None without a fit
+    angle_box: np.ndarray | None = None          # (3, 2) XYZ angle enclosure, radians (tolerance path)
+    injective: bool | None = None                # injectivity proven too (tolerance path)
 
     @property
     def best(self) -> Solution | None:
@@ -115,6 +119,15 @@ class Results:
     solutions: tuple | None = None         # per sample, the tuple of Solution (cdprkit.solve_batch)
     proofs: np.ndarray | None = None       # (N,) int (cdprkit.solve_batch)
     regions: np.ndarray | None = None      # (N, 3f, 2) searched boxes (cdprkit.solve_batch)
+    # With a length tolerance (certified's enclose path, docs/interval.md): the least-squares pose's
+    # per-cable residuals (N, m; fitted length minus measured, metres; NaN without a fit), the cable
+    # that fits worst (N,; -1 without a fit), the XYZ angle enclosure (N, 3, 2; radians) and whether
+    # injectivity was proven too (N,); `tolerance` is the one used (metres).
+    residuals: np.ndarray | None = None
+    worst_cable: np.ndarray | None = None
+    angle_box: np.ndarray | None = None
+    injective: np.ndarray | None = None
+    tolerance: float | None = None
 
     def __len__(self) -> int:
         return len(self.status)
@@ -141,6 +154,10 @@ class Results:
             solutions=() if self.solutions is None else self.solutions[k],
             proofs=pick(self.proofs, int),
             region=None if self.regions is None else self.regions[k],
+            residuals=None if self.residuals is None or np.isnan(self.residuals[k]).all() else self.residuals[k].copy(),
+            worst_cable=None if self.worst_cable is None or self.worst_cable[k] < 0 else int(self.worst_cable[k]),
+            angle_box=None if self.angle_box is None or np.isnan(self.angle_box[k]).all() else self.angle_box[k].copy(),
+            injective=pick(self.injective, bool),
         )
 
     @property
@@ -199,8 +216,9 @@ def _rows(value, index):
     return value
 
 
-def empty_results(method: str, n: int, interval: bool = False, iterations: bool = False) -> dict:
-    """Arrays for n samples, filled as 'invalid_input' with no pose: what a solver then fills in."""
+def empty_results(method: str, n: int, interval: bool = False, iterations: bool = False, m: int = 0) -> dict:
+    """Arrays for n samples, filled as 'invalid_input' with no pose: what a solver then fills in.
+    m: the number of cables, for the tolerance path's per-cable fields (interval methods)."""
     return dict(
         method=method,
         status=np.full(n, "invalid_input", dtype=object),
@@ -212,6 +230,10 @@ def empty_results(method: str, n: int, interval: bool = False, iterations: bool 
         position_box=np.full((n, 3, 2), np.nan) if interval else None,
         boxes=np.zeros(n, dtype=int) if interval else None,
         iterations=np.zeros(n, dtype=int) if iterations else None,
+        residuals=np.full((n, m), np.nan) if interval and m else None,
+        worst_cable=np.full(n, -1, dtype=int) if interval and m else None,
+        angle_box=np.full((n, 3, 2), np.nan) if interval and m else None,
+        injective=np.zeros(n, dtype=bool) if interval and m else None,
     )
 
 
