@@ -155,7 +155,7 @@ class Bundle:
 
     @functools.cached_property
     def _pose_solver(self) -> PoseSolver:  # the bundle is immutable: built once, on first use
-        return PoseSolver(self.geometry, self.reference, self.network, self.bound)
+        return PoseSolver(self.geometry, self.reference, self.network, self.bound, self.cells)
 
     def tracker(self, max_speed: float, max_angular_speed: float, **options) -> Tracker:
         """A streaming solver: `tracker.solve(lengths, t)` per sample (cdprkit.fk.pose_solver.Tracker).
@@ -246,6 +246,9 @@ def load_bundle(path) -> Bundle:
         core = json.loads((folder / CORE).read_text(encoding="utf-8"))
     except (UnicodeDecodeError, ValueError) as exc:
         raise _fail(folder / CORE, f"malformed (truncated or corrupted?): {exc}") from None
+    # The C++ reader's check, with its message: core.json's robot is the manifest's.
+    if not isinstance(core, dict) or key_of(core.get("geometry")) != manifest["geometry"].get("sha256"):
+        raise _fail(folder / CORE, "its canonical numbers do not match the manifest's geometry sha256")
     if core != json.loads(json.dumps(core_numbers(geometry))):  # what C++ reads = what Python solves with
         raise _fail(folder / CORE, "does not match geometry.yaml; rebuild the bundle with `cdprkit train` or `cdprkit retrain`")
     try:
