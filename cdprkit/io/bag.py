@@ -16,9 +16,9 @@ from ..errors import LogError
 
 METADATA = "metadata.yaml"
 VERSION = 8
-# The QoS that `ros2 bag record` offers for an ordinary topic, and `/tf`'s publishers use:
-# reliable, volatile, keep last 10 (enum values of rmw: history 1 = keep last, reliability 1 =
-# reliable, durability 2 = volatile, liveliness 1 = automatic); durations 0 mean "default" (no limit).
+# The QoS of an ordinary ROS 2 publisher (rclcpp's default), offered by every topic of the bag:
+# reliable, volatile, keep last 10 (rmw enum values: history 1 = keep last, reliability 1 =
+# reliable, durability 2 = volatile, liveliness 1 = automatic); the largest durations mean none.
 _INFINITE = {"sec": 2147483647, "nsec": 4294967295}
 DEFAULT_QOS = [{
     "history": 1, "depth": 10, "reliability": 1, "durability": 2, "deadline": _INFINITE, "lifespan": _INFINITE,
@@ -72,7 +72,7 @@ def bag_metadata(file_name: str, topics: list[tuple[str, str, str, int]], start_
     count = sum(t[3] for t in topics)
     duration = max(0, end_ns - start_ns) if count else 0
     start_ns = start_ns if count else 0
-    qos = yaml.safe_dump(DEFAULT_QOS, default_flow_style=False).strip()
+    qos = qos_metadata()
     info = {
         "version": VERSION,
         "storage_identifier": "mcap",

@@ -45,6 +45,15 @@ def float_texts(values) -> list[bytes]:
     return orjson.dumps(a, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
 
 
+def row_texts(values) -> list[bytes]:
+    """The numbers of each row of a 2-D float64 array as one comma-separated text (JSON array
+    contents), from one orjson call for all rows."""
+    a = np.ascontiguousarray(values, dtype=np.float64)
+    if not len(a):
+        return []
+    return orjson.dumps(a, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2].split(b"],[")
+
+
 def int_texts(values) -> list[bytes]:
     """The decimal text of each integer of `values` (flattened)."""
     return " ".join(map(str, np.asarray(values).ravel().tolist())).encode().split()

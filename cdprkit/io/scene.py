@@ -150,8 +150,8 @@ class SceneRenderer:
         table[:, 2 * k + 13] = self._cubes(n, boxes)
         return Slots.join(table)
 
-    def _cubes(self, n: int, boxes) -> list[bytes]:
-        cubes = [b""] * n
+    def _cubes(self, n: int, boxes) -> np.ndarray:
+        cubes = np.full(n, b"", dtype=object)
         if boxes is None:
             return cubes
         boxes = np.asarray(boxes, dtype=float)
@@ -160,6 +160,5 @@ class SceneRenderer:
             lo, hi = boxes[drawn, :, 0], boxes[drawn, :, 1]
             table = self._cube.table(len(drawn))
             table[:, 1::2] = np.array(float_texts(np.hstack([(lo + hi) / 2, hi - lo])), dtype=object).reshape(len(drawn), 6)
-            for i, text in zip(drawn.tolist(), Slots.join(table)):
-                cubes[i] = text
+            cubes[drawn] = Slots.join(table)
         return cubes

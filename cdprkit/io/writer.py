@@ -29,7 +29,7 @@ from ..util.version import __version__
 from . import schemas
 from .bag import METADATA, bag_metadata, qos_metadata
 from .cdr import FkStatusEncoder, PoseStampedEncoder, TFMessageEncoder
-from .jsontext import SLOT, Slots, bool_texts, float_texts, int_texts, string_texts
+from .jsontext import SLOT, Slots, bool_texts, float_texts, int_texts, row_texts, string_texts
 from .mcap_writer import McapWriter
 from .scene import SceneRenderer
 
@@ -157,15 +157,12 @@ def _fk_status_columns(status: dict, n: int, num_cables: int) -> dict:
 
 
 class _JsonFkStatus:
-    """FkStatus as JSON, the fields in FkStatus.msg's order, from a `Slots` template."""
+    """FkStatus as JSON, the fields in FkStatus.msg's order, from a `Slots` template: one slot per
+    field (an array field's numbers come from one orjson call over the batch's rows)."""
 
     def __init__(self, frame: str, num_cables: int):
-        parts, self._slots = [], []  # self._slots: (field, kind, number of slots)
-        for name, kind in schemas.FK_STATUS_FIELDS:
-            count = {"f8[3]": 3, "f8[]": num_cables}.get(kind, 1)
-            value = ",".join([SLOT] * count)
-            parts.append(f'"{name}":' + (f"[{value}]" if kind in ("f8[3]", "f8[]") else value))
-            self._slots.append((name, kind, count))
+        self.fields = schemas.FK_STATUS_FIELDS
+        parts = [f'"{name}":' + ("[" + SLOT + "]" if kind in ("f8[3]", "f8[]") else SLOT) for name, kind in self.fields]
         head = '{"header":{"stamp":{"sec":' + SLOT + ',"nanosec":' + SLOT + '},"frame_id":' + orjson.dumps(frame).decode() + "},"
         self._template = Slots(head + ",".join(parts) + "}")
 
@@ -175,21 +172,21 @@ class _JsonFkStatus:
             return []
         table = self._template.table(n)
         table[:, 1], table[:, 3] = int_texts(secs), int_texts(nanosecs)
-        floats = [(name, count) for name, kind, count in self._slots if kind.startswith("f8")]
-        matrix = np.concatenate([np.asarray(columns[name], dtype=np.float64).reshape(n, count) for name, count in floats], axis=1)
-        texts = np.array(float_texts(matrix), dtype=object).reshape(n, -1)
-        column, used = 5, 0  # slot j of the fields sits in table column 2 * (j + 2) + 1
-        for name, kind, count in self._slots:
-            if kind.startswith("f8"):
-                table[:, column : column + 2 * count : 2] = texts[:, used : used + count]
-                used += count
+        scalars = [name for name, kind in self.fields if kind == "f8"]
+        texts = np.array(float_texts(np.stack([columns[name] for name in scalars], axis=1)), dtype=object).reshape(n, -1)
+        at = {name: j for j, name in enumerate(scalars)}
+        for j, (name, kind) in enumerate(self.fields):
+            column = 2 * j + 5  # slot j + 2 (after the stamp)
+            if kind == "f8":
+                table[:, column] = texts[:, at[name]]
+            elif kind in ("f8[3]", "f8[]"):
+                table[:, column] = row_texts(columns[name])
             elif kind == "i4":
                 table[:, column] = int_texts(columns[name])
             elif kind == "bool":
                 table[:, column] = bool_texts(columns[name])
             else:
                 table[:, column] = string_texts(columns[name])
-            column += 2 * count
         return Slots.join(table)
 
 
