@@ -19,10 +19,7 @@ from typing import Iterator, NamedTuple
 
 import numpy as np
 
-try:
-    import orjson
-except ImportError:  # optional: json alone reads the same, slower
-    orjson = None
+import orjson
 
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Schema
@@ -560,12 +557,10 @@ class _JsonDecoder(_Decoder):
 def _loads(data: bytes):
     """`json.loads(data)`: through orjson (~3x faster, the same values, floats included), and
     json itself wherever orjson refuses (NaN, 1e400, other encodings, ...) and for its errors."""
-    if orjson is not None:
-        try:
-            return orjson.loads(data)
-        except Exception:
-            pass
-    return json.loads(data)
+    try:
+        return orjson.loads(data)
+    except Exception:
+        return json.loads(data)
 
 
 def _loads_or_none(data: bytes):
