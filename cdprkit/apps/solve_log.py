@@ -309,7 +309,8 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
             columns["rotation_max_angle_deg"] = column(result.rotation_max_angle_deg, np.nan)
         if getattr(result, "injective", None) is not None:
             columns["injective"] = column(result.injective, False, bool)
-        columns["tolerance"] = column(np.broadcast_to(solver.tolerance_used, len(index)), np.nan)
+        tolerance = getattr(result, "tolerance", None)  # a result that reports its own (e.g. an estimated one) wins
+        columns["tolerance"] = column(np.broadcast_to(solver.tolerance_used if tolerance is None else tolerance, len(index)), np.nan)
         columns["start"] = column(np.where(tracked, "neighbours", "network"), "", object)
         columns["certified"] = column(result.certified & (result.status == "unique"), False, bool)
         # Per-cable residuals at the pose: which cable fits worst is how a broken encoder shows.
