@@ -155,7 +155,7 @@ class Bundle:
 
     @functools.cached_property
     def _pose_solver(self) -> PoseSolver:  # the bundle is immutable: built once, on first use
-        return PoseSolver(self.geometry, self.reference, self.network, self.bound)
+        return PoseSolver(self.geometry, self.reference, self.network, self.bound, self.cells)
 
     def tracker(self, max_speed: float, max_angular_speed: float, **options) -> Tracker:
         """A streaming solver: `tracker.solve(lengths, t)` per sample (cdprkit.fk.pose_solver.Tracker).
@@ -166,9 +166,13 @@ class Bundle:
     def solve(self, lengths, method: str = "certified", **options):
         """Solve one set of lengths (m,): a `Result` with status, pose, time and certificate figures.
 
-        The certified method runs in one compiled call (cdprkit.fk.pose_solver); the same result
-        as `solve_many` on one row."""
-        if method == "certified" and not {"threads", "start_points"} & options.keys():
+        The certified method runs in one compiled call (cdprkit.fk.pose_solver) for exact lengths
+        (tolerance 0); the same result as `solve_many` on one row, which runs it otherwise."""
+        tolerance = options.get("tolerance")
+        tolerance = self.geometry.cable_length_tolerance if tolerance is None else tolerance
+        # A length tolerance goes the enclose path, which only solve_many runs (docs/interval.md).
+        exact = not isinstance(tolerance, str) and not tolerance > 0
+        if method == "certified" and exact and not {"threads", "start_points", "prove_none"} & options.keys():
             return self._pose_solver.solve(lengths, **options)
         lengths = np.asarray(lengths, dtype=float)
         if lengths.shape != (self.geometry.num_cables,):
@@ -242,6 +246,9 @@ def load_bundle(path) -> Bundle:
         core = json.loads((folder / CORE).read_text(encoding="utf-8"))
     except (UnicodeDecodeError, ValueError) as exc:
         raise _fail(folder / CORE, f"malformed (truncated or corrupted?): {exc}") from None
+    # The C++ reader's check, with its message: core.json's robot is the manifest's.
+    if not isinstance(core, dict) or key_of(core.get("geometry")) != manifest["geometry"].get("sha256"):
+        raise _fail(folder / CORE, "its canonical numbers do not match the manifest's geometry sha256")
     if core != json.loads(json.dumps(core_numbers(geometry))):  # what C++ reads = what Python solves with
         raise _fail(folder / CORE, "does not match geometry.yaml; rebuild the bundle with `cdprkit train` or `cdprkit retrain`")
     try:
