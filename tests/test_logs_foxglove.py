@@ -142,3 +142,41 @@ def test_the_shipped_ros2_interface_package_defines_what_the_logs_hold():
     types = get_types_from_msg(schemas.ROS2_MSGDEFS[schemas.FK_STATUS].split("=" * 80)[0], schemas.FK_STATUS)
     typestore.register(types)
     assert [f[0] for f in typestore.get_msgdef(schemas.FK_STATUS).fields] == names
+
+
+def test_noisy_lengths_fk_status_encloses_the_true_pose(tmp_path, ipanema3_bundle):
+    """With a tolerance: the position enclosure holds the true position, and the rotation bound
+    holds the true orientation's angle from the reported one (the true pose is in S)."""
+    from cdprkit.model.rotations import rotation_from_quaternion
+
+    geometry = ipanema3_bundle.geometry
+    log = tmp_path / "noisy.mcap"
+    simulate_log(geometry, log, samples=120, seed=4, noise=2e-4)
+    out = tmp_path / "out.mcap"
+    solve_log(ipanema3_bundle, log, out, tolerance=1e-3, max_time_s=2.0)
+    truth, statuses, poses = {}, {}, {}
+    for path in (log, out):
+        factory = DecoderFactory()  # it caches by schema id, which is per file
+        for schema, channel, message in messages(path):
+            msg = factory.decoder_for("cdr", schema)(message.data) if channel.message_encoding == "cdr" else None
+            if channel.topic == "/cdpr/true_pose":
+                truth[message.log_time] = msg.pose
+            elif channel.topic == "/cdpr/fk_status":
+                statuses[message.log_time] = msg
+            elif channel.topic == "/cdpr/platform_pose":
+                poses[message.log_time] = msg.pose
+    unique = [t for t, s in statuses.items() if s.status == "unique"]
+    assert len(unique) > 60
+    checked = 0
+    for t in unique:
+        s, true, pose = statuses[t], truth[t], poses[t]
+        assert s.tolerance == 1e-3 and s.certified
+        p = [true.position.x, true.position.y, true.position.z]
+        assert all(lo <= x <= hi for lo, x, hi in zip(s.position_min, p, s.position_max))
+        if np.isfinite(s.rotation_max_angle_deg):
+            q = lambda o: [o.orientation.x, o.orientation.y, o.orientation.z, o.orientation.w]  # noqa: E731
+            relative = rotation_from_quaternion(q(pose)).T @ rotation_from_quaternion(q(true))
+            angle = np.degrees(np.arccos(np.clip((np.trace(relative) - 1) / 2, -1, 1)))
+            assert angle <= s.rotation_max_angle_deg + 1e-9
+            checked += 1
+    assert checked > 0

@@ -30,7 +30,7 @@ from ..errors import LogError
 from ..fk.certified import CERTIFYING, METHODS, estimate_tolerance
 from ..fk.results import Results
 from ..model.reference_points import pose_to_points
-from ..model.rotations import quaternion_from_rotation
+from ..model.rotations import angles_xyz, quaternion_from_rotation
 from ..io.reader import CableLengthLog
 from ..io.writer import FORMATS, PoseLogWriter
 
@@ -214,11 +214,16 @@ AUTO_SAMPLES = 20_000
 
 def _auto_tolerance(bundle, input, topic, threads) -> float:
     rows = []
-    for _, _, lengths, problem in CableLengthLog(input, bundle.geometry, topic):
-        if problem is None:
-            rows.append(lengths)
-            if len(rows) >= AUTO_SAMPLES:
-                break
+    log = CableLengthLog(input, bundle.geometry, topic)
+    try:
+        for _, _, lengths, problem in log:
+            if problem is None:
+                rows.append(lengths)
+                if len(rows) >= AUTO_SAMPLES:
+                    break
+    except LogError:
+        if not log.damaged:  # a damaged log is estimated from what is readable (the main pass reports it)
+            raise
     if not rows:
         raise LogError(f"{input}: no readable sample to estimate a tolerance from")
     return estimate_tolerance(bundle, np.asarray(rows, dtype=float).reshape(len(rows), -1), threads=threads)
@@ -268,6 +273,21 @@ class _ChunkSolver:
         self.seconds += time.perf_counter() - t0
         self.pose_seconds += float(np.sum(out.time_s))
         return out, tracked
+
+
+def _rotation_bound_deg(angle_box: np.ndarray, rotations: np.ndarray, n: int, rows: np.ndarray) -> np.ndarray:
+    """FkStatus.rotation_max_angle_deg: a bound on the angle between the reported orientation and
+    any orientation of the XYZ-angle enclosure. With R = Rx(a) Ry(b) Rz(c) and the rotation angle a
+    bi-invariant metric, the triangle inequality bounds it by the sum over a, b, c of the distance
+    from the reported angle to the far end of its interval (floating point: a report, not a
+    proof). NaN where the reported angles are not inside the box (or there is none)."""
+    out = np.full(n, np.nan)
+    angles = angles_xyz(rotations)
+    lo, hi = angle_box[:, :, 0], angle_box[:, :, 1]
+    inside = np.all((lo <= angles) & (angles <= hi), axis=1)
+    bound = np.sum(np.maximum(angles - lo, hi - angles), axis=1)
+    out[rows[inside]] = np.degrees(bound[inside])
+    return out
 
 
 class _Chunk(NamedTuple):
@@ -335,8 +355,8 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
             columns["position_min"] = column(result.position_box[:, :, 0], np.nan)
             columns["position_max"] = column(result.position_box[:, :, 1], np.nan)
         # fields a solver's result may give (noisy-length work): written where present
-        if getattr(result, "rotation_max_angle_deg", None) is not None:
-            columns["rotation_max_angle_deg"] = column(result.rotation_max_angle_deg, np.nan)
+        if getattr(result, "angle_box", None) is not None and len(posed):
+            columns["rotation_max_angle_deg"] = _rotation_bound_deg(result.angle_box[has_pose], rotations[posed], n, posed)
         if getattr(result, "injective", None) is not None:
             columns["injective"] = column(result.injective, False, bool)
         tolerance = getattr(result, "tolerance", None)  # a result that reports its own (e.g. an estimated one) wins

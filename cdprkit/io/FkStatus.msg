@@ -6,7 +6,7 @@ std_msgs/Header header            # stamp: the input sample's; frame_id: the geo
 
 float64[3] position_min           # enclosure of the platform position (proven where certified), metres
 float64[3] position_max
-float64 rotation_max_angle_deg    # rotation enclosure: largest angle between the reported and any enclosed orientation, degrees
+float64 rotation_max_angle_deg    # rotation enclosure: bound on the angle between the reported and any enclosed orientation, degrees
 float64 enclosure_width           # widest side of the position enclosure, metres
 float64 tolerance                 # cable-length tolerance the solver used, metres
 float64 max_cable_residual        # max over the cables of |length at the pose - measured length|, metres
