@@ -1,5 +1,6 @@
 """A whole `solve_log` foxglove run (JSON input, reader + pipeline + writer) against a digest of
-the messages it wrote before the I/O was sped up: any change to what is written fails here.
+its messages: any change to what is written fails here. (Regenerated when /cdpr/fk_status became
+the FkStatus message type and the scene gained the enclosure box; docs/logs.md.)
 
 The solver is a stub (a fixed function of the lengths), so the digest depends on cdprkit/logs
 alone, not on the trained network or the interval solver. If the output is changed on purpose,
@@ -12,17 +13,17 @@ import struct
 import subprocess
 import sys
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
 from cdprkit.apps import solve_log
+from cdprkit.fk.results import Results
 from cdprkit.io.schemas import JOINT_STATE
 from cdprkit.model.rotations import rotation_xyz
 
-DIGEST = "cc972f323d70c0b50d83ec16e0314829d329d59325b38dfd262eaa606ee56708"
+DIGEST = "86789f29bb2aa695edb86c25108498003a0f226d625aca276950ba96aa2b5fa6"
 N = 2500
 
 
@@ -40,11 +41,12 @@ class StubBundle:
         position[none], rotation[none] = np.nan, np.nan
         residual = lengths[:, 0] * 1.3e-9  # small: repr writes them in exponent form
         residual[none] = np.nan
-        return SimpleNamespace(
-            status=np.where(none, "none", "unique").tolist(), position=position, rotation=rotation,
-            boxes=1 + (lengths[:, 2] * 10).astype(np.int64) % 4, iterations=None, time_s=lengths[:, 7] * 1.7e-5,
-            max_residual=residual, enclosure_width=np.where(none, np.inf, lengths[:, 1] * 3.1e-11),
-            reason=[""] * n, position_box=None,
+        half = lengths[:, 1:2] * 1.55e-11  # a small enclosure: its numbers are written in exponent form
+        box = np.stack([position - half, position + half], axis=2)
+        return Results(
+            method="certified", status=np.where(none, "none", "unique").astype(object), position=position,
+            rotation=rotation, time_s=lengths[:, 7] * 1.7e-5, max_residual=residual, reason=np.full(n, "", dtype=object),
+            position_box=box, boxes=1 + (lengths[:, 2] * 10).astype(np.int64) % 4,
         )  # fmt: skip
 
 

@@ -30,7 +30,7 @@ from ..errors import LogError
 from ..fk.certified import CERTIFYING, METHODS, estimate_tolerance
 from ..fk.results import Results
 from ..model.reference_points import pose_to_points
-from ..model.rotations import quaternion_from_rotation
+from ..model.rotations import angles_xyz, quaternion_from_rotation
 from ..io.reader import CableLengthLog
 from ..io.writer import FORMATS, PoseLogWriter
 
@@ -214,11 +214,16 @@ AUTO_SAMPLES = 20_000
 
 def _auto_tolerance(bundle, input, topic, threads) -> float:
     rows = []
-    for _, _, lengths, problem in CableLengthLog(input, bundle.geometry, topic):
-        if problem is None:
-            rows.append(lengths)
-            if len(rows) >= AUTO_SAMPLES:
-                break
+    log = CableLengthLog(input, bundle.geometry, topic)
+    try:
+        for _, _, lengths, problem in log:
+            if problem is None:
+                rows.append(lengths)
+                if len(rows) >= AUTO_SAMPLES:
+                    break
+    except LogError:
+        if not log.damaged:  # a damaged log is estimated from what is readable (the main pass reports it)
+            raise
     if not rows:
         raise LogError(f"{input}: no readable sample to estimate a tolerance from")
     return estimate_tolerance(bundle, np.asarray(rows, dtype=float).reshape(len(rows), -1), threads=threads)
@@ -268,6 +273,21 @@ class _ChunkSolver:
         self.seconds += time.perf_counter() - t0
         self.pose_seconds += float(np.sum(out.time_s))
         return out, tracked
+
+
+def _rotation_bound_deg(angle_box: np.ndarray, rotations: np.ndarray, n: int, rows: np.ndarray) -> np.ndarray:
+    """FkStatus.rotation_max_angle_deg: a bound on the angle between the reported orientation and
+    any orientation of the XYZ-angle enclosure. With R = Rx(a) Ry(b) Rz(c) and the rotation angle a
+    bi-invariant metric, the triangle inequality bounds it by the sum over a, b, c of the distance
+    from the reported angle to the far end of its interval (floating point: a report, not a
+    proof). NaN where the reported angles are not inside the box (or there is none)."""
+    out = np.full(n, np.nan)
+    angles = angles_xyz(rotations)
+    lo, hi = angle_box[:, :, 0], angle_box[:, :, 1]
+    inside = np.all((lo <= angles) & (angles <= hi), axis=1)
+    bound = np.sum(np.maximum(angles - lo, hi - angles), axis=1)
+    out[rows[inside]] = np.degrees(bound[inside])
+    return out
 
 
 class _Chunk(NamedTuple):
@@ -330,18 +350,19 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
             columns["iterations"] = column(result.iterations, -1, np.int32)
         columns["solve_time_us"] = column(result.time_s * 1e6, np.nan)
         columns["max_cable_residual"] = column(result.max_residual, np.nan)
-        if result.enclosure_width is not None:
-            columns["enclosure_width"] = column(result.enclosure_width, np.nan)
         if result.position_box is not None:
+            columns["enclosure_width"] = column(result.enclosure_width, np.nan)
             columns["position_min"] = column(result.position_box[:, :, 0], np.nan)
             columns["position_max"] = column(result.position_box[:, :, 1], np.nan)
-        if getattr(result, "rotation_max_angle_deg", None) is not None:  # where the solver's result gives them
-            columns["rotation_max_angle_deg"] = column(getattr(result, "rotation_max_angle_deg", None), np.nan)
+        # fields a solver's result may give (noisy-length work): written where present
+        if getattr(result, "angle_box", None) is not None and len(posed):
+            columns["rotation_max_angle_deg"] = _rotation_bound_deg(result.angle_box[has_pose], rotations[posed], n, posed)
         if getattr(result, "injective", None) is not None:
-            columns["injective"] = column(getattr(result, "injective", None), False, bool)
-        columns["tolerance"] = column(np.broadcast_to(solver.tolerance_used, len(index)), np.nan)
+            columns["injective"] = column(result.injective, False, bool)
+        tolerance = getattr(result, "tolerance", None)  # a result that reports its own (e.g. an estimated one) wins
+        columns["tolerance"] = column(np.broadcast_to(solver.tolerance_used if tolerance is None else tolerance, len(index)), np.nan)
         columns["start"] = column(np.where(tracked, "neighbours", "network"), "", object)
-        columns["certified"] = status == "unique"
+        columns["certified"] = column(result.certified & (result.status == "unique"), False, bool)
         # Per-cable residuals at the pose: which cable fits worst is how a broken encoder shows.
         residuals = np.full((n, geometry.num_cables), np.nan)
         if len(posed):
