@@ -3,6 +3,7 @@
 import json
 import os
 
+import mpmath
 import numpy as np
 import pytest
 from mcap.reader import make_reader
@@ -58,6 +59,25 @@ def true_poses(path, fmt):
     return times, stamps, np.array(positions), np.array(quats)
 
 
+def mp_lengths(geometry, position, quaternion):
+    """||a_i - r - R(q) b_i|| at 30 digits, R(q) from the unit quaternion (x, y, z, w) as written."""
+    with mpmath.workdps(30):
+        x, y, z, w = (mpmath.mpf(float(v)) for v in quaternion)
+        n = mpmath.sqrt(x * x + y * y + z * z + w * w)
+        x, y, z, w = x / n, y / n, z / n, w / n
+        R = mpmath.matrix([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ])
+        r = mpmath.matrix([mpmath.mpf(float(v)) for v in position])
+        out = []
+        for a, b in zip(geometry.anchors, geometry.platform_points):
+            d = mpmath.matrix([mpmath.mpf(float(v)) for v in a]) - r - R * mpmath.matrix([mpmath.mpf(float(v)) for v in b])
+            out.append(float(mpmath.norm(d)))
+        return out
+
+
 def test_simulated_lengths_are_the_ik_of_the_true_poses(simulated, ipanema3):
     fmt, path = simulated
     times, stamps, positions, quats = true_poses(path, fmt)
@@ -70,7 +90,8 @@ def test_simulated_lengths_are_the_ik_of_the_true_poses(simulated, ipanema3):
     assert stamps[0][0] * 10**9 + stamps[0][1] == times[0]
     np.testing.assert_allclose(np.linalg.norm(quats, axis=1), 1, atol=1e-12)
     lengths = np.array([s.lengths for s in samples])
-    expected = ipanema3.inverse_kinematics(positions, rotation_from_quaternion(quats))
+    # independent of cdprkit's kinematics: the quaternion's matrix and the lengths in mpmath
+    expected = np.array([mp_lengths(ipanema3, p, q) for p, q in zip(positions, quats)])
     np.testing.assert_allclose(lengths, expected, rtol=0, atol=1e-9)
     assert lengths.dtype == np.float64 and lengths.shape == (N, ipanema3.num_cables)
     assert np.all(ipanema3.workspace.contains(positions, angles_xyz(rotation_from_quaternion(quats))))

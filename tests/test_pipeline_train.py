@@ -12,7 +12,9 @@ from click.testing import CliRunner
 
 import cdprkit
 from cdprkit.cli import cli
+from cdprkit.train import stages as st
 from cdprkit.train import train_bundle
+from cdprkit.train.params import load_pipeline
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK = ROOT / "pipelines" / "quick.yaml"
@@ -65,9 +67,16 @@ def test_bundle_for_a_new_robot_is_built_and_loads(built):
     bundle = cdprkit.load_bundle(root / "bundles" / "box")
     assert bundle.name == "test-box-robot"
     assert (root / "bundles" / ".cache" / "train").is_dir()  # stage cache beside the bundles
-    # The calibrated bound covers every test pose of the calibration, by construction (with margin).
+    # The reported errors are the shipped network's on the calibration poses: regenerate those poses
+    # from the pipeline's seed, predict with the compiled forward pass (calibration used the numpy
+    # one) and compare; the bound must cover what is recomputed here.
     errors = bundle.manifest["errors"]
-    assert errors["max"] < bundle.manifest["bounds"]["max"] and errors["mean"] <= errors["p99"] <= errors["max"]
+    samples = st.sample(bundle.geometry, load_pipeline(root / "quick.yaml").section("sample"))
+    truth = cdprkit.pose_to_points(bundle.reference, samples["test_positions"], cdprkit.rotation_xyz(samples["test_angles"]))
+    recomputed = np.abs(bundle.predict_points(samples["test_lengths"]) - truth)
+    assert errors["max"] == pytest.approx(recomputed.max(), rel=1e-6)
+    assert errors["mean"] == pytest.approx(recomputed.mean(), rel=1e-6)
+    assert recomputed.max() < bundle.manifest["bounds"]["max"]
     assert bundle.bound.min() == bundle.bound.max() == bundle.manifest["bounds"]["max"]  # bound: uniform
     # Predict on fresh poses: shapes, and the box around the guess holds the true points.
     geometry = bundle.geometry
