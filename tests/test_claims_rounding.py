@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 import cdprkit
-from cdprkit import Workspace, _core
+from cdprkit import Workspace
+from cdprkit._core import _testing
 from cdprkit.fk import interval_model
 
 GEOMETRIES = Path(__file__).resolve().parent.parent / "geometries"
@@ -43,7 +44,7 @@ def rounding(mode):
 
 def op(name, a, b, mode):
     with rounding(mode):
-        return _core.interval_op(name, a, b)
+        return _testing.interval_op(name, a, b)
 
 
 def random_intervals(rng, n, exponent=30):
@@ -192,7 +193,7 @@ def test_local_solves_and_none_cases_agree_in_every_rounding_mode(mode, cases_in
 
 def _has_avx2():
     try:
-        _core.midrad_times_vector(np.zeros((1, 1, 2)), np.zeros((1, 2)), kernel="avx2")
+        _testing.midrad_times_vector(np.zeros((1, 1, 2)), np.zeros((1, 2)), kernel="avx2")
         return True
     except ValueError:
         return False
@@ -210,7 +211,7 @@ def solver_shaped_inputs(rng, exponent=300):
     out = []
     for p, a in zip(positions, angles):
         points = cdprkit.pose_to_points(reference, p, cdprkit.rotation_xyz(a)).ravel()
-        J = model.jacobian(np.stack([points - 1e-3, points + 2e-3], axis=1))  # (M, n, 2)
+        J = _testing.jacobian(model, np.stack([points - 1e-3, points + 2e-3], axis=1))  # (M, n, 2)
         Jm = J.mean(axis=2)
         Y = np.linalg.pinv(Jm)  # (n, M): the preconditioner kind of point matrix
         out.append((Y, J))
@@ -227,13 +228,13 @@ def solver_shaped_inputs(rng, exponent=300):
 def test_default_and_avx2_clones_agree_bit_for_bit():
     rng = np.random.default_rng(11)
     for Y, M in solver_shaped_inputs(rng):
-        results = [_core.midrad_product(Y, M, kernel=k) for k in ("default", "avx2", "auto")]
+        results = [_testing.midrad_product(Y, M, kernel=k) for k in ("default", "avx2", "auto")]
         np.testing.assert_array_equal(results[0], results[1])
         np.testing.assert_array_equal(results[0], results[2])
         v = M[:, 0, :]
         A = np.stack([Y, Y], axis=2) if Y.shape[1] == len(v) else None
         if A is not None:
-            vectors = [_core.midrad_times_vector(A, v, kernel=k) for k in ("default", "avx2", "auto")]
+            vectors = [_testing.midrad_times_vector(A, v, kernel=k) for k in ("default", "avx2", "auto")]
             np.testing.assert_array_equal(vectors[0], vectors[1])
             np.testing.assert_array_equal(vectors[0], vectors[2])
 
@@ -246,7 +247,7 @@ def test_each_clone_encloses_the_exact_product(kernel, mode):
     rng = np.random.default_rng(5)
     for Y, M in solver_shaped_inputs(rng)[:4] + solver_shaped_inputs(rng, exponent=150)[-4:]:
         with rounding(mode):
-            out = _core.midrad_product(Y, M, kernel=kernel)
+            out = _testing.midrad_product(Y, M, kernel=kernel)
         n, k = Y.shape
         p = M.shape[1]
         finite = np.isfinite(out).all(axis=2)

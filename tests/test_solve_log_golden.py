@@ -2,7 +2,7 @@
 by mcap's reader and json, and compared with what the input and the stub imply, computed here
 independently: statuses and messages per sample (bad ones included), times and stamps, the poses
 (quaternions and cable attachment points against mpmath), the numbers' text form (compact JSON,
-repr's shortest digits).
+shortest round-trip digits).
 
 The solver is a stub (a fixed function of the lengths), so what is checked depends on cdprkit's
 log code alone, not on the trained network or the interval solver, and not on libm's last bits
@@ -15,6 +15,7 @@ from types import SimpleNamespace
 
 import mpmath
 import numpy as np
+import orjson
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
@@ -45,7 +46,7 @@ class StubBundle:
             status=np.where(none, "none", "unique").tolist(), position=position, rotation=rotation,
             boxes=1 + (lengths[:, 2] * 10).astype(np.int64) % 4, iterations=None, time_s=lengths[:, 7] * 1.7e-5,
             max_residual=residual, enclosure_width=np.where(none, np.inf, lengths[:, 1] * 3.1e-11),
-            reason=[""] * n,
+            reason=[""] * n, position_box=None,
         )  # fmt: skip
 
 
@@ -133,33 +134,41 @@ def test_solve_log_foxglove_output_matches_an_independent_computation(tmp_path):
     assert [t for t, _, _ in status] == [t for t, _, _, _ in records]
     mpmath.mp.dps = 30
     posed = []
+    nulls = [None] * 3
     for (t, publish, data), (t_in, _, lengths, expect) in zip(status, records):
         message = json.loads(data)
         assert publish == t
-        # numbers as repr writes them, compact separators, in this key order
-        assert data == json.dumps(message, separators=(",", ":")).encode()
+        # compact JSON with the shortest round-trip digits, as orjson writes it
+        assert data == orjson.dumps(message)
         i = (t - T0 * 10**9) // 1_000_000
         stamp = {"sec": T0 + i // 1000, "nanosec": (i % 1000) * 1_000_000}
+        assert message["method"] == "certified" and message["iterations"] == -1
+        assert message["position_min"] == message["position_max"] == nulls and message["rotation_max_angle_deg"] is None
+        assert message["injective"] is False
         if expect is not None:
             assert message["status"] == "invalid_input" and message["message"].startswith(expect), (i, message)
-            assert message["stamp"] == (stamp if expect != "cannot decode message" else {"sec": 0, "nanosec": 0})
-            assert set(message) == {"stamp", "status", "message", "method"}
+            bad_stamp = {"sec": 0, "nanosec": 0} if expect == "cannot decode message" else stamp
+            assert message["header"] == {"stamp": bad_stamp, "frame_id": "world"}
+            assert message["boxes"] == -1 and message["solve_time_us"] is None and message["tolerance"] is None
+            assert not message["certified"] and not message["has_pose"] and message["start"] == ""
             continue
-        assert message["stamp"] == stamp and message["method"] == "certified" and message["start"] == "network"
-        assert message["boxes"] == 1 + int(lengths[2] * 10) % 4
+        assert message["header"] == {"stamp": stamp, "frame_id": "world"} and message["start"] == "network"
+        assert message["boxes"] == 1 + int(lengths[2] * 10) % 4 and message["tolerance"] == 0.0
         assert close(message["solve_time_us"], lengths[7] * 17.0, 1e-9)
         if lengths[6] > 9.6:
-            assert message["status"] == "none" and message["max_cable_residual"] is None, (i, message)
-            assert message["enclosure_width"] is None
+            assert message["status"] == "none" and message["message"] == "no pose (none)", (i, message)
+            assert message["max_cable_residual"] is None and message["enclosure_width"] is None
+            assert not message["certified"] and not message["has_pose"]
+            assert message["cable_residuals"] == [None] * geometry.num_cables and message["worst_cable"] == ""
             continue
-        assert message["status"] == "unique" and message["message"] == ""
+        assert message["status"] == "unique" and message["message"] == "" and message["certified"] and message["has_pose"]
         assert message["max_cable_residual"] == lengths[0] * 1.3e-9
         assert message["enclosure_width"] == lengths[1] * 3.1e-11
-        posed.append((t, stamp, lengths))
+        posed.append((t, stamp, lengths, message))
     assert summary.samples == N and summary.poses == len(posed) and 0 < len(posed) < N
     for name in ("/cdpr/platform_pose", "/tf", "/cdpr/scene"):
-        assert [t for t, _, _ in topics[name]] == [t for t, _, _ in posed], name
-    for (t, stamp, lengths), (_, _, pose), (_, _, tf), (_, _, scene) in zip(
+        assert [t for t, _, _ in topics[name]] == [t for t, _, _, _ in posed], name
+    for (t, stamp, lengths, status_message), (_, _, pose), (_, _, tf), (_, _, scene) in zip(
             posed, topics["/cdpr/platform_pose"], topics["/tf"], topics["/cdpr/scene"]):
         position = [(lengths[k] - 7.0) * 0.37 for k in range(3)]
         q = mp_quaternion([(lengths[k] - 7.0) * 0.21 for k in range(3, 6)])
@@ -172,6 +181,14 @@ def test_solve_log_foxglove_output_matches_an_independent_computation(tmp_path):
             got = [written[c] for c in "xyzw"]
             sign = 1 if sum(float(a) * float(b) for a, b in zip(got, q)) > 0 else -1
             assert all(close(g, sign * e) for g, e in zip(got, q)), (t, got)
+        # per-cable residuals at the written pose: |length of the pose - measured length|, in mpmath
+        residuals = []
+        for a, b, measured in zip(geometry.anchors, geometry.platform_points, lengths):
+            attached = mp_rotate(q, b)
+            d = [mpmath.mpf(float(a[k])) - position[k] - attached[k] for k in range(3)]
+            residuals.append(abs(mpmath.sqrt(sum(v * v for v in d)) - mpmath.mpf(measured)))
+        assert all(close(w, e, 1e-9) for w, e in zip(status_message["cable_residuals"], residuals)), t
+        assert status_message["worst_cable"] == geometry.cable_names[int(np.argmax([float(r) for r in residuals]))]
         points = scene["entities"][0]["lines"][0]["points"]
         assert len(points) == 2 * geometry.num_cables
         for k, (a, b) in enumerate(zip(geometry.anchors, geometry.platform_points)):
