@@ -199,6 +199,9 @@ def test_codac_agrees_on_none(name, seed):
         region = cdprkit.search_box(geometry, Workspace(p - 0.02, p + 0.02, a - np.radians(1), a + np.radians(1)))
         result = cdprkit.solve(geometry, lengths, region=region)
         assert result.status == "none"
+        # the square subsystem (without cable 4) has a zero here: the solver proved a domain, then
+        # HC4 on the full system emptied it and recorded it as holding no solution; codac agrees
+        assert result.proofs >= 1
         assert codac_excludes(geometry, reference, lengths, region) == "empty"
         # and codac keeps a box for the true lengths near the true points (the check can fail;
         # running out of boxes fails too)
