@@ -1,0 +1,79 @@
+"""Every script in tests/benchmarks/ runs to its end with tiny sizes (a smoke run: the scripts that
+produce the figures in docs/ must not break unnoticed). Nothing is timed here."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+BENCHMARKS = ROOT / "tests" / "benchmarks"
+
+
+def run(script, *args, timeout=240):
+    done = subprocess.run([sys.executable, str(BENCHMARKS / script), *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT)
+    assert done.returncode == 0, f"{script} failed:\n{done.stdout[-2000:]}\n{done.stderr[-4000:]}"
+    return done.stdout
+
+
+def test_every_benchmark_script_has_a_smoke_run():
+    scripts = sorted(p.name for p in BENCHMARKS.glob("bench_*.py"))
+    assert scripts and set(scripts) <= set(SMOKE), f"no smoke run for {sorted(set(scripts) - set(SMOKE))}"
+
+
+def smoke_interval(_bundle, _tmp):
+    out = run("bench_interval.py", "--poses", 2, "--size", 0.5, 0.5, 0.5, "--angle", 2)
+    assert "boxes     avg" in out
+
+
+def smoke_tolerance(_bundle, _tmp):
+    out = run("bench_tolerance.py", "--poses", 2, "--edge-poses", 1, "--max-time", 0.05)
+    assert out.count("| edge ε") == 24 and "| local ±2 cm" in out
+
+
+def smoke_log_io(_bundle, _tmp):
+    run("bench_log_io.py", "--samples", 200, "--chunk", 100, "--repeat", 1)
+
+
+def smoke_solve_log(bundle, tmp):
+    run("bench_solve_log.py", "--samples", 200, "--bundle", bundle.path, "--threads", 1, "--chunk", 100, "--keep", tmp)
+
+
+def smoke_latency(bundle, _tmp):
+    run("bench_latency.py", bundle.path, "--poses", 20)
+
+
+def smoke_tracker(bundle, _tmp):
+    run("bench_tracker.py", bundle.path, "--seconds", 0.05)
+
+
+def smoke_designs(bundle, tmp):
+    """One design, reusing the session's quick bundle (retrain finds it up to date)."""
+    geometries, bundles = tmp / "geometries", tmp / "zoo"
+    geometries.mkdir()
+    shutil.copy(ROOT / "geometries" / "ipanema3.yaml", geometries)
+    shutil.copytree(bundle.path, bundles / Path(bundle.path).name)
+    out = run("bench_designs.py", "--bundles", bundles, "--geometries", geometries, "--pipeline",
+              ROOT / "pipelines" / "quick.yaml", "--poses", 5)
+    assert "goals met on" in out
+
+
+SMOKE = {
+    "bench_designs.py": smoke_designs,
+    "bench_interval.py": smoke_interval,
+    "bench_latency.py": smoke_latency,
+    "bench_log_io.py": smoke_log_io,
+    "bench_solve_log.py": smoke_solve_log,
+    "bench_tolerance.py": smoke_tolerance,
+    "bench_tracker.py": smoke_tracker,
+}
+
+
+@pytest.mark.parametrize("script", sorted(SMOKE))
+def test_benchmark_smoke_run(script, ipanema3_bundle, tmp_path):
+    if not (BENCHMARKS / script).is_file():
+        pytest.skip(f"{script} is not in this checkout")
+    SMOKE[script](ipanema3_bundle, tmp_path)
