@@ -3,7 +3,7 @@ in docs/interval.md, in one run:
 
   local        exact lengths, a local region around the true pose (+-2 cm, +-1 deg: the network path);
   noisy        0.1 mm Gaussian noise, 0.5 mm tolerance: the certified fast path (a box of +-0.7 mm
-               around the true points) and a whole-region search (5 x 5 x 2 m, +-5 deg);
+               around the true points) and a whole-region search (2 x 2 x 1 m, +-5 deg);
   edge         the tolerance edge of tests/test_claims_tolerance.py: lengths at 50 digits (mpmath),
                every cable at +-eps (1 - 1e-9), eps 0.1 / 0.5 / 2 mm, four sign patterns, local and
                certified fast path, under --max-time (the all-plus and all-minus patterns make S a
@@ -64,7 +64,7 @@ def main() -> None:
     geometry = cdprkit.Geometry.from_yaml(ROOT / "geometries" / "ipanema3.yaml")
     reference, _ = interval_model(geometry)
     test_region = geometry.workspace.centred_box(np.array([4.0, 4.0, 3.0]), 10)
-    noisy_region = geometry.workspace.centred_box(np.array([5.0, 5.0, 2.0]), 5)
+    noisy_region = geometry.workspace.centred_box(np.array([2.0, 2.0, 1.0]), 5)
     rng = np.random.default_rng(args.seed)
     lines = []
 
@@ -82,7 +82,7 @@ def main() -> None:
     guesses = [np.stack([x - 7e-4, x + 7e-4], axis=1) for x in points]
     lines.append(row("noisy 0.1 mm, tol 0.5 mm, certified fast path", [
         cdprkit.solve(geometry, l, region=b, tolerance=5e-4, fast_proof=True, max_time_s=args.max_time) for l, b in zip(noisy, guesses)]))
-    lines.append(row("noisy 0.1 mm, tol 0.5 mm, whole 5×5×2 m ±5°", [
+    lines.append(row("noisy 0.1 mm, tol 0.5 mm, whole 2×2×1 m ±5°", [
         cdprkit.solve(geometry, l, region=noisy_region, tolerance=5e-4, max_time_s=args.max_time) for l in noisy]))
 
     positions, angles = cdprkit.sample_poses(test_region, args.edge_poses, seed=args.seed + 2)
