@@ -51,7 +51,7 @@ Owned interval_op(const std::string& op, Matrix a, Matrix b) {
     return make_array(out, {n, 2});
 }
 
-// The kernels' bodies compiled for one target each, so that a test can run both clones on one machine.
+// The kernels compiled for one target each, so that a test can run both clones on one machine.
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #define CDPRKIT_HAS_AVX2_KERNELS 1
 __attribute__((target("avx2"))) void point_times_avx2(int n, int k, int p, const double* Y, const double* Mm,
@@ -64,21 +64,21 @@ __attribute__((target("avx2"))) void times_vector_avx2(int n, int k, const doubl
 }
 #endif
 
-// "auto": the clone the loader picked; "default" / "avx2": that body (AVX2 only where the CPU has it).
-void check_kernel(const std::string& kernel) {
-    if (kernel == "auto" || kernel == "default") return;
+bool kernel_avx2(const std::string& kernel) {
+    if (kernel == "auto" || kernel == "default") return false;
 #ifdef CDPRKIT_HAS_AVX2_KERNELS
     if (kernel == "avx2") {
         if (!__builtin_cpu_supports("avx2")) throw std::invalid_argument("this CPU has no AVX2");
-        return;
+        return true;
     }
 #endif
     throw std::invalid_argument("kernel must be 'auto', 'default' or 'avx2' (on x86-64)");
 }
 
 // Midpoint-radius products: intervals given as (..., 2) arrays of [lo, hi].
+// kernel: "auto" (the clone the loader picked), "default" or "avx2" (that body, compiled for it).
 Owned midrad_product(Matrix Y, Tensor3 M, const std::string& kernel) {
-    check_kernel(kernel);
+    const bool avx2 = kernel_avx2(kernel);
     const std::size_t n = Y.shape(0), k = Y.shape(1), p = M.shape(1);
     if (M.shape(0) != k || M.shape(2) != 2 || p > std::size_t(midrad::max_vector))
         throw std::invalid_argument("need Y (n, k) and M (k, p, 2) with p <= 64");
@@ -87,7 +87,7 @@ Owned midrad_product(Matrix Y, Tensor3 M, const std::string& kernel) {
     if (kernel == "default")
         midrad::point_times_body(int(n), int(k), int(p), Y.data(), Mm.data(), Mr.data(), Om.data(), Or.data(), W.data());
 #ifdef CDPRKIT_HAS_AVX2_KERNELS
-    else if (kernel == "avx2")
+    else if (avx2)
         point_times_avx2(int(n), int(k), int(p), Y.data(), Mm.data(), Mr.data(), Om.data(), Or.data(), W.data());
 #endif
     else
@@ -101,7 +101,7 @@ Owned midrad_product(Matrix Y, Tensor3 M, const std::string& kernel) {
 }
 
 Owned midrad_times_vector(Tensor3 A, Matrix v, const std::string& kernel) {
-    check_kernel(kernel);
+    const bool avx2 = kernel_avx2(kernel);
     const std::size_t n = A.shape(0), k = A.shape(1);
     if (A.shape(2) != 2 || v.shape(0) != k || v.shape(1) != 2 || k > std::size_t(midrad::max_vector))
         throw std::invalid_argument("need A (n, k, 2) and v (k, 2) with k <= 64");
@@ -111,7 +111,7 @@ Owned midrad_times_vector(Tensor3 A, Matrix v, const std::string& kernel) {
     if (kernel == "default")
         midrad::times_vector_body(int(n), int(k), Am.data(), Ar.data(), vm.data(), vr.data(), om.data(), orad.data());
 #ifdef CDPRKIT_HAS_AVX2_KERNELS
-    else if (kernel == "avx2")
+    else if (avx2)
         times_vector_avx2(int(n), int(k), Am.data(), Ar.data(), vm.data(), vr.data(), om.data(), orad.data());
 #endif
     else
@@ -133,10 +133,10 @@ void bind_testing(nb::module_& m) {
           "sin, cos, sqr_backward, intersect, hull. Empty results are [inf, -inf].");
     m.def("midrad_product", &midrad_product, nb::arg("Y"), nb::arg("M"), nb::arg("kernel") = "auto",
           "Enclosure (n, p, 2) of Y M for a point matrix Y (n, k) and an interval matrix M (k, p, 2), "
-          "computed in midpoint-radius form; kernel 'auto' (the loaded clone), 'default' or 'avx2'.");
+          "computed in midpoint-radius form.");
     m.def("midrad_times_vector", &midrad_times_vector, nb::arg("A"), nb::arg("v"), nb::arg("kernel") = "auto",
           "Enclosure (n, 2) of A v for an interval matrix A (n, k, 2) and interval vector v (k, 2), "
-          "computed in midpoint-radius form; kernel 'auto', 'default' or 'avx2'.");
+          "computed in midpoint-radius form.");
 
     m.def(
         "rigid_fit",
