@@ -50,6 +50,10 @@ def smoke_tracker(bundle, _tmp):
     run("bench_tracker.py", bundle.path, "--seconds", 0.05)
 
 
+def smoke_cpp(bundle, tmp):
+    run("bench_cpp.py", bundle.path, "--seconds", 0.02, "--build", tmp / "build", timeout=600)
+
+
 def smoke_designs(bundle, tmp):
     """One design, reusing the session's quick bundle (retrain finds it up to date)."""
     geometries, bundles = tmp / "geometries", tmp / "zoo"
@@ -62,6 +66,7 @@ def smoke_designs(bundle, tmp):
 
 
 SMOKE = {
+    "bench_cpp.py": smoke_cpp,
     "bench_designs.py": smoke_designs,
     "bench_interval.py": smoke_interval,
     "bench_latency.py": smoke_latency,
