@@ -146,5 +146,9 @@ class _Testing(types.ModuleType):
         self, model: IntervalModel, lengths: NDArray[np.float64], tolerance: float, box: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], bool, list[int]]: ...
     def injective(self, model: IntervalModel, box: NDArray[np.float64], point: NDArray[np.float64]) -> bool: ...
+    def summarize_proofs(
+        self, model: IntervalModel, region: NDArray[np.float64], kinds: list[str],
+        domains: list[NDArray[np.float64]], boxes: list[NDArray[np.float64]],
+    ) -> tuple[str, str, int]: ...
 
 _testing: _Testing

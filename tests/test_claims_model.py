@@ -76,3 +76,30 @@ def test_targets_enclose_the_length_and_pair_distance_intervals(name, tolerance)
             for j, delta in enumerate(deltas):
                 lo, hi = (delta - mp(EPS0)) ** 2, (delta + mp(EPS0)) ** 2
                 assert mp(T[m + j, 0]) <= lo and hi <= mp(T[m + j, 1]), (name, reference.pairs[j])
+
+
+def test_overlapping_proven_enclosures_make_the_result_undecided():
+    """docs/interval.md: `undecided` when two proven enclosures overlap; `multiple` needs disjoint
+    enclosures; proofs that a domain holds no solution leave `none`. No public input is known to
+    produce overlapping proofs, so the solution set is fed them directly."""
+    geometry = cdprkit.Geometry.from_yaml(GEOMETRIES / "ipanema3.yaml")
+    reference, model = interval_model(geometry)
+    n = 3 * reference.count
+    region = np.tile([-10.0, 10.0], (n, 1))
+
+    def around(c, r):
+        return np.stack([np.full(n, c - r), np.full(n, c + r)], axis=1)
+
+    summary = lambda kinds, domains, boxes: _testing.summarize_proofs(model, region, kinds, domains, boxes)  # noqa: E731
+    assert summary(["solution"], [around(0, 1)], [around(0, 1e-6)])[:2] == ("unique", "")
+    # two solutions far apart, each box outside the other's domain: multiple
+    assert summary(["solution"] * 2, [around(0, 1), around(5, 1)], [around(0, 1e-6), around(5, 1e-6)])[0] == "multiple"
+    # overlapping enclosures, neither inside the other's domain (small domains): ambiguous
+    status, reason, count = summary(["solution"] * 2, [around(0, 1e-3), around(1.5e-3, 1e-3)],
+                                    [around(0, 1e-3), around(1.5e-3, 1e-3)])
+    assert status == "undecided" and "overlap" in reason and count == 2
+    # a box inside another proof's domain is the same solution, not a second one
+    assert summary(["solution"] * 2, [around(0, 1), around(1e-7, 1)], [around(0, 1e-6), around(1e-7, 1e-6)])[0] == "unique"
+    # a domain proven to hold no solution adds none
+    assert summary(["empty"], [around(0, 1)], [around(0, 1e-6)])[0] == "none"
+    assert summary(["empty", "solution"], [around(0, 1), around(5, 1)], [around(0, 1e-6), around(5, 1e-6)])[0] == "unique"

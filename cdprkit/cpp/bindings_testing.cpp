@@ -262,6 +262,28 @@ void bind_testing(nb::module_& m) {
         "Whether all the equations together are proven injective on a box (3f, 2) (full column rank of the "
         "interval Jacobian, preconditioned at `point`): then no two points of the box have the same cable "
         "lengths and platform distances.");
+    m.def(
+        "summarize_proofs",
+        [](const FKModel& md, Matrix region, const std::vector<std::string>& kinds, const std::vector<Matrix>& domains,
+           const std::vector<Matrix>& boxes) {
+            if (domains.size() != kinds.size() || boxes.size() != kinds.size())
+                throw std::invalid_argument("one domain and one box per proof");
+            SolutionSet set(box_argument(region, md.n, "region"));
+            for (std::size_t i = 0; i < kinds.size(); ++i) {
+                Proof p;
+                if (kinds[i] == "solution") p.kind = Proof::solution;
+                else if (kinds[i] == "empty") p.kind = Proof::empty;
+                else throw std::invalid_argument("proof kind must be 'solution' or 'empty'");
+                p.domain = box_argument(domains[i], md.n, "domain");
+                p.box = p.nominal = box_argument(boxes[i], md.n, "box");
+                set.accept(p);
+            }
+            SolveResult r = summarize(md, set, {}, "");
+            return nb::make_tuple(std::string(status_name(r.status)), r.reason, r.solutions.size());
+        },
+        nb::arg("model"), nb::arg("region"), nb::arg("kinds"), nb::arg("domains"), nb::arg("boxes"),
+        "The status summarize() gives a solution set that accepted these proofs (kind 'solution' or 'empty', "
+        "domain, box = nominal enclosure) over a fully searched region: (status, reason, number of solutions).");
 }
 
 }  // namespace cdprkit::bindings
