@@ -6,11 +6,14 @@
   interval     branch and bound over the whole workspace, no network
   lm           Levenberg-Marquardt from the network's guess (compiled casadi code); uncertified
   certified    (default) nn-interval with a fast first step: Newton from the guess and one Krawczyk
-               test on the whole calibrated box; branch and bound only where that test fails
+               test on the whole calibrated box; branch and bound only where that test fails.
+               With a length tolerance > 0 (noisy lengths): the enclose path instead, a witness
+               pose and an enclosure of every pose within the tolerance in a pose box around the
+               guess grown with the tolerance; unique, or inconsistent (proven: none fits there)
 
 The certified statuses mean exactly what they mean for the interval solver (docs/interval.md),
 about the box that was finally searched: `unique` = exactly one pose in it fits the lengths within
-the tolerance. Times are per pose: the network's batch time divided by the batch size plus the
+the tolerance (enclose path: some pose fits, and all that fit are in the one enclosure). Times are per pose: the network's batch time divided by the batch size plus the
 compiled solver's own time for that pose.
 """
 
@@ -52,22 +55,61 @@ def _validate(geometry, lengths) -> tuple[np.ndarray, np.ndarray, list[str]]:
     return lengths, valid, reasons
 
 
-def solve_many(bundle, lengths, method: str = "certified", tolerance: float | None = None,
+def least_squares_residuals(bundle, lengths, threads: int = 2) -> np.ndarray:
+    """Per-cable residuals (N, m) of the weighted least-squares pose of each row of lengths, from
+    the network's guess (metres; NaN where the fit failed or the lengths are invalid)."""
+    geometry = bundle.geometry
+    lengths, valid, _ = _validate(geometry, lengths)
+    out = np.full(lengths.shape, np.nan)
+    index = np.flatnonzero(valid)
+    if len(index):
+        centre = bundle.predict_points(lengths[index], threads=threads).reshape(len(index), -1)
+        params = _options(geometry, DEFAULT_ACCURACY, 1e-3, {"enclose": True, "fit_only": True})
+        out[index] = _compiled(geometry, lengths[index], np.stack([centre, centre], axis=-1), params, threads).residuals
+    return out
+
+
+def estimate_tolerance(bundle, lengths, factor: float = 4.0, threads: int = 2) -> float:
+    """A length tolerance for noisy lengths, from the lengths themselves: `factor` times the noise
+    level that the least-squares residuals show. With m cables and 6 degrees of freedom the sum of
+    squared residuals of one sample is sigma^2 times a chi-square with m - 6 degrees of freedom; the
+    median over the samples (robust to outliers such as a slipped cable) gives sigma. Not a proof of
+    anything: the statuses are proven about whatever tolerance is used."""
+    residuals = least_squares_residuals(bundle, lengths, threads)
+    ok = np.all(np.isfinite(residuals), axis=1)
+    dof = bundle.geometry.num_cables - 6
+    if not ok.any() or dof < 1:
+        raise ValueError("cannot estimate a tolerance: no least-squares fit (or no more cables than 6)")
+    chi2_median = dof * (1.0 - 2.0 / (9.0 * dof)) ** 3  # Wilson-Hilferty
+    sigma = float(np.sqrt(np.median(np.sum(residuals[ok] ** 2, axis=1)) / chi2_median))
+    return factor * sigma
+
+
+def solve_many(bundle, lengths, method: str = "certified", tolerance: float | str | None = None,
                accuracy: float = DEFAULT_ACCURACY, threads: int = 2, start_points=None,
-               **options) -> Results:
+               prove_none: bool = False, **options) -> Results:
     """Solve every row of lengths (N, m) with one method; see the module doc for the methods.
 
     start_points: optional (N, f, 3) reference points to start from instead of the network's guess
     (rows with NaN use the network), for example the previous pose along a log (tracking). The
     certificate does not depend on the start: a start far off only costs widening steps.
+    tolerance: metres, None (the geometry's) or "auto" (`estimate_tolerance` on these lengths).
+    With a positive tolerance `certified` proves statuses about the poses within it around the
+    guess (unique, or inconsistent: none fits there); prove_none=True then searches the whole
+    workspace for the inconsistent ones (none, or what it finds there).
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (available: {', '.join(METHODS)})")
     geometry = bundle.geometry
+    if isinstance(tolerance, str):
+        if tolerance != "auto":
+            raise ValueError(f"tolerance must be a number of metres or 'auto', got {tolerance!r}")
+        tolerance = estimate_tolerance(bundle, lengths, threads=threads)
     lengths, valid, reasons = _validate(geometry, lengths)
     n = len(lengths)
     certifying = method in CERTIFYING
-    out = empty_results(method, n, interval=certifying, iterations=method == "lm")
+    out = empty_results(method, n, interval=certifying, iterations=method == "lm", m=geometry.num_cables)
+    out["tolerance"] = float(geometry.cable_length_tolerance if tolerance is None else tolerance)
     out["reason"][:] = reasons
     status, position, rotation, time_s = out["status"], out["position"], out["rotation"], out["time_s"]
     index = np.flatnonzero(valid)
@@ -107,9 +149,21 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | No
     else:
         params = _options(geometry, accuracy, tolerance, options)
         params.setdefault("fast_proof", method == "certified")
+        # A length tolerance: witness and enclosure around the guess, no branching (docs/interval.md).
+        params.setdefault("enclose", method == "certified" and params["tolerance"] > 0)
         solved = _search(bundle, method, rows, None if method == "interval" else points, params, threads)
+        if prove_none and params["enclose"]:  # the whole workspace for what fits nowhere near the guess
+            again = np.flatnonzero(solved.status == "inconsistent")
+            if len(again):
+                retry = _search(bundle, "interval", rows[again], None, dict(params, fast_proof=False, enclose=False), threads)
+                retry.time_s[:] += solved.time_s[again]
+                retry.boxes[:] += solved.boxes[again]
+                for name in ("residuals", "worst_cable", "angle_box"):  # the fit's figures stay
+                    getattr(retry, name)[:] = getattr(solved, name)[again]
+                solved = Results.interleave([(np.arange(len(rows)), solved), (again, retry)], len(rows))
         solved.time_s[:] += nn_time
-        for name in ("status", "position", "rotation", "position_box", "boxes", "time_s", "reason"):
+        for name in ("status", "position", "rotation", "position_box", "boxes", "time_s", "reason",
+                     "residuals", "worst_cable", "angle_box", "injective"):
             out[name][index] = getattr(solved, name)
     return result(nn_time)
 
@@ -151,7 +205,7 @@ def _compiled(geometry, lengths, regions, params, threads) -> Results:
     reference, model = interval_model(geometry)
     raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions),
                                    solver_params(params), int(threads))
-    out = empty_results("interval", len(lengths), interval=True)
+    out = empty_results("interval", len(lengths), interval=True, m=geometry.num_cables)
     codes = raw["status"].astype(int)
     out["status"] = np.asarray(_core.STATUS_NAMES, dtype=object)[codes]
     out["reason"] = np.asarray(raw["reason"], dtype=object)
@@ -164,4 +218,51 @@ def _compiled(geometry, lengths, regions, params, threads) -> Results:
         mids = raw["box"][has].mean(axis=2)
         out["position"][has], out["rotation"][has] = points_to_pose(reference, mids.reshape(len(has), -1, 3))
         out["position_box"][has] = raw["position"][has]
+    out["injective"] = raw["injective"] > 0
+    out["angle_box"] = np.ascontiguousarray(raw["pose_box"][:, 3:])
+    # The enclose path's pose (the witness for unique, else the least-squares pose, unproven) and
+    # its residuals.
+    fitted = np.flatnonzero(np.all(np.isfinite(raw["fit"]), axis=1))
+    if len(fitted):
+        pos, rot = points_to_pose(reference, raw["fit"][fitted].reshape(len(fitted), -1, 3))
+        res = geometry.inverse_kinematics(pos, rot) - lengths[fitted]
+        out["residuals"][fitted] = res
+        out["worst_cable"][fitted] = _worst_cable(geometry, pos, rot, res)
+        out["position"][fitted], out["rotation"][fitted] = pos, rot
     return Results(**out)
+
+
+def _worst_cable(geometry, position, rotation, residuals, step: float = 1e-6) -> np.ndarray:
+    """The cable that fits worst at least-squares poses: the largest standardised residual
+    |r_k| / sqrt(1 - h_kk) (h: the hat matrix of the length Jacobian). For one outlier cable it is
+    the most likely one (r = P e_k times the error, P = I - h, and |P_jk| <= sqrt(P_jj P_kk)); the
+    plain residual is not, since the fit moves towards an outlier. Jacobian by central differences
+    in position and small rotations."""
+    k, m = residuals.shape
+    J = np.empty((k, m, 6))
+    for j in range(6):
+        d = np.zeros(3)
+        d[j % 3] = step
+        if j < 3:
+            plus, minus = (position + d, rotation), (position - d, rotation)
+        else:
+            turn = _rotation_vector(d)
+            plus, minus = (position, turn @ rotation), (position, turn.T @ rotation)
+        J[:, :, j] = (geometry.inverse_kinematics(*plus) - geometry.inverse_kinematics(*minus)) / (2 * step)
+    gram = np.einsum("kmi,kmj->kij", J, J)
+    ok = np.linalg.cond(gram) < 1e12
+    h = np.ones((k, m))
+    if ok.any():
+        h[ok] = np.einsum("kmi,kij,kmj->km", J[ok], np.linalg.inv(gram[ok]), J[ok])
+    standard = np.abs(residuals) / np.sqrt(np.maximum(1.0 - h, 1e-18))
+    return np.argmax(np.where(ok[:, None], standard, np.abs(residuals)), axis=1)
+
+
+def _rotation_vector(v) -> np.ndarray:
+    """Rotation by the (small) rotation vector v (Rodrigues)."""
+    angle = float(np.linalg.norm(v))
+    if angle == 0.0:
+        return np.eye(3)
+    x, y, z = np.asarray(v) / angle
+    K = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K

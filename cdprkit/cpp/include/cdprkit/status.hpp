@@ -7,7 +7,7 @@
 
 namespace cdprkit {
 
-enum class Status { unique, multiple, none, undecided, invalid_input };
+enum class Status { unique, multiple, none, undecided, invalid_input, inconsistent };
 
 struct StatusInfo {
     Status status;
@@ -23,6 +23,8 @@ inline constexpr StatusInfo status_table[] = {
     {Status::none, "none", true, "no pose in the searched region fits the lengths (proven)"},
     {Status::undecided, "undecided", false, "a limit was reached or some boxes could be neither proven nor excluded"},
     {Status::invalid_input, "invalid_input", false, "the lengths were rejected (NaN, infinite, negative, wrong count)"},
+    {Status::inconsistent, "inconsistent", true,
+     "with a tolerance (enclose): no pose in the searched pose box fits the lengths within it (proven)"},
 };
 inline constexpr std::size_t status_count = sizeof(status_table) / sizeof(status_table[0]);
 
