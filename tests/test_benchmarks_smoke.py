@@ -54,6 +54,10 @@ def smoke_cpp(bundle, tmp):
     run("bench_cpp.py", bundle.path, "--seconds", 0.02, "--build", tmp / "build", timeout=600)
 
 
+def smoke_noisy(bundle, _tmp):
+    run("bench_noisy.py", "--bundle", bundle.path, "--samples", 200, "--threads", 1, "--tight", 2)
+
+
 def smoke_designs(bundle, tmp):
     """One design, reusing the session's quick bundle (retrain finds it up to date)."""
     geometries, bundles = tmp / "geometries", tmp / "zoo"
@@ -71,6 +75,7 @@ SMOKE = {
     "bench_interval.py": smoke_interval,
     "bench_latency.py": smoke_latency,
     "bench_log_io.py": smoke_log_io,
+    "bench_noisy.py": smoke_noisy,
     "bench_solve_log.py": smoke_solve_log,
     "bench_tolerance.py": smoke_tolerance,
     "bench_tracker.py": smoke_tracker,
