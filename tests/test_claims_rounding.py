@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import cdprkit
-from cdprkit import Workspace, _core
+from cdprkit import Workspace
 from cdprkit._core import _testing
 from cdprkit.fk import interval_model
 

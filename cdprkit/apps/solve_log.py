@@ -355,11 +355,11 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
             columns["position_min"] = column(result.position_box[:, :, 0], np.nan)
             columns["position_max"] = column(result.position_box[:, :, 1], np.nan)
         # fields a solver's result may give (noisy-length work): written where present
-        if getattr(result, "angle_box", None) is not None and len(posed):
+        if result.angle_box is not None and len(posed):
             columns["rotation_max_angle_deg"] = _rotation_bound_deg(result.angle_box[has_pose], rotations[posed], n, posed)
-        if getattr(result, "injective", None) is not None:
+        if result.injective is not None:
             columns["injective"] = column(result.injective, False, bool)
-        tolerance = getattr(result, "tolerance", None)  # a result that reports its own (e.g. an estimated one) wins
+        tolerance = result.tolerance  # a result that reports its own (e.g. an estimated one) wins
         columns["tolerance"] = column(np.broadcast_to(solver.tolerance_used if tolerance is None else tolerance, len(index)), np.nan)
         columns["start"] = column(np.where(tracked, "neighbours", "network"), "", object)
         columns["certified"] = column(result.certified & (result.status == "unique"), False, bool)
@@ -371,13 +371,13 @@ def _flush(chunk: _Chunk, solved, solver: _ChunkSolver, writer: PoseLogWriter, s
         worst = np.full(n, "", dtype=object)
         if len(posed):
             worst[posed] = np.asarray(geometry.cable_names, dtype=object)[np.argmax(residuals[posed], axis=1)]
-        named = getattr(result, "worst_cable", None)  # tolerance path: the most likely single outlier
+        named = result.worst_cable  # tolerance path: the most likely single outlier
         if named is not None and (named >= 0).any():
             worst[index[named >= 0]] = np.asarray(geometry.cable_names, dtype=object)[named[named >= 0]]
         columns["worst_cable"] = worst
         columns["has_pose"] = np.isfinite(positions).all(axis=1)
         summary.poses += len(posed)
-        fitted = getattr(result, "residuals", None)  # the tolerance path's least-squares residuals
+        fitted = result.residuals  # the tolerance path's least-squares residuals
         if fitted is not None and summary.tolerance is not None:
             largest = np.max(np.abs(np.nan_to_num(fitted, nan=0.0)), axis=1)
             summary.over_tolerance += int(np.count_nonzero(largest > summary.tolerance))
