@@ -31,6 +31,7 @@ import numpy as np
 from ..model.geometry import Geometry
 from ..model.rotations import rotation_xyz
 from ..util.atomic import write_bytes
+from .lm_casadi import build_lm_functions
 
 STATUS_NAMES = {0: "converged", 1: "not_converged", 2: "not_converged", 3: "invalid_input"}
 DEFAULT_TOLERANCE = 1e-9  # metres of cable length: far below the paper's 1e-5 m accuracy
@@ -83,8 +84,6 @@ class LMSolver:
     """The compiled LM solver of one geometry. Thread-safe; `solve_batch` uses several threads."""
 
     def __init__(self, geometry: Geometry, compiler: str | None = None):
-        from .lm_casadi import build_lm_functions
-
         self.geometry = geometry
         self.m = geometry.num_cables
         self._functions = build_lm_functions(geometry, iterations=1)

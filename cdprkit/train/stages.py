@@ -143,6 +143,8 @@ def network_spec(num_cables: int, reference: ReferencePoints, params: dict) -> N
 
 def train(samples: dict, reference: ReferencePoints, params: dict, progress: bool = True, threads: int | None = None):
     """Train the networks on the training split; returns a `TrainingResult`."""
+    # torch comes with the train extra: imported when a stage trains, so that the pipeline's
+    # other stages, `cdprkit retrain`'s checks and the cache work without it (not a cycle).
     import torch
 
     from .training import train_network
