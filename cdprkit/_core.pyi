@@ -43,6 +43,10 @@ class SolverParams:
     max_boxes: int
     max_time_s: float
     fast_proof: bool
+    enclose: bool  # length tolerance: witness and enclosure in pose coordinates, no branching
+    growth: float  # enclose: the pose box's reach beyond the fit, in spreads
+    enclose_ratio: float  # enclose: contract again while the box keeps less than this
+    fit_only: bool  # enclose: only the least-squares pose (an estimate, status undecided)
     def __init__(self) -> None: ...
 
 class Network:
@@ -84,10 +88,14 @@ class IntervalModel:
         angles_max: NDArray[np.float64],
         split: int = 4,
     ) -> NDArray[np.float64]: ...
+    # solve: {status, reason, boxes, proofs, time_s, solutions: [{box, domain, proven, position}],
+    # injective, searched; with enclose also fit (3f,) and pose_box (6, 2)}
     def solve(self, lengths: NDArray[np.float64], region: NDArray[np.float64], params: SolverParams) -> dict: ...
     def solve_batch(
         self, lengths: NDArray[np.float64], regions: NDArray[np.float64], params: SolverParams, threads: int = 1
     ) -> list[dict]: ...
+    # solve_batch_arrays: arrays of the same per sample (status codes, boxes, time_s, solutions,
+    # box, position, reason, injective, fit (N, 3f), pose_box (N, 6, 2))
     def solve_batch_arrays(
         self, lengths: NDArray[np.float64], regions: NDArray[np.float64], params: SolverParams, threads: int = 1
     ) -> dict: ...

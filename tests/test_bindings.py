@@ -71,3 +71,13 @@ def test_production_code_does_not_use_the_testing_module():
     assert not users
     assert hasattr(_core._testing, "interval_op") and not hasattr(_core, "interval_op")
     assert not hasattr(_core.IntervalModel, "contract")
+
+
+def test_the_typing_stub_lists_every_solver_option():
+    """_core.pyi declares each bound SolverParams field (a new option is added in both places)."""
+    import re
+
+    stub = (Path(cdprkit.__file__).parent / "_core.pyi").read_text()
+    block = stub[stub.index("class SolverParams:"):stub.index("def __init__", stub.index("class SolverParams:"))]
+    declared = re.findall(r"^    ([a-z_0-9]+): ", block, flags=re.M)
+    assert sorted(declared) == sorted(_core.SolverParams.FIELDS)
