@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 import cdprkit
-from cdprkit.apps.bench import test_region as bench_region
+from cdprkit.apps.bench import bench_region
 from cdprkit.model.sampling import sample_poses
 from cdprkit.train import train_bundle
 from cdprkit.train.params import AUTO, default_pipeline, parse_pipeline

@@ -95,23 +95,23 @@ def test_centred_box_matches_the_paper_regions(ipanema3):
 
 
 def test_bench_region_is_the_paper_region_on_ipanema3_and_scaled_elsewhere(ipanema3, geometry_dir):
-    from cdprkit.apps.bench import test_region
+    from cdprkit.apps.bench import bench_region
 
     ws = ipanema3.workspace
     paper = ws.centred_box([4, 4, 3], 10)
-    region = test_region(ws)
+    region = bench_region(ws)
     for key in ("position_min", "position_max", "rotation_min", "rotation_max"):
         np.testing.assert_allclose(getattr(region, key), getattr(paper, key), rtol=0, atol=1e-12)
     # FAST: a 200 x 200 x 100 m / ±10° workspace gets 133.3 x 160 x 75 m / ±5°, at the same centre.
     fast = cdprkit.Geometry.from_yaml(geometry_dir / "fast-telescope.yaml").workspace
-    scaled = test_region(fast)
+    scaled = bench_region(fast)
     np.testing.assert_allclose(scaled.position_max - scaled.position_min, [200 * 2 / 3, 160, 75])
     np.testing.assert_allclose(scaled.centre, fast.centre)
     np.testing.assert_allclose(scaled.rotation_max_deg, [5, 5, 5])
     # An off-centre angle range keeps its middle.
     skew = cdprkit.Workspace.from_degrees([0, 0, 0], [1, 1, 1], [0, -10, 10], [20, 10, 30])
-    np.testing.assert_allclose(test_region(skew).rotation_min_deg, [5, -5, 15])
-    np.testing.assert_allclose(test_region(skew).rotation_max_deg, [15, 5, 25])
+    np.testing.assert_allclose(bench_region(skew).rotation_min_deg, [5, -5, 15])
+    np.testing.assert_allclose(bench_region(skew).rotation_max_deg, [15, 5, 25])
 
 
 def test_sha256_follows_the_numbers_not_the_comments(ipanema3, tmp_path):

@@ -33,7 +33,7 @@ SOLVED = {"nn": ("uncertified",), "lm": ("converged",)}
 TEST_FRACTIONS = ([4.0 / 6.0, 4.0 / 5.0, 3.0 / 4.0], 10.0 / 20.0)
 
 
-def test_region(workspace):
+def bench_region(workspace):
     """The bench's pose region for a workspace: the paper's proportions of it, at its centre."""
     return workspace.scaled(*TEST_FRACTIONS)
 
@@ -70,7 +70,7 @@ def run_bench(bundle, poses: int = 1000, seed: int = 0, methods=METHODS, latency
     tolerance: the length tolerance every method is given (None: the geometry's). Errors are then
     against the true poses, which the noisy lengths only determine to about the noise."""
     geometry = bundle.geometry
-    region = test_region(geometry.workspace)
+    region = bench_region(geometry.workspace)
     positions, angles = sample_poses(region, poses, seed)
     rotations = rotation_xyz(angles)
     lengths = geometry.inverse_kinematics(positions, rotations)

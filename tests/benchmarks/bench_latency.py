@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 import cdprkit
-from cdprkit.apps.bench import machine, test_region
+from cdprkit.apps.bench import bench_region, machine
 from cdprkit.model.rotations import rotation_xyz
 from cdprkit.model.sampling import sample_poses
 
@@ -32,7 +32,7 @@ def main() -> None:
     args = parser.parse_args()
     bundle = cdprkit.load_bundle(args.bundle)
     geometry = bundle.geometry
-    positions, angles = sample_poses(test_region(geometry.workspace), args.poses, args.seed)
+    positions, angles = sample_poses(bench_region(geometry.workspace), args.poses, args.seed)
     lengths = geometry.inverse_kinematics(positions, rotation_xyz(angles))
     rows = [np.ascontiguousarray(row) for row in lengths]
     bundle.solve(rows[0])  # warm: compiled network, model, caches
