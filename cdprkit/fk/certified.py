@@ -157,11 +157,9 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | st
             again = np.flatnonzero(solved.status == "inconsistent")
             if len(again):
                 retry = _search(bundle, "interval", rows[again], None, dict(params, fast_proof=False, enclose=False), threads)
-                retry.time_s[:] += solved.time_s[again]
-                retry.boxes[:] += solved.boxes[again]
                 for name in ("residuals", "worst_cable", "angle_box"):  # the fit's figures stay
                     getattr(retry, name)[:] = getattr(solved, name)[again]
-                solved = Results.interleave([(np.arange(len(rows)), solved), (again, retry)], len(rows))
+                solved = _retried(solved, again, retry)
         solved.time_s[:] += nn_time
         for name in ("status", "position", "rotation", "position_box", "boxes", "time_s", "reason",
                      "residuals", "worst_cable", "angle_box", "injective"):
@@ -194,10 +192,16 @@ def _search(bundle, method, rows, points, params, threads) -> Results:
                          np.minimum(centre + half, workspace_box[:, 1])], axis=-1)
         whole[again] = np.all(wide[:, :, 0] <= workspace_box[:, 0], axis=1) & np.all(wide[:, :, 1] >= workspace_box[:, 1], axis=1)
         retry = _compiled(geometry, rows[again], wide, dict(params, fast_proof=False), threads)
-        retry.time_s[:] += results.time_s[again]
-        retry.boxes[:] += results.boxes[again]
-        results = Results.interleave([(np.arange(len(rows)), results), (again, retry)], len(rows))
+        results = _retried(results, again, retry)
         factor *= WIDENING_FACTOR
+
+
+def _retried(results: Results, again: np.ndarray, retry: Results) -> Results:
+    """`results` with the rows `again` replaced by their retry, which also pays the first try's
+    time and boxes (a sample's figures count every search it took)."""
+    retry.time_s[:] += results.time_s[again]
+    retry.boxes[:] += results.boxes[again]
+    return Results.interleave([(np.arange(len(results)), results), (again, retry)], len(results))
 
 
 def _compiled(geometry, lengths, regions, params, threads) -> Results:

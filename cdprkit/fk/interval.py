@@ -167,14 +167,12 @@ def solve(
     newton_size, prove_size, ...; see docs/interval.md).
     """
     _check_method(method)
-    reference, model = interval_model(geometry)
-    box = search_box(geometry, region)
     values, problem = _check_lengths(geometry, lengths)
-    params = _options(geometry, accuracy, tolerance, options)
     if values is None:
-        return Result(status="invalid_input", reason=problem, region=box)
-    raw = model.solve(values, np.ascontiguousarray(box), solver_params(params))
-    return _results(geometry, values[None], [raw], [""], box[None])[0]
+        _options(geometry, accuracy, tolerance, options)  # bad options are refused whatever the lengths
+        return Result(status="invalid_input", reason=problem, region=search_box(geometry, region))
+    # One row of the batch (one thread runs it in the calling thread): one code path for both.
+    return solve_batch(geometry, values[None], method, region, accuracy, tolerance, threads=1, **options)[0]
 
 
 def solve_batch(

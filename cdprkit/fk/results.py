@@ -178,10 +178,6 @@ class Results:
         names, counts = np.unique(self.status.astype(str), return_counts=True)
         return {str(n): int(c) for n, c in zip(names, counts)}
 
-    def take(self, index) -> "Results":
-        """The rows `index` (an integer array), as a new Results."""
-        return Results(**{name: _rows(value, index) for name, value in self._fields()})
-
     @staticmethod
     def interleave(parts: list[tuple[np.ndarray, "Results"]], n: int) -> "Results":
         """One Results of n rows from parts (rows, results) that cover 0..n-1 between them."""
@@ -206,14 +202,6 @@ class Results:
 
     def _fields(self):
         return ((name, getattr(self, name)) for name in self.__dataclass_fields__)
-
-
-def _rows(value, index):
-    if isinstance(value, np.ndarray):
-        return value[index]
-    if isinstance(value, tuple):
-        return tuple(value[i] for i in index)
-    return value
 
 
 def empty_results(method: str, n: int, interval: bool = False, iterations: bool = False, m: int = 0) -> dict:
