@@ -11,6 +11,15 @@ def inverse_kinematics(
     rotations: NDArray[np.float64],
 ) -> NDArray[np.float64]: ...
 
+def worst_cable(
+    anchors: NDArray[np.float64],
+    platform: NDArray[np.float64],
+    positions: NDArray[np.float64],
+    rotations: NDArray[np.float64],
+    residuals: NDArray[np.float64],
+) -> NDArray[np.int64]: ...
+def encloses(cables: int, tolerance: float) -> bool: ...
+
 # ---- statuses (cdprkit/cpp/include/cdprkit/status.hpp) ----
 
 class Status(enum.Enum):

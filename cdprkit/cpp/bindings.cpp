@@ -56,6 +56,24 @@ Output inverse_kinematics(Matrix anchors, Matrix platform, Matrix positions, Ten
     return Output(out, {n, m}, owner);
 }
 
+// The enclose path's worst cable (solver.hpp) of n poses: residuals (n, m) at positions (n, 3) and
+// rotations (n, 3, 3); int64 (n,), -1 where every residual is NaN.
+nb::ndarray<nb::numpy, std::int64_t, nb::ndim<1>> worst_cables(Matrix anchors, Matrix platform, Matrix positions,
+                                                              Tensor3 rotations, Matrix residuals) {
+    const std::size_t m = anchors.shape(0), n = positions.shape(0);
+    if (anchors.shape(1) != 3 || platform.shape(0) != m || platform.shape(1) != 3)
+        throw std::invalid_argument("anchors and platform points must both be (m, 3)");
+    if (positions.shape(1) != 3 || rotations.shape(0) != n || rotations.shape(1) != 3 || rotations.shape(2) != 3 ||
+        residuals.shape(0) != n || residuals.shape(1) != m)
+        throw std::invalid_argument("positions must be (n, 3), rotations (n, 3, 3) and residuals (n, m)");
+    auto* out = new std::int64_t[n ? n : 1];
+    nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<std::int64_t*>(p); });
+    for (std::size_t k = 0; k < n; ++k)
+        out[k] = cdprkit::worst_cable(static_cast<int>(m), anchors.data(), platform.data(), positions.data() + 3 * k,
+                                      rotations.data() + 9 * k, residuals.data() + m * k);
+    return nb::ndarray<nb::numpy, std::int64_t, nb::ndim<1>>(out, {n}, owner);
+}
+
 // ---- statuses: names, meanings and the certifying set, all from status_table --------------------
 
 void bind_statuses(nb::module_& mod) {
@@ -500,6 +518,11 @@ NB_MODULE(_core, mod) {
     mod.doc() = "cdprkit compiled core";
     mod.def("inverse_kinematics", &inverse_kinematics, nb::arg("anchors"), nb::arg("platform"), nb::arg("positions"),
             nb::arg("rotations"), "Cable lengths (n, m) for n poses: ||a_i - r - R b_i||.");
+    mod.def("worst_cable", &worst_cables, nb::arg("anchors"), nb::arg("platform"), nb::arg("positions"),
+            nb::arg("rotations"), nb::arg("residuals"),
+            "The cable that fits worst (largest standardised residual) at each of n poses (solver.hpp).");
+    mod.def("encloses", &cdprkit::encloses, nb::arg("cables"), nb::arg("tolerance"),
+            "Whether the certified method takes the enclose path (a tolerance > 0 and >= 6 cables).");
     bind_statuses(mod);
     bind_solver_params(mod);
     bind_network(mod);

@@ -151,7 +151,7 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | st
         params.setdefault("fast_proof", method == "certified")
         # A length tolerance: witness and enclosure around the guess, no branching (docs/interval.md).
         # (It fits six pose coordinates: robots with fewer cables keep the branch and bound.)
-        params.setdefault("enclose", method == "certified" and params["tolerance"] > 0 and geometry.num_cables >= 6)
+        params.setdefault("enclose", method == "certified" and _core.encloses(geometry.num_cables, params["tolerance"]))
         solved = _search(bundle, method, rows, None if method == "interval" else points, params, threads)
         if prove_none and params["enclose"]:  # the whole workspace for what fits nowhere near the guess
             again = np.flatnonzero(solved.status == "inconsistent")
@@ -237,37 +237,9 @@ def _compiled(geometry, lengths, regions, params, threads) -> Results:
     return Results(**out)
 
 
-def _worst_cable(geometry, position, rotation, residuals, step: float = 1e-6) -> np.ndarray:
-    """The cable that fits worst at least-squares poses: the largest standardised residual
-    |r_k| / sqrt(1 - h_kk) (h: the hat matrix of the length Jacobian). For one outlier cable it is
-    the most likely one (r = P e_k times the error, P = I - h, and |P_jk| <= sqrt(P_jj P_kk)); the
-    plain residual is not, since the fit moves towards an outlier. Jacobian by central differences
-    in position and small rotations."""
-    k, m = residuals.shape
-    J = np.empty((k, m, 6))
-    for j in range(6):
-        d = np.zeros(3)
-        d[j % 3] = step
-        if j < 3:
-            plus, minus = (position + d, rotation), (position - d, rotation)
-        else:
-            turn = _rotation_vector(d)
-            plus, minus = (position, turn @ rotation), (position, turn.T @ rotation)
-        J[:, :, j] = (geometry.inverse_kinematics(*plus) - geometry.inverse_kinematics(*minus)) / (2 * step)
-    gram = np.einsum("kmi,kmj->kij", J, J)
-    ok = np.linalg.cond(gram) < 1e12
-    h = np.ones((k, m))
-    if ok.any():
-        h[ok] = np.einsum("kmi,kij,kmj->km", J[ok], np.linalg.inv(gram[ok]), J[ok])
-    standard = np.abs(residuals) / np.sqrt(np.maximum(1.0 - h, 1e-18))
-    return np.argmax(np.where(ok[:, None], standard, np.abs(residuals)), axis=1)
-
-
-def _rotation_vector(v) -> np.ndarray:
-    """Rotation by the (small) rotation vector v (Rodrigues)."""
-    angle = float(np.linalg.norm(v))
-    if angle == 0.0:
-        return np.eye(3)
-    x, y, z = np.asarray(v) / angle
-    K = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+def _worst_cable(geometry, position, rotation, residuals) -> np.ndarray:
+    """The cable that fits worst at each least-squares pose: the largest standardised residual
+    (compiled, `worst_cable` in cpp/include/cdprkit/solver.hpp; the one-pose path uses the same)."""
+    return _core.worst_cable(np.ascontiguousarray(geometry.anchors), np.ascontiguousarray(geometry.platform_points),
+                             np.ascontiguousarray(position, dtype=float), np.ascontiguousarray(rotation, dtype=float),
+                             np.ascontiguousarray(residuals, dtype=float))

@@ -882,6 +882,71 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
     return out;
 }
 
+int worst_cable(int m, const double* anchors, const double* platform, const double* position, const double* rotation,
+                const double* residuals) {
+    // Row k of the Jacobian of l = |w|, w = r + R b_k - a_k: [w / l, (R b_k) x w / l].
+    auto row = [&](int k, double* J) {
+        double Rb[3], w[3];
+        for (int d = 0; d < 3; ++d) {
+            const double* Rrow = rotation + 3 * d;
+            Rb[d] = Rrow[0] * platform[3 * k] + Rrow[1] * platform[3 * k + 1] + Rrow[2] * platform[3 * k + 2];
+            w[d] = position[d] + Rb[d] - anchors[3 * k + d];
+        }
+        const double l = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+        const double inv = l > 0.0 ? 1.0 / l : 0.0;
+        for (int d = 0; d < 3; ++d) J[d] = w[d] * inv;
+        J[3] = (Rb[1] * w[2] - Rb[2] * w[1]) * inv;
+        J[4] = (Rb[2] * w[0] - Rb[0] * w[2]) * inv;
+        J[5] = (Rb[0] * w[1] - Rb[1] * w[0]) * inv;
+    };
+    double G[pose_dim * pose_dim] = {}, J[pose_dim];
+    for (int k = 0; k < m; ++k) {
+        row(k, J);
+        for (int a = 0; a < pose_dim; ++a)
+            for (int b = 0; b < pose_dim; ++b) G[a * pose_dim + b] += J[a] * J[b];
+    }
+    // Cholesky G = L L^T (lower, in place); h_kk = |L^-1 J_k|^2.
+    double top = 0.0;
+    for (int a = 0; a < pose_dim; ++a) top = std::max(top, G[a * pose_dim + a]);
+    bool ok = top > 0.0 && std::isfinite(top) && m > 0;
+    for (int j = 0; j < pose_dim && ok; ++j) {
+        double d = G[j * pose_dim + j];
+        for (int k = 0; k < j; ++k) d -= G[j * pose_dim + k] * G[j * pose_dim + k];
+        if (!(d > 1e-12 * top)) {
+            ok = false;
+            break;
+        }
+        const double ljj = std::sqrt(d);
+        G[j * pose_dim + j] = ljj;
+        for (int i = j + 1; i < pose_dim; ++i) {
+            double v = G[i * pose_dim + j];
+            for (int k = 0; k < j; ++k) v -= G[i * pose_dim + k] * G[j * pose_dim + k];
+            G[i * pose_dim + j] = v / ljj;
+        }
+    }
+    int best = -1;
+    double score = -1.0;
+    for (int k = 0; k < m; ++k) {
+        double s = std::fabs(residuals[k]);
+        if (ok) {
+            row(k, J);
+            double h = 0.0, y[pose_dim];
+            for (int i = 0; i < pose_dim; ++i) {  // y = L^-1 J_k
+                double v = J[i];
+                for (int j = 0; j < i; ++j) v -= G[i * pose_dim + j] * y[j];
+                y[i] = v / G[i * pose_dim + i];
+                h += y[i] * y[i];
+            }
+            s /= std::sqrt(std::max(1.0 - h, 1e-18));
+        }
+        if (s > score) {  // the first of equal ones, as numpy's argmax; NaN residuals never win
+            score = s;
+            best = k;
+        }
+    }
+    return best;  // -1 only when every residual is NaN
+}
+
 // ---- entry points -------------------------------------------------------------------------------------
 
 SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params) {

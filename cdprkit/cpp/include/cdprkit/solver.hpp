@@ -213,6 +213,22 @@ class ToleranceProver {
     std::size_t count_ = 0;         // how many
 };
 
+// certified's rule for a length tolerance: the enclose path (it fits the six pose coordinates, so
+// robots with fewer cables keep the branch and bound). Python (fk/certified.py) and the C++
+// library (Bundle) both ask this.
+inline bool encloses(int cables, double tolerance) { return tolerance > 0.0 && cables >= 6; }
+
+// The enclose path's figures at its pose (the witness, or the least-squares pose): per-cable
+// residuals are l_i(pose) - l_i (kinematics.hpp). worst_cable names the cable that fits worst: the
+// largest standardised residual |r_k| / sqrt(1 - h_kk), h the hat matrix of the length Jacobian
+// (position, and a small rotation applied on the left). For one outlier cable that is the most
+// likely one (r = (I - h) e_k times the error, and |P_jk| <= sqrt(P_jj P_kk)); the plain residual is
+// not, since the fit moves towards the outlier. Where the Jacobian is rank deficient (a Cholesky
+// pivot of J^T J below 1e-12 of its largest diagonal entry) it is the largest |r_k|. anchors and
+// platform: m x 3; rotation row-major. No allocation.
+int worst_cable(int m, const double* anchors, const double* platform, const double* position, const double* rotation,
+                const double* residuals);
+
 // ---- the search ------------------------------------------------------------------------------------
 
 // What the search has found (the solution side of IBEX's solver): the domains whose solutions are
