@@ -112,10 +112,13 @@ class IntervalModel:
 # ---- one pose at a time (cdprkit/cpp/include/cdprkit/pose_solver.hpp) ----
 
 # (status code, reason, position (3,) | None, rotation (3, 3) | None, position_box (3, 2) | None,
-#  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked)
+#  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked, injective, tolerance, enclose)
+# enclose: None (exact lengths) or (residuals (m,) | None, worst_cable, angle_box (3, 2) | None,
+# searched (6, 2))
+EncloseTuple = tuple[NDArray[np.float64] | None, int, NDArray[np.float64] | None, NDArray[np.float64]]
 PoseTuple = tuple[
     int, str, NDArray[np.float64] | None, NDArray[np.float64] | None, NDArray[np.float64] | None,
-    int, float, float, float, float, bool,
+    int, float, float, float, float, bool, bool, float, EncloseTuple | None,
 ]
 
 class PoseSolver:

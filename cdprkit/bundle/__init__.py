@@ -166,13 +166,11 @@ class Bundle:
     def solve(self, lengths, method: str = "certified", **options):
         """Solve one set of lengths (m,): a `Result` with status, pose, time and certificate figures.
 
-        The certified method runs in one compiled call (cdprkit.fk.pose_solver) for exact lengths
-        (tolerance 0); the same result as `solve_many` on one row, which runs it otherwise."""
-        tolerance = options.get("tolerance")
-        tolerance = self.geometry.cable_length_tolerance if tolerance is None else tolerance
-        # A length tolerance goes the enclose path, which only solve_many runs (docs/interval.md).
-        exact = not isinstance(tolerance, str) and not tolerance > 0
-        if method == "certified" and exact and not {"threads", "start_points", "prove_none"} & options.keys():
+        The certified method runs in one compiled call (cdprkit.fk.pose_solver), for exact lengths
+        and with a tolerance (the enclose path); the same result as `solve_many` on one row, which
+        runs the other methods, tolerance="auto" and the batch-only options."""
+        compiled = not isinstance(options.get("tolerance"), str)
+        if method == "certified" and compiled and not {"threads", "start_points", "prove_none"} & options.keys():
             return self._pose_solver.solve(lengths, **options)
         lengths = np.asarray(lengths, dtype=float)
         if lengths.shape != (self.geometry.num_cables,):

@@ -400,18 +400,29 @@ void bind_model(nb::module_& mod) {
 // ---- one pose at a time (pose_solver.hpp) -----------------------------------------------------------
 
 // (status code, reason, position (3,) | None, rotation (3, 3) | None, position_box (3, 2) | None,
-//  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked): plain values, so that
-// Python builds its result without small-array work.
-nb::tuple pose_tuple(const cdprkit::PoseResult& r) {
-    nb::object position = nb::none(), rotation = nb::none(), position_box = nb::none();
+//  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked, injective, tolerance,
+//  enclose) with enclose None for exact lengths, else (residuals (m,) | None, worst_cable (-1: none),
+// angle_box (3, 2) | None, searched (6, 2)): plain values, so that Python builds its
+// result without small-array work. The enclose path's pose without an enclosure (inconsistent:
+// the least-squares pose, unproven) comes with a NaN position_box, as solve_many gives it.
+nb::tuple pose_tuple(const cdprkit::PoseResult& r, double tolerance) {
+    nb::object position = nb::none(), rotation = nb::none(), position_box = nb::none(), enclose = nb::none();
     const double nan = std::nan("");
-    if (r.has_pose) {
+    if (r.has_pose || r.has_fit) {
         position = nb::cast(make_array(r.position, 3, {3}));
         rotation = nb::cast(make_array(r.rotation, 9, {3, 3}));
-        position_box = nb::cast(make_array(r.position_box, 6, {3, 2}));
+        const double none[6] = {nan, nan, nan, nan, nan, nan};
+        position_box = nb::cast(make_array(r.has_pose ? r.position_box : none, 6, {3, 2}));
+    }
+    if (r.enclosed) {
+        nb::object residuals = nb::none(), angle_box = nb::none();
+        if (r.has_fit) residuals = nb::cast(make_array(r.residuals, {r.residuals.size()}));
+        if (r.has_pose && !std::isnan(r.angle_box[0])) angle_box = nb::cast(make_array(r.angle_box, 6, {3, 2}));
+        enclose = nb::make_tuple(residuals, r.worst_cable, angle_box, make_array(r.searched, 12, {6, 2}));
     }
     return nb::make_tuple(static_cast<int>(r.status), r.reason, position, rotation, position_box, r.boxes, r.time_s,
-                          r.max_residual, r.has_pose ? r.enclosure_width : nan, r.network_time_s, r.tracked);
+                          r.max_residual, r.has_pose ? r.enclosure_width : nan, r.network_time_s, r.tracked,
+                          r.injective, tolerance, enclose);
 }
 
 void check_pose_lengths(const cdprkit::PoseSolver& s, const Vector& lengths) {
@@ -472,11 +483,12 @@ void bind_pose_solver(nb::module_& mod) {
                     nb::gil_scoped_release release;
                     r = s.solve(lengths.data(), p);
                 }
-                return pose_tuple(r);
+                return pose_tuple(r, p.tolerance);
             },
             nb::arg("lengths"), nb::arg("params"),
             "Certified solve of one length vector (m,); a tuple (status code, reason, position, rotation, "
-            "position_box, boxes, time_s, max_residual, enclosure_width, network_time_s, tracked).");
+            "position_box, boxes, time_s, max_residual, enclosure_width, network_time_s, tracked, injective, "
+            "tolerance, enclose), enclose None or (residuals, worst_cable, angle_box, searched).");
 
     nb::class_<LockedTracker>(mod, "Tracker", "Streaming solves from the previous certified pose (pose_solver.hpp).")
         .def(
@@ -498,7 +510,7 @@ void bind_pose_solver(nb::module_& mod) {
                     std::lock_guard<std::mutex> hold(tr.lock);
                     r = tr.tracker.solve(lengths.data(), t, p);
                 }
-                return pose_tuple(r);
+                return pose_tuple(r, p.tolerance);
             },
             nb::arg("lengths"), nb::arg("t"), nb::arg("params"),
             "Solve lengths (m,) at time t (s); the same tuple as PoseSolver.solve.")

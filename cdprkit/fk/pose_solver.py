@@ -21,9 +21,14 @@ _NAMES = _core.STATUS_NAMES
 
 
 def _result(raw: tuple) -> Result:
-    code, reason, position, rotation, position_box, boxes, time_s, residual, _, _, _ = raw
+    code, reason, position, rotation, position_box, boxes, time_s, residual, _, _, _, injective, tolerance, enclose = raw
+    residuals = worst = angle_box = None
+    if enclose is not None:  # the enclose path (a length tolerance): the fit's figures
+        residuals, worst, angle_box, _ = enclose
+        worst = None if worst < 0 else worst
     return Result(status=_NAMES[code], method="certified", position=position, rotation=rotation,
-                  position_box=position_box, boxes=boxes, time_s=time_s, max_residual=residual, reason=reason)
+                  position_box=position_box, boxes=boxes, time_s=time_s, max_residual=residual, reason=reason,
+                  residuals=residuals, worst_cable=worst, angle_box=angle_box, injective=injective, tolerance=tolerance)
 
 
 class PoseSolver:
@@ -46,6 +51,7 @@ class PoseSolver:
         """The compiled options of a certified solve (fast_proof on unless given)."""
         merged = _options(self._geometry, accuracy, tolerance, options)
         merged.setdefault("fast_proof", True)
+        merged.setdefault("enclose", _core.encloses(self.num_cables, merged["tolerance"]))  # as solve_many
         return solver_params(merged)
 
     def lengths(self, lengths) -> np.ndarray:

@@ -77,6 +77,7 @@ class Result:
     worst_cable: int | None = None               # the cable that fits worst, None without a fit
     angle_box: np.ndarray | None = None          # (3, 2) XYZ angle enclosure, radians (tolerance path)
     injective: bool | None = None                # injectivity proven too (tolerance path)
+    tolerance: float | None = None               # the length tolerance used (metres; certified methods)
 
     @property
     def best(self) -> Solution | None:
@@ -158,6 +159,7 @@ class Results:
             worst_cable=None if self.worst_cable is None or self.worst_cable[k] < 0 else int(self.worst_cable[k]),
             angle_box=None if self.angle_box is None or np.isnan(self.angle_box[k]).all() else self.angle_box[k].copy(),
             injective=pick(self.injective, bool),
+            tolerance=self.tolerance,
         )
 
     @property

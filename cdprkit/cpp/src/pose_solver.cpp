@@ -144,11 +144,13 @@ bool PoseSolver::reject(const double* lengths, PoseResult& out) const {
 
 void PoseSolver::solve_region(const double* lengths, const Box& region, const SolverParams& params,
                               PoseResult& out) const {
+    if (params.enclose) return enclose_region(lengths, region, params, out);
     SolveResult r = solve_interval(model_, lengths, region, params);
     out.status = r.status;
     out.reason = std::move(r.reason);
     out.boxes += r.boxes;
     out.time_s += r.time_s;
+    out.injective = r.injective;
     const bool with_pose = r.status == Status::unique || r.status == Status::multiple || r.status == Status::undecided;
     out.has_pose = with_pose && !r.solutions.empty();
     if (!out.has_pose) return;
@@ -162,7 +164,61 @@ void PoseSolver::solve_region(const double* lengths, const Box& region, const So
     }
 }
 
+void PoseSolver::enclose_region(const double* lengths, const Box& region, const SolverParams& params,
+                                PoseResult& out) const {
+    // What solve_many's enclose path reads from the compiled batch (fk/certified.py, _compiled).
+    SolveResult r = solve_interval(model_, lengths, region, params);
+    out.status = r.status;
+    out.reason = std::move(r.reason);
+    out.boxes += r.boxes;
+    out.time_s += r.time_s;
+    out.enclosed = true;
+    out.injective = r.injective;
+    for (std::size_t a = 0; a < 6; ++a) {
+        out.searched[2 * a] = a < r.searched.size() ? r.searched[a].lo : std::numeric_limits<double>::quiet_NaN();
+        out.searched[2 * a + 1] = a < r.searched.size() ? r.searched[a].hi : std::numeric_limits<double>::quiet_NaN();
+    }
+    const bool with_pose = r.status == Status::unique || r.status == Status::multiple || r.status == Status::undecided;
+    out.has_pose = with_pose && !r.solutions.empty();
+    if (out.has_pose) {
+        const SolutionBox& s = r.solutions[0];
+        out.box = s.box;
+        out.enclosure_width = 0.0;
+        for (int d = 0; d < 3; ++d) {
+            out.position_box[2 * d] = s.position[d].lo;
+            out.position_box[2 * d + 1] = s.position[d].hi;
+            out.enclosure_width = std::max(out.enclosure_width, s.position[d].hi - s.position[d].lo);
+        }
+        const bool angles = r.pose_box.size() == 6 && !is_empty(r.pose_box);
+        for (int a = 0; a < 3; ++a) {
+            out.angle_box[2 * a] = angles ? r.pose_box[3 + a].lo : std::numeric_limits<double>::quiet_NaN();
+            out.angle_box[2 * a + 1] = angles ? r.pose_box[3 + a].hi : std::numeric_limits<double>::quiet_NaN();
+        }
+    }
+    bool fitted = r.fit.size() == std::size_t(model_.n);
+    for (std::size_t j = 0; j < r.fit.size() && fitted; ++j) fitted = std::isfinite(r.fit[j]);
+    out.has_fit = fitted;
+    out.residuals.assign(fitted ? model_.m : 0, 0.0);
+    out.worst_cable = -1;
+    if (!fitted) return;
+    rigid_fit(model_.f, model_.body.data(), r.fit.data(), out.position, out.rotation);
+    for (int i = 0; i < model_.m; ++i)
+        out.residuals[i] = std::sqrt(cable_length_squared<double>(model_.anchors.data() + 3 * i, platform_.data() + 3 * i,
+                                                                 out.position, out.rotation)) - lengths[i];
+    out.worst_cable = worst_cable(model_.m, model_.anchors.data(), platform_.data(), out.position, out.rotation,
+                                  out.residuals.data());
+}
+
 void PoseSolver::finish(const double* lengths, PoseResult& out) const {
+    if (out.enclosed) {  // the pose is the fit's (enclose_region), not the middle of the box
+        double worst = std::numeric_limits<double>::quiet_NaN();
+        if (out.has_fit) {
+            worst = 0.0;
+            for (double v : out.residuals) worst = std::max(worst, std::fabs(v));
+        }
+        out.max_residual = worst;
+        return;
+    }
     if (!out.has_pose) {
         out.max_residual = std::numeric_limits<double>::quiet_NaN();
         return;

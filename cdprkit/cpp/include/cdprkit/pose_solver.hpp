@@ -37,6 +37,17 @@ struct PoseResult {
     double time_s = 0.0;            // network + every solve, measured in C++
     double network_time_s = 0.0;
     bool tracked = false;           // Tracker: decided in the box around the previous pose
+    // The enclose path (params.enclose: a length tolerance, docs/interval.md). Its pose is the
+    // witness (unique) or the least-squares pose (inconsistent, undecided: unproven), and
+    // has_fit says it is set; the position enclosure (position_box, has_pose) exists only where S
+    // may hold poses (not for inconsistent).
+    bool enclosed = false;          // the enclose path ran: the fields below are set
+    bool has_fit = false;           // position, rotation, residuals and worst_cable are the fit's
+    bool injective = false;         // proven: at most one pose of the enclosure per exact length vector
+    int worst_cable = -1;           // the cable that fits worst (solver.hpp), -1 without a fit
+    std::vector<double> residuals;  // m: l_i(pose) - l_i at the fit (metres), empty without one
+    double angle_box[6] = {0, 0, 0, 0, 0, 0};  // XYZ angle enclosure [lo, hi] (radians), with has_pose
+    double searched[12] = {};       // U: the searched pose box (position, XYZ angles), [lo, hi] each
 };
 
 // Least-squares rigid fit (Horn's quaternion method): the pose (r, R) with R b_k + r closest to
@@ -77,6 +88,9 @@ class PoseSolver {
     bool reject(const double* lengths, PoseResult& out) const;  // invalid_input: NaN, inf, < 0
     void solve_region(const double* lengths, const Box& region, const SolverParams& params, PoseResult& out) const;
     void finish(const double* lengths, PoseResult& out) const;  // pose, residual
+    // The enclose path on a region (its middle is the guess), in place of solve_region; its
+    // pose, residuals and worst cable are set here (finish leaves them).
+    void enclose_region(const double* lengths, const Box& region, const SolverParams& params, PoseResult& out) const;
 
     FKModel model_;
     Network network_;
