@@ -51,27 +51,34 @@ def test_cmake_dir_holds_the_package_config():
     assert (folder.parent.parent.parent / "include" / "cdprkit" / "cdprkit.hpp").is_file()
 
 
-def run_example(programs, bundle_path, lengths, times, *track) -> tuple[list[str], np.ndarray, list[bool], str, list[int]]:
+def example_table(programs, bundle_path, lengths, times, *args) -> tuple[list[list[str]], str]:
+    """The example's rows (split into fields) and its last line, for lengths at times."""
     csv = Path(bundle_path).parent / "trajectory.csv"
     rows = ["# t, lengths"] + [",".join(repr(float(v)) for v in (t, *row)) for t, row in zip(times, lengths)]
     csv.write_text("\n".join(rows) + "\n")
-    done = subprocess.run([str(programs["example"]), str(bundle_path), str(csv), *map(str, track)],
+    done = subprocess.run([str(programs["example"]), str(bundle_path), str(csv), *map(str, args)],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
     table = [line.split() for line in lines if not line.startswith("#")]
     assert [int(t[0]) for t in table] == list(range(len(lengths)))
+    return table, lines[-1]
+
+
+def run_example(programs, bundle_path, lengths, times, *track) -> tuple[list[str], np.ndarray, list[bool], str, list[int]]:
+    table, summary = example_table(programs, bundle_path, lengths, times, *track)
     statuses = [t[1] for t in table]
     numbers = np.array([[float(v) for v in t[2:20]] for t in table])  # position, rotation, enclosure
     tracked = [t[20] == "tracked" for t in table]
     boxes = [int(t[21]) for t in table]
-    return statuses, numbers, tracked, lines[-1], boxes
+    return statuses, numbers, tracked, summary, boxes
 
 
 def expected(result) -> np.ndarray:
     if result.position is None:
         return np.full(18, np.nan)
-    return np.concatenate([result.position, result.rotation.reshape(-1), result.position_box[:, 0], result.position_box[:, 1]])
+    box = np.full((3, 2), np.nan) if result.position_box is None else result.position_box
+    return np.concatenate([result.position, result.rotation.reshape(-1), box[:, 0], box[:, 1]])
 
 
 def trajectory_lengths(bundle, n, seed=5):
@@ -107,6 +114,53 @@ def test_example_tracks_like_python(programs, ipanema3_bundle):
     np.testing.assert_allclose(numbers, np.array([expected(r) for r in python]), rtol=0, atol=1e-9)
     assert tracked == [k not in (0, 50) for k in range(80)]  # the network only at the start and after t went back
     assert tracker.tracked > 70 and tracker.fallbacks == 2
+
+
+def noisy_trajectory(bundle, n, seed):
+    """A 1 kHz trajectory with 0.2 mm noise (tolerance 0.8 mm, the true pose always fits) and a
+    slipped cable (30 mm) on two samples."""
+    t, lengths, limits = trajectory_lengths(bundle, n, seed=seed)
+    rng = np.random.default_rng(seed)
+    noisy = lengths + np.clip(rng.normal(0, 2e-4, lengths.shape), -7e-4, 7e-4)
+    noisy[30, 4] += 0.03
+    noisy[31, 4] += 0.03
+    return t, noisy, limits, 8e-4
+
+
+@pytest.mark.parametrize("track", [False, True])
+def test_example_with_a_tolerance_solves_like_python(programs, ipanema3_bundle, track):
+    """Bundle::load(path, {tolerance}) and the tracker take the enclose path, as Python's
+    bundle.solve / bundle.tracker(tolerance=...): the same statuses, poses, enclosures, worst cable,
+    injective flag and largest residual, sample by sample (an outlier cable included)."""
+    t, noisy, limits, tol = noisy_trajectory(ipanema3_bundle, 60, seed=12)
+    args = ("--track", *limits) if track else ()
+    table, summary = example_table(programs, ipanema3_bundle.path, noisy, t, *args, "--tolerance", repr(tol))
+    if track:
+        tracker = ipanema3_bundle.tracker(*limits, tolerance=tol)
+        python = [tracker.solve(row, s) for row, s in zip(noisy, t)]
+    else:
+        python = [ipanema3_bundle.solve(row, tolerance=tol) for row in noisy]
+    statuses = [row[1] for row in table]
+    assert statuses == [r.status for r in python]
+    assert statuses[30] == statuses[31] == "inconsistent" and statuses.count("unique") == 58
+    numbers = np.array([[float(v) for v in row[2:20]] for row in table])
+    np.testing.assert_allclose(numbers, np.array([expected(r) for r in python]), rtol=0, atol=1e-9)
+    assert [int(row[24]) for row in table] == [-1 if r.worst_cable is None else r.worst_cable for r in python]
+    assert [int(row[24]) for row in table][30:32] == [4, 4]
+    assert [row[25] == "1" for row in table] == [r.injective for r in python]
+    np.testing.assert_allclose([float(row[26]) for row in table], [r.max_residual for r in python], rtol=0, atol=1e-9)
+    assert [int(row[21]) for row in table] == [r.boxes for r in python]
+    if track:  # the tracker's box, except the first sample and the outliers (then the network's)
+        assert [row[20] == "tracked" for row in table] == [k not in (0, 30, 31) for k in range(60)]
+    assert summary.startswith("# allocations:")
+
+
+def test_example_refuses_a_bad_tolerance(programs, ipanema3_bundle, tmp_path):
+    csv = tmp_path / "one.csv"
+    csv.write_text("0," + ",".join(["1.0"] * ipanema3_bundle.geometry.num_cables) + "\n")
+    done = subprocess.run([str(programs["example"]), str(ipanema3_bundle.path), str(csv), "--tolerance", "-0.5"],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1 and done.stderr.strip() == "error: tolerance must be a finite number >= 0, got -0.5"
 
 
 def test_sha256_matches_hashlib_and_nist(programs, tmp_path):

@@ -1,13 +1,15 @@
 // A controller-style loop on a cdprkit bundle: load once, then one certified pose per sample.
 //
-//   cdprkit_example BUNDLE LENGTHS.csv [--track MAX_SPEED MAX_ANGULAR_SPEED]
+//   cdprkit_example BUNDLE LENGTHS.csv [--track MAX_SPEED MAX_ANGULAR_SPEED] [--tolerance METRES]
 //
 // LENGTHS.csv: one sample a line, "t,l_1,...,l_m" (seconds, metres); lines starting with '#' are
-// skipped. Prints one line a sample: index, status, position (3), rotation (9, row-major), the
-// position enclosure (min 3, max 3), "tracked" (decided in the tracker's box) or "-", the solve
-// time the library measured and the whole call's time, in microseconds; then a '#' line with the
-// number of heap allocations made inside the solve calls (a replaced global operator new counts
-// them; docs/user-guide.md says where they come from).
+// skipped. --tolerance: the lengths are noisy by up to that much (the enclose path). Prints one
+// line a sample: index, status, position (3), rotation (9, row-major), the position enclosure
+// (min 3, max 3), "tracked" (decided in the tracker's box) or "-", the boxes, the solve time the
+// library measured and the whole call's time in microseconds, the worst cable (-1: none),
+// injective (0/1) and the largest residual (metres); then a '#' line with the number of heap
+// allocations made inside the solve calls (a replaced global operator new counts them;
+// docs/user-guide.md says where they come from).
 #include <cdprkit/cdprkit.hpp>
 
 #include <atomic>
@@ -38,12 +40,27 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 int main(int argc, char** argv) {
-    if (argc != 3 && !(argc == 6 && std::strcmp(argv[3], "--track") == 0)) {
-        std::fprintf(stderr, "usage: %s BUNDLE LENGTHS.csv [--track MAX_SPEED MAX_ANGULAR_SPEED]\n", argv[0]);
+    bool track = false, usage = argc < 3;
+    double max_speed = 0.0, max_angular_speed = 0.0;
+    cdprkit::Options options;
+    for (int a = 3; a < argc && !usage; ++a) {
+        if (std::strcmp(argv[a], "--track") == 0 && a + 2 < argc) {
+            track = true;
+            max_speed = std::atof(argv[++a]);
+            max_angular_speed = std::atof(argv[++a]);
+        } else if (std::strcmp(argv[a], "--tolerance") == 0 && a + 1 < argc) {
+            options.tolerance = std::atof(argv[++a]);
+        } else {
+            usage = true;
+        }
+    }
+    if (usage) {
+        std::fprintf(stderr, "usage: %s BUNDLE LENGTHS.csv [--track MAX_SPEED MAX_ANGULAR_SPEED] [--tolerance M]\n",
+                     argv[0]);
         return 2;
     }
     try {
-        const cdprkit::Bundle bundle = cdprkit::Bundle::load(argv[1]);
+        const cdprkit::Bundle bundle = cdprkit::Bundle::load(argv[1], options);
         const int m = bundle.num_cables();
 
         // The whole trajectory first, so that the loop below does nothing but solve.
@@ -67,8 +84,7 @@ int main(int argc, char** argv) {
         std::vector<cdprkit::Result> results(n);
         for (auto& r : results) r.reason.reserve(256);  // so that copying a reason allocates nothing
 
-        const bool track = argc == 6;
-        cdprkit::Tracker tracker = bundle.tracker(track ? std::atof(argv[4]) : 0.0, track ? std::atof(argv[5]) : 0.0);
+        cdprkit::Tracker tracker = bundle.tracker(max_speed, max_angular_speed);
         std::vector<double> call_s(n);  // each call as the controller sees it
         long after_first = 0;
         for (std::size_t k = 0; k < n; ++k) {
@@ -90,7 +106,8 @@ int main(int argc, char** argv) {
             for (double v : r.rotation) std::printf(" %.17g", v);
             for (double v : r.position_min) std::printf(" %.17g", v);
             for (double v : r.position_max) std::printf(" %.17g", v);
-            std::printf(" %s %ld %.3f %.3f\n", r.tracked ? "tracked" : "-", r.boxes, r.time_s * 1e6, call_s[k] * 1e6);
+            std::printf(" %s %ld %.3f %.3f %d %d %.17g\n", r.tracked ? "tracked" : "-", r.boxes, r.time_s * 1e6,
+                        call_s[k] * 1e6, r.worst_cable, r.injective ? 1 : 0, r.max_residual);
         }
         std::printf("# allocations: %ld in the first solve, %ld in the %zu solves after it\n", after_first,
                     allocations.load() - after_first, n ? n - 1 : 0);

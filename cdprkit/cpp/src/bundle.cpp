@@ -422,21 +422,25 @@ std::string shape_text(const json& v) {
 
 double or_nan(bool ok, double v) { return ok ? v : std::numeric_limits<double>::quiet_NaN(); }
 
-// PoseResult (the solver's, with its boxes) -> the public Result, with NaN where there is no pose.
+// PoseResult (the solver's, with its boxes) -> the public Result, with NaN where there is no pose
+// (the enclose path's fit is a pose without an enclosure for inconsistent).
 void fill(const PoseResult& r, Result& out) {
+    const bool pose = r.has_pose || r.has_fit;
     out.status = r.status;
-    out.has_pose = r.has_pose;
+    out.has_pose = pose;
     for (int k = 0; k < 3; ++k) {
-        out.position[k] = or_nan(r.has_pose, r.position[k]);
+        out.position[k] = or_nan(pose, r.position[k]);
         out.position_min[k] = or_nan(r.has_pose, r.position_box[2 * k]);
         out.position_max[k] = or_nan(r.has_pose, r.position_box[2 * k + 1]);
     }
-    for (int k = 0; k < 9; ++k) out.rotation[k] = or_nan(r.has_pose, r.rotation[k]);
+    for (int k = 0; k < 9; ++k) out.rotation[k] = or_nan(pose, r.rotation[k]);
     out.time_s = r.time_s;
     out.network_time_s = r.network_time_s;
-    out.max_residual = or_nan(r.has_pose, r.max_residual);
+    out.max_residual = or_nan(pose, r.max_residual);
     out.boxes = r.boxes;
     out.tracked = r.tracked;
+    out.injective = r.injective;
+    out.worst_cable = r.worst_cable;
     out.reason.assign(r.reason);  // keeps out's buffer when it is large enough
 }
 
@@ -487,7 +491,15 @@ struct TrackerData {
 
 }  // namespace detail
 
-Bundle Bundle::load(const std::string& path) {
+Bundle Bundle::load(const std::string& path, const Options& options) {
+    if (options.tolerance && !(std::isfinite(*options.tolerance) && *options.tolerance >= 0.0)) {
+        const double v = *options.tolerance;
+        std::ostringstream text;
+        if (std::isnan(v)) text << "nan";
+        else if (std::isinf(v)) text << (v > 0 ? "inf" : "-inf");
+        else text << v;
+        throw Error("tolerance must be a finite number >= 0, got " + text.str());
+    }
     const std::string folder = pure_path(path);
     const json manifest = read_manifest(folder);
     verify_files(folder, manifest);
@@ -527,7 +539,8 @@ Bundle Bundle::load(const std::string& path) {
         const json& certified = core.at("certified");
         data->params.accuracy = certified.at("accuracy").get<double>();
         data->params.fast_proof = certified.at("fast_proof").get<bool>();
-        data->params.tolerance = g.at("cable_length_tolerance").get<double>();
+        data->params.tolerance = options.tolerance ? *options.tolerance : g.at("cable_length_tolerance").get<double>();
+        data->params.enclose = encloses(data->m, data->params.tolerance);  // as Python's certified method
         widening = certified.at("widening").get<double>();
         split = certified.at("workspace_split").get<int>();
 
@@ -579,6 +592,7 @@ Tracker Bundle::tracker(double max_speed, double max_angular_speed) const {
 }
 
 int Bundle::num_cables() const { return data_->m; }
+double Bundle::tolerance() const { return data_->params.tolerance; }
 int Bundle::reference_points() const { return data_->f; }
 const std::string& Bundle::name() const { return data_->name; }
 const std::string& Bundle::path() const { return data_->path; }
