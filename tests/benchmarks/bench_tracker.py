@@ -1,18 +1,28 @@
-"""Streaming tracker (issue 13, point 2): per-call latency of `tracker.solve(lengths, t)` at 1 kHz.
+"""Streaming tracker (issue 13, point 2): per-call latency of `tracker.solve(lengths, t)` at 1 kHz,
+for exact lengths and for the noisy logs of issue 11, next to `bundle.solve`, in one run.
 
-    python tests/benchmarks/bench_tracker.py [BUNDLE] [--seconds 10] [--noise 0] [--tolerance T]
+    python tests/benchmarks/bench_tracker.py [BUNDLE] [--seconds 10] [--logs exact,gauss0.1,gauss1,offset]
+        [--noise SIGMA --tolerance T]
 
 A simulated trajectory (cdprkit.apps.simulate.Trajectory, seed 0) sampled at 1 kHz; the speed
 limits are 1.2 x the trajectory's largest speeds between samples (--limits measured, default) or
-1.2 x the bounds of its sinusoids (--limits analytic, about twice as loose). Each sample is solved by the tracker and, in the
-same loop, by `bundle.solve` (the certified method from the network's guess), so both latency
-columns come from one run. Latency = perf_counter around the Python call; compiled = the
-result's time_s. Goals (issue 13): p99 <= 50 µs, max <= 250 µs.
+1.2 x the bounds of its sinusoids (--limits analytic, about twice as loose). The logs (issue 11's
+kinds): exact lengths; Gaussian noise sigma = 0.1 mm and 1 mm at tolerance 4 sigma; a constant
+per-cable offset (uniform +-1 mm) plus sigma = 0.2 mm at tolerance 2 mm; an outlier log (sigma =
+0.2 mm, tolerance 1 mm, one cable 20 mm off on every hundredth sample). --noise / --tolerance
+replace them by one log. Each sample is solved by the tracker and, in the same loop, by
+`bundle.solve` (the certified method from the network's guess; with a tolerance both take the
+compiled enclose path), so the columns of one log come from one run. Latency = perf_counter around
+the Python call; CPU = thread_time around it (the time this thread ran: no preemption, but the
+cache effects of sharing the core stay); compiled = the result's time_s. Goals (issue 13): p99 <=
+50 us, max <= 250 us. The load average is printed before and after: on a shared machine the
+latency tails are other processes' time slices.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -22,6 +32,7 @@ from cdprkit.apps.bench import machine
 from cdprkit.apps.simulate import Trajectory
 
 DEFAULT_BUNDLE = "/work/bundles-shared/ipanema3-default"
+LOGS = ("exact", "gauss0.1", "gauss1", "offset", "outlier")
 
 
 def speed_limits(trajectory: Trajectory) -> tuple[float, float]:
@@ -31,13 +42,66 @@ def speed_limits(trajectory: Trajectory) -> tuple[float, float]:
     return float(np.linalg.norm(rate[:3])), float(np.sum(rate[3:]))
 
 
+def make_logs(names, exact: np.ndarray, rng) -> list[tuple[str, np.ndarray, float | None]]:
+    """(label, lengths, tolerance) per log; tolerance None: the geometry's."""
+    logs = []
+    for name in names:
+        if name == "exact":
+            logs.append(("exact", exact, None))
+        elif name.startswith("gauss"):
+            sigma = float(name[5:]) * 1e-3
+            logs.append((f"σ = {sigma * 1e3:g} mm, tol {4 * sigma * 1e3:g} mm", exact + rng.normal(0, sigma, exact.shape),
+                         4 * sigma))
+        elif name == "offset":
+            offsets = rng.uniform(-1e-3, 1e-3, exact.shape[1])
+            logs.append(("offset ±1 mm + σ 0.2 mm, tol 2 mm", exact + offsets + rng.normal(0, 2e-4, exact.shape), 2e-3))
+        elif name == "outlier":
+            lengths = exact + rng.normal(0, 2e-4, exact.shape)
+            bad = np.arange(50, len(lengths), 100)
+            lengths[bad, rng.integers(0, exact.shape[1], len(bad))] += 0.02
+            logs.append(("outlier 20 mm every 100th, σ 0.2 mm, tol 1 mm", lengths, 1e-3))
+        else:
+            raise SystemExit(f"unknown log {name!r} (known: {', '.join(LOGS)}, gaussSIGMA_MM)")
+    return logs
+
+
+def run_log(bundle, t, lengths, positions, tolerance, limits):
+    options = {} if tolerance is None else {"tolerance": tolerance}
+    tracker = bundle.tracker(max_speed=limits[0], max_angular_speed=limits[1], **options)
+    bundle.solve(lengths[0], **options)  # warm
+    n = len(t)
+    keys = ("tracker latency", "tracker CPU", "tracker compiled", "solve latency", "solve CPU", "solve compiled")
+    figures = {key: np.empty(n) for key in keys}
+    statuses: dict[str, dict[str, int]] = {"tracker": {}, "solve": {}}
+    enclosed = with_box = 0
+    for k in range(n):
+        row = lengths[k]
+        cpu, start = time.thread_time(), time.perf_counter()
+        r = tracker.solve(row, t[k])
+        figures["tracker latency"][k] = time.perf_counter() - start
+        figures["tracker CPU"][k] = time.thread_time() - cpu
+        figures["tracker compiled"][k] = r.time_s
+        cpu, start = time.thread_time(), time.perf_counter()
+        s = bundle.solve(row, **options)
+        figures["solve latency"][k] = time.perf_counter() - start
+        figures["solve CPU"][k] = time.thread_time() - cpu
+        figures["solve compiled"][k] = s.time_s
+        for name, res in (("tracker", r), ("solve", s)):
+            statuses[name][res.status] = statuses[name].get(res.status, 0) + 1
+        if r.position_box is not None and np.all(np.isfinite(r.position_box)):
+            with_box += 1
+            enclosed += bool(np.all((r.position_box[:, 0] <= positions[k]) & (positions[k] <= r.position_box[:, 1])))
+    return figures, statuses, tracker, enclosed, with_box
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("bundle", nargs="?", default=DEFAULT_BUNDLE)
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--rate", type=float, default=1000.0)
-    parser.add_argument("--noise", type=float, default=0.0, help="Gaussian length noise sigma (m)")
-    parser.add_argument("--tolerance", type=float, default=None, help="default: 4 sigma (geometry's when noise 0)")
+    parser.add_argument("--logs", default=",".join(LOGS), help=f"comma-separated, from {', '.join(LOGS)}")
+    parser.add_argument("--noise", type=float, default=None, help="one Gaussian log of this sigma (m) instead")
+    parser.add_argument("--tolerance", type=float, default=None, help="with --noise; default 4 sigma")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--limits", choices=("measured", "analytic"), default="measured")
     args = parser.parse_args()
@@ -46,11 +110,14 @@ def main() -> None:
     trajectory = Trajectory.random(geometry.workspace, seed=args.seed)
     t = np.arange(int(args.seconds * args.rate)) / args.rate
     positions, angles = trajectory.at(t)
-    lengths = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
-    if args.noise:
-        lengths = lengths + np.random.default_rng(args.seed).normal(0.0, args.noise, lengths.shape)
-    tolerance = args.tolerance if args.tolerance is not None else (4 * args.noise if args.noise else None)
-    options = {} if tolerance is None else {"tolerance": tolerance}
+    exact = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
+    rng = np.random.default_rng(args.seed)
+    if args.noise is not None:
+        tol = args.tolerance if args.tolerance is not None else (4 * args.noise if args.noise else None)
+        logs = [(f"σ = {args.noise * 1e3:g} mm, tol {tol if tol is None else f'{tol * 1e3:g} mm'}",
+                 exact + rng.normal(0, args.noise, exact.shape) if args.noise else exact, tol)]
+    else:
+        logs = make_logs([s.strip() for s in args.logs.split(",") if s.strip()], exact, rng)
     if args.limits == "analytic":
         v, w = speed_limits(trajectory)
     else:
@@ -60,36 +127,21 @@ def main() -> None:
         relative = np.einsum("nji,njk->nik", rotations[:-1], rotations[1:])  # R_k^T R_k+1
         turn = np.arccos(np.clip((np.trace(relative, axis1=1, axis2=2) - 1) / 2, -1, 1))
         w = float(np.max(turn / step))
-    tracker = bundle.tracker(max_speed=1.2 * v, max_angular_speed=1.2 * w, **options)
-    bundle.solve(lengths[0], **options)  # warm
-    n = len(t)
-    figures = {key: np.empty(n) for key in ("tracker latency", "tracker compiled", "solve latency", "solve compiled")}
-    statuses: dict[str, dict[str, int]] = {"tracker": {}, "solve": {}}
-    enclosed = 0
-    for k in range(n):
-        row = lengths[k]
-        start = time.perf_counter()
-        r = tracker.solve(row, t[k])
-        figures["tracker latency"][k] = time.perf_counter() - start
-        figures["tracker compiled"][k] = r.time_s
-        start = time.perf_counter()
-        s = bundle.solve(row, **options)
-        figures["solve latency"][k] = time.perf_counter() - start
-        figures["solve compiled"][k] = s.time_s
-        for name, res in (("tracker", r), ("solve", s)):
-            statuses[name][res.status] = statuses[name].get(res.status, 0) + 1
-        if r.position_box is not None:
-            enclosed += bool(np.all((r.position_box[:, 0] <= positions[k]) & (positions[k] <= r.position_box[:, 1])))
-    print(f"{machine()}\nbundle {bundle.path}; {n} samples at {args.rate:g} Hz, noise {args.noise:g} m, "
-          f"tolerance {tolerance if tolerance is not None else 'geometry default'}; limits {1.2 * v:.3f} m/s, "
-          f"{1.2 * w:.3f} rad/s ({args.limits})")
-    print(f"tracker: {statuses['tracker']}, {tracker.tracked} tracked, {tracker.fallbacks} fell back to the network; "
-          f"true position enclosed in {enclosed}/{n}")
-    print(f"bundle.solve: {statuses['solve']}")
-    print(f"{'':20}{'p50':>10}{'p99':>10}{'max':>10}{'mean':>10}")
-    for label, values in figures.items():
-        print(f"{label:20}" + "".join(f"{1e6 * x:8.1f}µs" for x in
-                                      (np.median(values), np.quantile(values, 0.99), values.max(), values.mean())))
+    limits = (1.2 * v, 1.2 * w)
+    print(f"{machine()}\nload average {' '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min) at the start")
+    print(f"bundle {bundle.path}; {len(t)} samples a log at {args.rate:g} Hz; limits {limits[0]:.3f} m/s, "
+          f"{limits[1]:.3f} rad/s ({args.limits})")
+    for label, lengths, tolerance in logs:
+        figures, statuses, tracker, enclosed, with_box = run_log(bundle, t, lengths, positions, tolerance, limits)
+        print(f"\n{label}")
+        print(f"  tracker: {statuses['tracker']}, {tracker.tracked} tracked, {tracker.fallbacks} fell back to the "
+              f"network; true position enclosed in {enclosed}/{with_box} enclosures")
+        print(f"  bundle.solve: {statuses['solve']}")
+        print(f"  {'':20}{'p50':>10}{'p99':>10}{'max':>10}{'mean':>10}")
+        for name, values in figures.items():
+            print(f"  {name:20}" + "".join(f"{1e6 * x:8.1f}µs" for x in
+                                           (np.median(values), np.quantile(values, 0.99), values.max(), values.mean())))
+    print(f"\nload average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at the end")
 
 
 if __name__ == "__main__":
