@@ -20,6 +20,13 @@ codac's arithmetic. The solver only supplies the claim (statuses, boxes, domains
 * `none` / `inconsistent`: codac empties the searched region.
 
 Each check is also shown to reject a broken claim (`test_each_check_rejects_a_broken_claim`).
+
+Why few samples suffice: each check is about one returned result, and is deterministic; a solver
+fault that makes claims false does so on whole classes of results (a reported domain grown x8 made
+codac reject the whole-region and mirror results, an enclosure shrunk to 35 % the enclose paving),
+so 18 whole-region results over three robots, two certified bundle results and the enclose samples
+catch it. The counts are set by codac's paving in Python (about a millisecond a box); the
+solver's own tests cover many more poses against the true pose.
 """
 
 import contextlib
