@@ -32,6 +32,7 @@ solver's own tests cover many more poses against the true pose.
 import contextlib
 import ctypes
 import ctypes.util
+import time
 from pathlib import Path
 
 import numpy as np
@@ -144,7 +145,7 @@ class PoseEquations:
         R = [[cb * cc, -cb * sc, sb],
              [sa * sb * cc + ca * sc, ca * cc - sa * sb * sc, -sa * cb],
              [sa * sc - ca * sb * cc, ca * sb * sc + sa * cc, ca * cb]]
-        self.functions = []
+        exprs = []
         for a, b in zip(geometry.anchors, geometry.platform_points):
             terms = []
             for d in range(3):
@@ -153,7 +154,8 @@ class PoseEquations:
                     if b[k] != 0.0:
                         w = w + R[d][k] * float(b[k])
                 terms.append(sqr(w))
-            self.functions.append(AnalyticFunction([u], terms[0] + terms[1] + terms[2]))
+            exprs.append(terms[0] + terms[1] + terms[2])
+        self.functions = [AnalyticFunction([u], e) for e in exprs]
 
 
 def pose_targets(lengths, eps):
@@ -207,18 +209,27 @@ def krawczyk_proves(eqs, X, T):
     return K is not None and K.is_strict_interior_subset(X)
 
 
-def pave(functions, T, X, max_boxes, min_width=1e-6, witness=None):
-    """CtcInverse (forward-backward with codac's centred form) of every equation, to a fix point, with
-    bisection: "empty" (no point of X meets every target), "solution" (`witness` accepts the middle
-    of a box that survived: a point that meets the targets), "kept" (a box narrower than min_width
-    survived: a solution is there or very near), or "budget" (max_boxes ran out: nothing proven).
-    Returns (outcome, boxes)."""
-    ctcs = [CtcInverse(f, t) for f, t in zip(functions, T)]
+def contractors(eqs, T, rows=None):
+    """CtcInverse of each equation (of `rows`, default all): codac's forward-backward contractor,
+    without its centred form (see `test_the_contractors_never_lose_a_known_solution` for why)."""
+    rows = range(len(eqs.functions)) if rows is None else rows
+    return [CtcInverse(eqs.functions[r], T[r], CENTRED_FORM) for r in rows]
+
+
+CENTRED_FORM = False
+
+
+def pave(ctcs, X, max_boxes, min_width=1e-6, witness=None, max_time_s=None):
+    """The contractors to a fix point, with bisection: "empty" (no point of X meets every target),
+    "solution" (`witness` accepts the middle of a box that survived: a point that meets the
+    targets), "kept" (a box narrower than min_width survived: a solution is there or very near), or
+    "budget" (max_boxes or max_time_s ran out: nothing proven). Returns (outcome, boxes)."""
     stack, count = [IntervalVector(X)], 0
+    deadline = None if max_time_s is None else time.monotonic() + max_time_s
     while stack:
         X = stack.pop()
         count += 1
-        if count > max_boxes:
+        if count > max_boxes or (deadline is not None and time.monotonic() > deadline):
             return "budget", count
         for _ in range(20):
             before = X.max_diam()
@@ -246,15 +257,15 @@ def minus(boxes, D):
         if not B.intersects(D):
             out.append(B)
         else:
-            out += [P for P in B.diff(D) if not P.is_empty() and P.volume() > 0]
+            out += [P for P in B.diff(D) if not P.is_empty()]
     return out
 
 
-def empties(functions, T, boxes, max_boxes, **options):
+def empties(ctcs, boxes, max_boxes, **options):
     """Whether codac empties every box (a shared box budget); (outcome, boxes)."""
     total = 0
     for B in boxes:
-        outcome, count = pave(functions, T, B, max_boxes - total, **options)
+        outcome, count = pave(ctcs, B, max_boxes - total, **options)
         total += count
         if outcome != "empty":
             return outcome, total
@@ -283,7 +294,7 @@ def unique_in(eqs, domain, T, max_boxes=4000):
     for k in range(1, 6):
         X = box_of(np.stack([centre - radius / 2 ** k, centre + radius / 2 ** k], axis=1))
         if krawczyk_proves(eqs, X, T):
-            if empties(eqs.functions, T, minus([Y], X), max_boxes)[0] == "empty":
+            if empties(contractors(eqs, T), minus([Y], X), max_boxes)[0] == "empty":
                 return "split"
             break
     return "injectivity" if injective(eqs, Y) else None
@@ -346,7 +357,7 @@ def branch_and_bound_problems(geometry, lengths, domains, known=(), region=None,
         rest = [box_of(region)]
         for domain in domains:
             rest = minus(rest, box_of(domain))
-        outcome, count = empties(eqs.functions, T, rest, complete_boxes)
+        outcome, count = empties(contractors(eqs, T), rest, complete_boxes)
         if outcome != "empty":
             problems.append(f"the region outside the domains is not emptied ({outcome} after {count} boxes)")
     return problems, hows
@@ -361,6 +372,33 @@ def assert_reproven(geometry, lengths, result, known=(), tolerance=0.0, complete
     for points in known:  # and the enclosure: exactly one box holds each known solution
         assert sum(inside(s.box, points) for s in result.solutions) == 1
     return hows
+
+
+# ---- the oracle's own soundness ---------------------------------------------------------------------------
+
+def test_the_contractors_never_lose_a_known_solution():
+    """Boxes from 1e-9 to 0.1 m around the reference points of true poses (5 robots, 5 poses, 4
+    sizes): the contractors the checks use keep the true points. codac 2.1.2's CtcInverse of the
+    same equations grouped as one vector function, with its default centred form, does not: tried
+    on these 100 boxes while writing this test, it emptied 41 of them. That is why every check
+    contracts equation by equation, without the centred form."""
+    rng = np.random.default_rng(0)
+    lost, tried = 0, 0
+    for name in ("fast-telescope", "ipanema3", "nist-robocrane", "segesta", "cogiro"):
+        geometry = load(name)
+        reference, _ = interval_model(geometry)
+        eqs = ReferenceEquations(geometry, reference)
+        positions, angles = cdprkit.sample_poses(geometry.workspace, 5, seed=3)
+        for p, a in zip(positions, angles):
+            x = points_of(reference, p, a)
+            ctcs = contractors(eqs, reference_targets(reference, geometry.inverse_kinematics_xyz(p, a), 0.0))
+            for width in (1e-9, 1e-6, 1e-3, 1e-1):
+                X = box_of(np.stack([x - rng.uniform(0, width, x.size), x + rng.uniform(0, width, x.size)], axis=1))
+                for ctc in ctcs:
+                    ctc.contract(X)
+                tried += 1
+                lost += X.is_empty() or not all(X[i].contains(x[i]) for i in range(x.size))
+    assert tried == 100 and lost == 0, f"{lost} of {tried} boxes lost the true pose"
 
 
 # ---- `unique` and `multiple` of the branch and bound -----------------------------------------------------
@@ -537,7 +575,7 @@ def enclose_holds(pose_eqs, lengths, tolerance, pose, enclosure, searched, max_b
     witness = fits_pose(pose_eqs, pose_targets(lengths, tolerance), pose)
     T = pose_targets(lengths, tolerance + 1e-12)  # above tolerance + e_i: emptiness proven for more
     found = lambda x: fits_pose(pose_eqs, T, x)  # noqa: E731  (a point of S outside: the claim is false)
-    outcome, count = empties(pose_eqs.functions, T, minus([box_of(searched)], box_of(enclosure)), max_boxes,
+    outcome, count = empties(contractors(pose_eqs, T), minus([box_of(searched)], box_of(enclosure)), max_boxes,
                              min_width=1e-9, witness=found)
     return witness, outcome, count
 
@@ -596,7 +634,7 @@ def test_codac_agrees_on_local_none(name, seed):
         result = solve(geometry, lengths, region=region)
         assert result.status == "none" and result.proofs >= 1
         T = reference_targets(reference, lengths, geometry.cable_length_tolerance)
-        assert pave(eqs.functions, T, box_of(region), 20000)[0] == "empty"
+        assert pave(contractors(eqs, T), box_of(region), 20000)[0] == "empty"
 
 
 @pytest.mark.parametrize("name,scale,region", [("ipanema3", 1.3, "paper"), ("ipanema1", 1.02, None)])
@@ -611,13 +649,14 @@ def test_whole_region_none_is_reproven(name, scale, region):
     result = solve(geometry, lengths, region=space, max_time_s=60)
     assert result.status == "none", result.reason
     T = reference_targets(reference, lengths, geometry.cable_length_tolerance)
-    assert pave(ReferenceEquations(geometry, reference).functions, T, box_of(result.region), 5000)[0] == "empty"
+    assert pave(contractors(ReferenceEquations(geometry, reference), T), box_of(result.region), 5000)[0] == "empty"
 
 
 def test_hard_whole_region_none_within_a_cap():
     """IPAnema 3, lengths x1.02, the paper's test region: the solver proves `none` in about 16,000
-    boxes. codac's plain CtcInverse paving ran past 30,000 boxes (30 s) without finishing, so this
-    case gets 1,500 boxes and says so by skipping; it passes only if codac empties the region."""
+    boxes; codac's paving needs 33,163 (about 15 s here). Capped at 40,000 boxes and 90 s: past
+    either it skips, saying this `none` is not re-proven, and passes only if codac empties the
+    region. (Session 3's paving, centred form on, ran past 30,000 boxes without finishing.)"""
     geometry = load("ipanema3")
     reference, _ = interval_model(geometry)
     space = geometry.workspace.centred_box([4, 4, 3], 10)
@@ -626,9 +665,10 @@ def test_hard_whole_region_none_within_a_cap():
     result = solve(geometry, lengths, region=space, max_time_s=60)
     assert result.status == "none", result.reason
     T = reference_targets(reference, lengths, geometry.cable_length_tolerance)
-    outcome, count = pave(ReferenceEquations(geometry, reference).functions, T, box_of(result.region), 1500)
+    outcome, count = pave(contractors(ReferenceEquations(geometry, reference), T), box_of(result.region), 40000,
+                          max_time_s=90.0)
     if outcome == "budget":
-        pytest.skip(f"codac did not empty the region within {count - 1} boxes: this `none` is not re-proven here")
+        pytest.skip(f"codac did not empty the region within its cap ({count} boxes): this `none` is not re-proven here")
     assert outcome == "empty", outcome
 
 
@@ -642,7 +682,7 @@ def test_enclose_inconsistent_is_reproven(ipanema3_bundle):
         lengths[2] += 0.05
         status, _, _, searched = enclose_claim(bundle, lengths, 5e-4)
         assert status == "inconsistent"
-        outcome, count = pave(pose_eqs.functions, pose_targets(lengths, 5e-4 + 1e-12), box_of(searched), 4000, min_width=1e-9)
+        outcome, count = pave(contractors(pose_eqs, pose_targets(lengths, 5e-4 + 1e-12)), box_of(searched), 4000, min_width=1e-9)
         assert outcome == "empty", (outcome, count)
 
 
@@ -689,12 +729,11 @@ def broken_none_with_a_cable_dropped(_):
                                                     angles[0] - np.radians(1), angles[0] + np.radians(1)))
     T = reference_targets(reference, lengths, geometry.cable_length_tolerance)
     keep = [r for r in range(eqs.M) if r != 3]
-    functions, targets = [eqs.functions[r] for r in keep], [T[r] for r in keep]
     # (as returned the claim holds: test_codac_agrees_on_local_none checks these very lengths)
-    outcome, count = pave(functions, targets, box_of(region), 1000)
+    outcome, count = pave(contractors(eqs, T, keep), box_of(region), 1000)
     # and why: around the true pose codac keeps a box
     truth = points_of(reference, positions[0], angles[0])
-    near = pave(functions, targets, box_of(np.stack([truth - 1e-4, truth + 1e-4], axis=1)), 3000)[0]
+    near = pave(contractors(eqs, T, keep), box_of(np.stack([truth - 1e-4, truth + 1e-4], axis=1)), 3000)[0]
     return None if outcome == "empty" or near != "kept" else [f"{outcome} after {count} boxes, kept near the truth"]
 
 
@@ -721,8 +760,8 @@ def broken_enclosure_shrunk(bundle):
         cut[0, 1] = truth[0] - 1e-4
     else:
         cut[0, 0] = truth[0] + 1e-4
-    witness, outcome, count = enclose_holds(pose_eqs, lengths, 5e-3, pose, cut, searched, 6000)
-    assert witness
+    witness, outcome, count = enclose_holds(pose_eqs, lengths, 5e-3, pose, cut, searched, 3000)
+    assert witness and not inside(cut, truth)  # the broken claim: the truth is a point of S outside
     return None if outcome == "empty" else [f"{outcome} after {count} boxes"]
 
 
