@@ -46,6 +46,7 @@ class SolverParams:
     enclose: bool  # length tolerance: witness and enclosure in pose coordinates, no branching
     growth: float  # enclose: the pose box's reach beyond the fit, in spreads
     enclose_ratio: float  # enclose: contract again while the box keeps less than this
+    enclose_splits: int  # enclose: parts contracted apart when the enclosure touches the searched box
     fit_only: bool  # enclose: only the least-squares pose (an estimate, status undecided)
     def __init__(self) -> None: ...
 
@@ -155,6 +156,9 @@ class _Testing(types.ModuleType):
         self, model: IntervalModel, lengths: NDArray[np.float64], tolerance: float, box: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], bool, list[int]]: ...
     def injective(self, model: IntervalModel, box: NDArray[np.float64], point: NDArray[np.float64]) -> bool: ...
+    def chebyshev_step(
+        self, r: NDArray[np.float64], A: NDArray[np.float64]
+    ) -> tuple[bool, NDArray[np.float64], float]: ...
     def summarize_proofs(
         self, model: IntervalModel, region: NDArray[np.float64], kinds: list[str],
         domains: list[NDArray[np.float64]], boxes: list[NDArray[np.float64]],

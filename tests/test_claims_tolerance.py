@@ -5,8 +5,9 @@ Lengths are computed with mpmath at 50 digits, then every cable is put at +-eps 
 them: the true pose stays in S by a hair, and for the all-plus and all-minus patterns S is a thin
 sliver around it. No method or limit may answer `none` (or an inconsistency status), some returned
 box must hold the true reference points (compared in mpmath), and a search stopped by a limit
-says `undecided`. How long these take without limits is measured by
-tests/benchmarks/bench_tolerance.py, not here.
+says `undecided`. The thin cases are proven too (a minimax witness, cpp/include/cdprkit/minimax.hpp):
+searches that a box limit (deterministic) rather than the clock bounds end `unique`. How long these
+take is measured by tests/benchmarks/bench_tolerance.py, not here.
 """
 
 from pathlib import Path
@@ -22,7 +23,8 @@ from cdprkit.fk import interval_model
 GEOMETRIES = Path(__file__).resolve().parent.parent / "geometries"
 EPSILONS = (1e-4, 5e-4, 2e-3)
 NOT_ALLOWED = {"none", "inconsistent", "invalid_input"}
-LIMIT = 0.3  # seconds: the slow thin cases end undecided here instead of at the 60 s default
+LIMIT = 0.3  # seconds: the whole-region search may end undecided here instead of at the 60 s default
+BOXES = 5000  # the local and fast-path searches need at most a few hundred boxes, thin cases included
 
 
 def mp_rotation(angles):
@@ -77,13 +79,14 @@ def test_interval_solver_at_the_tolerance_edge_never_says_none(edge_cases):
     guess = np.stack([float_points - 4e-4, float_points + 7e-4], axis=1)
     region = geometry.workspace.centred_box(np.array([4.0, 4.0, 3.0]), 10)
     settings = {
-        "local": dict(region=local, max_time_s=LIMIT),
-        "certified fast path": dict(region=guess, fast_proof=True, max_time_s=LIMIT),
+        "local": dict(region=local, max_boxes=BOXES),
+        "certified fast path": dict(region=guess, fast_proof=True, max_boxes=BOXES),
         "whole region": dict(region=region, max_time_s=LIMIT),
         "box limit": dict(region=local, max_boxes=20),
         "time limit": dict(region=region, max_time_s=0.005),
-        "widest, fifo": dict(region=local, bisector="widest", buffer="fifo", max_time_s=LIMIT),
+        "widest, fifo": dict(region=local, bisector="widest", buffer="fifo", max_boxes=BOXES),
     }
+    proven = {"local", "certified fast path", "widest, fifo"}
     statuses = set()
     for eps, signs, lengths in cases:
         for name, options in settings.items():
@@ -97,8 +100,10 @@ def test_interval_solver_at_the_tolerance_edge_never_says_none(edge_cases):
                 assert result.status == "undecided" and "limit" in result.reason and result.solutions, where
             if name == "time limit":  # 5 ms cannot search the whole region
                 assert result.status == "undecided" and "time limit" in result.reason, (where, result.status)
+            if name in proven:  # every sign pattern, the thin all-plus and all-minus ones included
+                assert result.status == "unique", (where, result.status, result.reason, result.boxes)
             statuses.add(result.status)
-    assert "unique" in statuses  # the mixed-sign cases are proven; the thin ones may stay undecided
+    assert "unique" in statuses
 
 
 @pytest.mark.parametrize("method", ["certified", "nn-interval"])
@@ -110,10 +115,12 @@ def test_bundle_methods_at_the_tolerance_edge_never_say_none(ipanema3_bundle, me
     lengths, _ = exact_pose(geometry, reference, positions[0], angles[0])
     for eps in EPSILONS:
         rows = np.array([edge_lengths(lengths, s, eps) for s in sign_patterns(geometry.num_cables)])
-        for options in ({"max_time_s": LIMIT}, {"max_boxes": 20}):
+        for options in ({"max_boxes": BOXES}, {"max_boxes": 20}, {"max_boxes": BOXES, "enclose": False}):
             batch = bundle.solve_many(rows, method=method, tolerance=eps, threads=1, **options)
             for k in range(len(rows)):
                 r = batch[k]
                 assert r.status not in NOT_ALLOWED, (method, eps, k, options, r.status)
+                if options["max_boxes"] == BOXES:  # proven, thin sign patterns included
+                    assert r.status == "unique", (method, eps, k, options, r.status, r.reason)
                 box = r.position_box
                 assert box is not None and np.all((box[:, 0] <= positions[0]) & (positions[0] <= box[:, 1])), (method, eps, k, options)

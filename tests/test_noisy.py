@@ -57,11 +57,9 @@ def test_lengths_within_the_tolerance_are_never_called_inconsistent(ipanema3_bun
         noisy = lengths + tol * rng.choice([-0.999, 0.999], lengths.shape)  # at the edge of the tolerance
         result = ipanema3_bundle.solve_many(noisy, tolerance=tol)
         assert not (result.status == "inconsistent").any(), result.counts()
-        # the poses that fit are very few here (every length at the edge), so the least-squares
-        # pose (and its minimax reweighting) may miss them: undecided then, never a wrong proof,
-        # and the enclosure still holds the true pose
-        assert (result.status == "unique").mean() > 0.6
-        assert set(result.status) <= {"unique", "undecided"}
+        # the poses that fit are very few here (every length at the edge): the least-squares pose
+        # misses them, the minimax fit finds one, and the enclosure holds the true pose
+        assert (result.status == "unique").all(), result.counts()
         box = result.position_box
         assert np.all((box[:, :, 0] <= positions) & (positions <= box[:, :, 1]))
 
@@ -150,3 +148,22 @@ def test_bench_cli_with_noise_and_tolerance(ipanema3_bundle, tmp_path):
     certified = report["methods"]["certified"]
     assert sum(certified["statuses"].values()) == 20 and certified["statuses"].get("unique", 0) >= 19
     assert "statuses certified" in run.output and "noise 0.5 mm" in run.output
+
+
+def test_solve_cli_prove_none_searches_the_whole_workspace_for_inconsistent_samples(ipanema3_bundle, tmp_path):
+    from click.testing import CliRunner
+
+    from cdprkit.apps import simulate_log
+    from cdprkit.cli import cli
+
+    log = tmp_path / "noisy.mcap"
+    simulate_log(ipanema3_bundle.geometry, log, samples=12, noise=2e-3, seed=3)  # 2 mm noise ...
+    base = ["solve", str(ipanema3_bundle.path), str(log), "--tolerance", "0.0001", "--max-time", "0.02", "--no-progress"]
+    near = CliRunner().invoke(cli, base + ["-o", str(tmp_path / "near.mcap")])
+    assert near.exit_code == 0, near.output
+    assert "inconsistent" in near.output  # ... against a 0.1 mm tolerance: no pose fits near the guess
+    whole = CliRunner().invoke(cli, base + ["-o", str(tmp_path / "whole.mcap"), "--prove-none"])
+    assert whole.exit_code == 0, whole.output
+    # the whole workspace is searched instead: none, or undecided where the 20 ms limit stops it
+    assert "inconsistent" not in whole.output and ("undecided" in whole.output or " none " in whole.output)
+    assert "--prove-none" in CliRunner().invoke(cli, ["solve", "--help"]).output

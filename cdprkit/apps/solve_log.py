@@ -105,6 +105,7 @@ def solve_log(
     tracking: bool = True,
     max_time_s: float | None = None,
     bag: bool | None = None,
+    prove_none: bool = False,
 ) -> SolveLogSummary:
     """Solve every joint-state sample of `input` and write the poses to `output` (MCAP).
 
@@ -117,6 +118,9 @@ def solve_log(
     when None); a sample that hits it is `undecided`. Widening runs one search per step.
     tolerance: metres, None (the geometry's), or "auto": estimated from the first AUTO_SAMPLES
     readable samples (`estimate_tolerance`), in a first pass over the log.
+    prove_none: with a tolerance, `certified` searches the whole workspace for the samples it proves
+    `inconsistent` near the guess (`solve_many(..., prove_none=True)`): `none` where no pose fits
+    anywhere, `undecided` where max_time_s stops the search.
     progress(n) is called after each chunk with the number of samples it held; expect(count) once
     the input is open, with its message count from the summary (None without one). A truncated or
     damaged input (corrupt bytes, a truncated or missing file) does not raise: everything readable
@@ -149,6 +153,8 @@ def solve_log(
         expect(log.message_count)
     start = time.perf_counter()
     extra = {"max_time_s": float(max_time_s)} if max_time_s is not None and method in CERTIFYING else {}
+    if prove_none and method == "certified":
+        extra["prove_none"] = True
     solver = _ChunkSolver(bundle, method, tolerance, threads, tracking and method in TRACKING_METHODS, extra)
     num_cables = bundle.geometry.num_cables
     busy = 0.0  # main-thread time spent preparing, writing and waiting; the rest of the loop is reading

@@ -58,13 +58,19 @@ class _Tolerance(click.ParamType):
     "--max-time", "max_time", default=1.0, show_default=True, type=click.FloatRange(min=0, min_open=True),
     help="Time limit in seconds of each interval search of one sample (status undecided when hit).",
 )  # fmt: skip
+@click.option(
+    "--prove-none", "prove_none", is_flag=True,
+    help="With a tolerance (certified): search the whole workspace for the samples proven inconsistent near the guess; "
+         "status none when no pose fits anywhere (slow: up to --max-time a sample).",
+)  # fmt: skip
 @click.option("--threads", default=2, show_default=True, type=click.IntRange(min=1), help="Solver threads.")
 @click.option("--chunk", default=2000, show_default=True, type=click.IntRange(min=1), help="Samples solved per batch.")
 @click.option("--tracking/--no-tracking", default=True, show_default=True, help="Start samples from their neighbours' certified poses (certified, nn-interval).")
 @click.option("--force", is_flag=True, help="Replace OUTPUT if it exists.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar (samples/s) on stderr.")
 @domain_errors
-def solve(bundle, input, output, bag, method, topic, fmt, tolerance, max_time, threads, chunk, tracking, force, progress) -> None:
+def solve(bundle, input, output, bag, method, topic, fmt, tolerance, max_time, prove_none, threads, chunk, tracking, force,
+          progress) -> None:
     """Solve the forward kinematics of every sample of INPUT (an MCAP log of
     sensor_msgs/msg/JointState, or a rosbag2 folder of them) with BUNDLE and write OUTPUT.
 
@@ -85,6 +91,7 @@ def solve(bundle, input, output, bag, method, topic, fmt, tolerance, max_time, t
         summary = solve_log(
             loaded, input, output, method=method, topic=topic, format=fmt, tolerance=tolerance, force=force,
             progress=bar.update if bar else None, expect=bar.expect if bar else None, threads=threads, chunk=chunk, tracking=tracking, max_time_s=max_time, bag=bag,
+            prove_none=prove_none,
         )  # fmt: skip
     finally:
         if previous is not None:

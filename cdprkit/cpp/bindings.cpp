@@ -123,6 +123,8 @@ void bind_solver_params(nb::module_& mod) {
     field(cls, names, "enclose", &SolverParams::enclose, "length tolerance: witness and enclosure, no branching");
     field(cls, names, "growth", &SolverParams::growth, "enclose: pose box reach beyond the fit, in spreads");
     field(cls, names, "enclose_ratio", &SolverParams::enclose_ratio, "enclose: contract again below this fraction");
+    field(cls, names, "enclose_splits", &SolverParams::enclose_splits,
+          "enclose: parts of the enclosure contracted apart when it touches the searched box (0: none)");
     field(cls, names, "fit_only", &SolverParams::fit_only, "enclose: only the least-squares pose");
     cls.attr("FIELDS") = nb::tuple(names);
     cls.def("__repr__", [](nb::handle self) {

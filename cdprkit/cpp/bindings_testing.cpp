@@ -10,6 +10,7 @@
 
 #include "bindings_common.hpp"
 #include "cdprkit/contractors.hpp"
+#include "cdprkit/minimax.hpp"
 #include "cdprkit/pose_solver.hpp"
 #include "cdprkit/solver.hpp"
 
@@ -262,6 +263,20 @@ void bind_testing(nb::module_& m) {
         "Whether all the equations together are proven injective on a box (3f, 2) (full column rank of the "
         "interval Jacobian, preconditioned at `point`): then no two points of the box have the same cable "
         "lengths and platform distances.");
+    m.def(
+        "chebyshev_step",
+        [](Vector r, Matrix A) {
+            const int m = static_cast<int>(A.shape(0)), n = static_cast<int>(A.shape(1));
+            if (r.shape(0) != A.shape(0) || n < 1 || n > linalg::stack_dim)
+                throw std::invalid_argument("need r (m,) and A (m, n) with 1 <= n <= 12");
+            std::vector<double> d(n, 0.0);
+            double t = 0.0;
+            const bool ok = chebyshev_step(m, n, r.data(), A.data(), d.data(), t);
+            return nb::make_tuple(ok, make_array(d, {static_cast<std::size_t>(n)}), t);
+        },
+        nb::arg("r"), nb::arg("A"),
+        "The minimax step: (ok, d, t) with d minimising t = max_i |r_i + A_i d| (the LP behind the "
+        "enclose path's witness).");
     m.def(
         "summarize_proofs",
         [](const FKModel& md, Matrix region, const std::vector<std::string>& kinds, const std::vector<Matrix>& domains,

@@ -11,10 +11,14 @@ tenth sample) for the `inconsistent` status. Per log: statuses, samples hitting 
 throughput of `Bundle.solve_many` (chunks of 2000, wall time, network included) and its ratio to the
 exact-length throughput, the per-sample time (the solver's own, steady_clock, plus the network's
 share; on a loaded machine the maximum is mostly preemption), the widest position enclosure (median, max), how often injectivity was
-proven too, and the enclosure's tightness: for `--tight` unique samples, poses drawn uniformly in
-the enclosure's pose box (position x XYZ angles, which holds every consistent pose), those within the
-tolerance kept, and the enclosure width on each position coordinate divided by their spread (a
-sampled spread is at most the true extent of S, so the ratio is an upper estimate).
+proven too, and the enclosure's tightness: for `--tight` unique samples, the enclosure width on each
+position coordinate divided by the extent of S, estimated two ways: "sampled", the spread of the poses
+drawn uniformly in the enclosure's pose box (position x XYZ angles, which holds every consistent pose)
+that are within the tolerance (it underestimates the extent, so that ratio is too high), and
+"optimised", the spread of those and of the poses that maximise and minimise each position
+coordinate subject to every length within the tolerance (casadi's ipopt from the witness and two
+sampled poses), each kept only when its lengths (numpy) are within the tolerance, so that it is a
+pose of S: a closer estimate of the extent, still at most the true one.
 """
 
 from __future__ import annotations
@@ -39,7 +43,8 @@ def solve(bundle, lengths, tolerance, threads):
         parts.append(bundle.solve_many(lengths[k:k + CHUNK], tolerance=tolerance, threads=threads, max_time_s=1.0))
     wall = time.perf_counter() - wall
     cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
-    return {name: cat(name) for name in ("status", "position_box", "angle_box", "time_s", "injective", "worst_cable")} | {
+    return {name: cat(name) for name in ("status", "position_box", "angle_box", "time_s", "injective", "worst_cable",
+                                         "position", "rotation")} | {
         "reason": sum((list(p.reason) for p in parts), []), "rate": len(lengths) / wall}
 
 
@@ -47,17 +52,64 @@ def times(t) -> str:
     return f"{np.median(t) * 1e6:.0f} us, {np.percentile(t, 99) * 1e6:.0f} us, {t.max() * 1e3:.1f} ms"
 
 
-def tightness(geometry, lengths, tolerance, out, picks, rng, draws=400_000):
-    ratios = []
+class Extremes:
+    """Poses of S at the extremes of each position coordinate: maximise / minimise it subject to
+    |l_i(u) - target_i| <= tolerance (casadi's ipopt, bounds not relaxed), kept only when numpy's
+    inverse kinematics confirms every length within the tolerance."""
+
+    def __init__(self, geometry):
+        import casadi as ca
+
+        u, target = ca.SX.sym("u", 6), ca.SX.sym("target", geometry.num_cables)
+        a, b, c = u[3], u[4], u[5]
+        rx = ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, ca.cos(a), -ca.sin(a)), ca.horzcat(0, ca.sin(a), ca.cos(a)))
+        ry = ca.vertcat(ca.horzcat(ca.cos(b), 0, ca.sin(b)), ca.horzcat(0, 1, 0), ca.horzcat(-ca.sin(b), 0, ca.cos(b)))
+        rz = ca.vertcat(ca.horzcat(ca.cos(c), -ca.sin(c), 0), ca.horzcat(ca.sin(c), ca.cos(c), 0), ca.horzcat(0, 0, 1))
+        R = rx @ ry @ rz
+        g = ca.vertcat(*[ca.norm_2(ca.DM(an) - u[:3] - R @ ca.DM(bp)) - target[i]
+                         for i, (an, bp) in enumerate(zip(geometry.anchors, geometry.platform_points))])
+        opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12, "ipopt.max_iter": 200,
+                "ipopt.bound_relax_factor": 0.0, "ipopt.constr_viol_tol": 1e-12}
+        self.solvers = [ca.nlpsol(f"extreme{j}{side}", "ipopt", {"x": u, "p": target, "f": (1 - 2 * side) * u[j], "g": g}, opts)
+                        for j in range(3) for side in (0, 1)]
+        self.geometry = geometry
+
+    def poses(self, lengths, tolerance, starts) -> np.ndarray:
+        found = []
+        for solver in self.solvers:
+            for u0 in starts:
+                try:
+                    u = np.array(solver(x0=u0, p=lengths, lbg=-tolerance, ubg=tolerance)["x"]).ravel()
+                except RuntimeError:
+                    continue
+                found.append(u)
+        found = np.array(found).reshape(-1, 6)
+        fit = self.geometry.inverse_kinematics(found[:, :3], cdprkit.rotation_xyz(found[:, 3:]))
+        return found[np.all(np.abs(fit - lengths) <= tolerance, axis=1)]
+
+
+def tightness(geometry, extremes, lengths, tolerance, out, picks, rng, draws=400_000):
+    """Per picked sample, the enclosure's position widths over the sampled and the optimised extent
+    of S (rows; NaN where fewer than two sampled poses fit)."""
+    sampled, optimised = [], []
     for k in picks:
         box = np.concatenate([out["position_box"][k], out["angle_box"][k]])
+        width = box[:3, 1] - box[:3, 0]
         u = rng.uniform(box[:, 0], box[:, 1], (draws, 6))
-        fits = np.all(np.abs(geometry.inverse_kinematics(u[:, :3], cdprkit.rotation_xyz(u[:, 3:])) - lengths[k]) <= tolerance, axis=1)
-        if fits.sum() < 50:
-            continue
-        spread = u[fits, :3].max(axis=0) - u[fits, :3].min(axis=0)
-        ratios.append((box[:3, 1] - box[:3, 0]) / spread)
-    return np.array(ratios)
+        fits = u[np.all(np.abs(geometry.inverse_kinematics(u[:, :3], cdprkit.rotation_xyz(u[:, 3:])) - lengths[k]) <= tolerance, axis=1)]
+        spread = lambda p: p[:, :3].max(axis=0) - p[:, :3].min(axis=0)  # noqa: E731
+        sampled.append(width / spread(fits) if len(fits) > 1 else np.full(3, np.nan))
+        starts = [np.concatenate([out["position"][k], cdprkit.angles_xyz(out["rotation"][k])])]
+        starts += list(fits[rng.choice(len(fits), min(2, len(fits)), replace=False)])
+        both = np.vstack([fits, extremes.poses(lengths[k], tolerance, starts)])
+        # every pose of S lies in the enclosure: a check of the enclosure as well
+        assert np.all((box[:3, 0] <= both[:, :3]) & (both[:, :3] <= box[:3, 1])), "a pose of S outside the enclosure"
+        optimised.append(width / spread(both))
+    return np.array(sampled), np.array(optimised)
+
+
+def ratios(r) -> str:
+    return " / ".join(f"{np.nanmedian(r[:, d]):.2f}, {np.nanmax(r[:, d]):.2f}" for d in range(3)) if np.isfinite(r).any() else "-"
 
 
 def main() -> None:
@@ -77,6 +129,7 @@ def main() -> None:
     exact = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
     m = geometry.num_cables
     bundle.solve_many(exact[:100], threads=args.threads)  # warm-up
+    extremes = Extremes(geometry)
 
     offsets = rng.uniform(-1e-3, 1e-3, m)
     outlier = exact + rng.normal(0, 2e-4, exact.shape)
@@ -91,7 +144,8 @@ def main() -> None:
     print(f"bundle    {args.bundle} ({geometry.name}), {args.samples} samples a log, {args.threads} threads")
     print(f"machine   {platform.processor() or platform.machine()}, {platform.python_implementation()} {platform.python_version()}")
     header = ("log", "tolerance", "statuses", "time limit", "samples/s", "vs exact", "time/sample median, p99, max",
-              "width med/max", "injective", "tightness x/y/z (median, max)")
+              "width med/max", "injective", "tightness sampled x/y/z (median, max)",
+              "tightness optimised x/y/z (median, max)")
     print(" | ".join(header))
     base = None
     for name, lengths, tol in logs:
@@ -102,16 +156,15 @@ def main() -> None:
         limited = sum("time limit" in r for r in out["reason"])
         width = np.max(out["position_box"][:, :, 1] - out["position_box"][:, :, 0], axis=1)
         unique = np.flatnonzero(out["status"] == "unique")
-        tight = "-"
-        if tol:
+        tight = ("-", "-")
+        if tol and len(unique):
             picks = rng.choice(unique, size=min(args.tight, len(unique)), replace=False)
-            r = tightness(geometry, lengths, tol, out, picks, rng)
-            if len(r):
-                tight = " / ".join(f"{np.median(r[:, d]):.2f}, {r[:, d].max():.2f}" for d in range(3))
+            sampled, optimised = tightness(geometry, extremes, lengths, tol, out, picks, rng)
+            tight = (ratios(sampled), ratios(optimised))
         row = (name, "-" if tol is None else f"{tol * 1e3:g} mm", statuses, str(limited), f"{out['rate']:.0f}",
                f"{out['rate'] / base:.2f}", times(out["time_s"]),
                f"{np.nanmedian(width[unique]) * 1e3:.3g} / {np.nanmax(width[unique]) * 1e3:.3g} mm" if len(unique) else "-",
-               f"{out['injective'][unique].mean():.3f}" if len(unique) else "-", tight)
+               f"{out['injective'][unique].mean():.3f}" if len(unique) else "-", *tight)
         print(" | ".join(row))
         if name.startswith("outlier"):
             inc = out["status"] == "inconsistent"

@@ -7,7 +7,58 @@
 #include <limits>
 #include <thread>
 
+#include "cdprkit/minimax.hpp"
+
 namespace cdprkit {
+
+namespace {
+constexpr int pose_dim = 6;
+
+// max_i |g_i(u) - mid T_i| / rad T_i over the m cable equations (double): below 1 (up to rounding)
+// when the pose fits every target. g, J: scratch of m and m x 6 (J filled when not null).
+double misfit(const FKModel& md, const PoseCables& pc, const std::vector<Interval>& targets, const double* u,
+              double* g, double* J = nullptr) {
+    pose_equations<double>(md, pc, u, g, J);
+    double worst = 0.0;
+    for (int i = 0; i < md.m; ++i)
+        worst = std::max(worst, std::fabs(g[i] - targets[i].mid()) / std::max(targets[i].rad(), 1e-300));
+    return std::isfinite(worst) ? worst : std::numeric_limits<double>::infinity();
+}
+
+// Discrete Chebyshev fit of the cable equations to their targets in pose coordinates, from u, in
+// place: Gauss-Newton-style steps, each the minimax LP of the linearisation (chebyshev_step),
+// halved until the misfit falls. Where S is a sliver (every length at the edge of its tolerance) its
+// poses fit with a relative margin of about 1e-9 only: least squares misses them, this finds them.
+// Returns the misfit reached.
+double minimax_pose(const FKModel& md, const PoseCables& pc, const std::vector<Interval>& targets, double* u) {
+    const int m = md.m;
+    std::vector<double> g(m), J(m * pose_dim), r(m), A(m * pose_dim);
+    double value = misfit(md, pc, targets, u, g.data(), J.data());
+    for (int it = 0; it < 30 && std::isfinite(value); ++it) {
+        for (int i = 0; i < m; ++i) {
+            const double w = 1.0 / std::max(targets[i].rad(), 1e-300);
+            r[i] = w * (g[i] - targets[i].mid());
+            for (int a = 0; a < pose_dim; ++a) A[i * pose_dim + a] = w * J[i * pose_dim + a];
+        }
+        double d[pose_dim], t, v[pose_dim];
+        if (!chebyshev_step(m, pose_dim, r.data(), A.data(), d, t)) break;
+        bool better = false;
+        double lambda = 2.0;
+        for (int half = 0; half < 12 && !better; ++half) {
+            lambda *= 0.5;
+            for (int a = 0; a < pose_dim; ++a) v[a] = u[a] + lambda * d[a];
+            const double next = misfit(md, pc, targets, v, g.data());
+            better = next < value;
+            if (better) value = next;
+        }
+        if (!better) break;
+        std::copy(v, v + pose_dim, u);
+        if (!(lambda * linalg::norm_inf(pose_dim, d) > 1e-16 * (1.0 + linalg::norm_inf(pose_dim, u)))) break;
+        misfit(md, pc, targets, u, g.data(), J.data());
+    }
+    return value;
+}
+}  // namespace
 
 // ---- bisectors ------------------------------------------------------------------------------------
 
@@ -243,6 +294,27 @@ bool Prover::least_squares_targets(const std::vector<int>& rows, const std::vect
     return true;
 }
 
+bool Prover::rigid_witness(const std::vector<double>& xt, const Box& domain, Box& witness) {
+    const FKModel& md = *pb_.model;
+    if (md.m < pose_dim) return false;  // the minimax fit needs at least as many cables as pose coordinates
+    if (cables_.s.empty()) cables_ = pose_cables(md);
+    double u[pose_dim];
+    points_pose(md, xt.data(), u);
+    if (!(minimax_pose(md, cables_, pb_.targets, u) <= 1.0)) return false;
+    // The rigid pose's reference points (real numbers, enclosed): a point of S when every equation
+    // holds on their enclosure, the pair distances (exact for a rigid pose) and handedness included.
+    Interval up[pose_dim];
+    for (int a = 0; a < pose_dim; ++a) up[a] = Interval(u[a]);
+    Box P(md.n);
+    pose_points<Interval>(md, up, P.data());
+    if (!subset_of(P, domain)) return false;
+    for (int e = 0; e < md.M; ++e)
+        if (!equation_value(md, e, P.data()).subset_of(pb_.targets[e])) return false;
+    if (md.f == 4 && !(orientation(md, P.data()).lo > 0.0)) return false;
+    witness = std::move(P);
+    return true;
+}
+
 Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
                      const Box& domain, const Box& K, bool parametric) {
     const FKModel& md = *pb_.model;
@@ -296,6 +368,7 @@ Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y,
             exists = zero && !is_empty(out.nominal) && fits_the_rest(out.nominal);
         }
     }
+    if (!exists && !is_empty(E) && rigid_witness(xt, domain, out.nominal)) exists = true;
     if (exists && parametric) {  // E holds a solution, so no filter can empty it
         out.box = E;
         out.kind = Proof::solution;
@@ -599,7 +672,6 @@ SolveResult summarize(const FKModel& md, const SolutionSet& solutions, std::vect
 // ---- length tolerance: witness and enclosure ----------------------------------------------------------
 
 namespace {
-constexpr int pose_dim = 6;
 
 // Every k-subset of 0..m-1 (k <= m), in lexicographic order.
 std::vector<std::vector<int>> make_subsets(int m, int k) {
@@ -730,6 +802,42 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
     return Y;
 }
 
+Box ToleranceProver::enclose_split(const Box& Y, const double* fit, std::size_t count, const double* unit,
+                                   int budget) const {
+    // Breadth first, so that the budget refines the whole box evenly; each part is split on its
+    // widest coordinate in units of the tolerance's spread.
+    std::deque<Box> work{Y};
+    Box hull_of;  // of the parts that S may meet
+    bool any = false;
+    auto keep = [&](const Box& b) {
+        hull_of = any ? hull(hull_of, b) : b;
+        any = true;
+    };
+    bool injective = false;
+    for (int done = 0; !work.empty(); ++done) {
+        Box b = std::move(work.front());
+        work.pop_front();
+        if (done >= budget) {
+            keep(b);
+            continue;
+        }
+        b = enclose(std::move(b), fit, count, injective);
+        if (is_empty(b)) continue;
+        if (done + static_cast<int>(work.size()) + 2 > budget) {
+            keep(b);
+            continue;
+        }
+        int a = 0;
+        for (int c = 1; c < pose_dim; ++c)
+            if (b[c].width() * unit[a] > b[a].width() * unit[c]) a = c;
+        Box left = b, right = std::move(b);
+        left[a].hi = right[a].lo = left[a].mid();
+        work.push_back(std::move(left));
+        work.push_back(std::move(right));
+    }
+    return any ? hull_of : Box(pose_dim, Interval::empty());
+}
+
 ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
     const FKModel& md = *pb_.model;
     const int m = md.m, n = md.n;
@@ -823,25 +931,14 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
             if (!gw[i].subset_of(pb_.targets[i])) return false;
         return true;
     };
-    double w[pose_dim];  // the witness candidate: the fit, or a fit closer to minimax
+    double w[pose_dim];  // the witness candidate: the fit, or the minimax fit
     std::copy(u, u + pose_dim, w);
     bool fits = fits_targets(w);
     if (!fits) {
-        // Lawson reweighting towards the smallest largest residual (relative to each target):
-        // lengths that some pose fits within the tolerance but the least-squares one does not.
-        std::vector<double> scale(m, 1.0), g(m);
-        for (int it = 0; it < 8 && !fits; ++it) {
-            pose_equations<double>(md, cables_, w, g.data());
-            double top = 0.0;
-            for (int i = 0; i < m; ++i) {
-                scale[i] *= std::fabs(g[i] - pb_.targets[i].mid()) / std::max(pb_.targets[i].rad(), 1e-300);
-                top = std::max(top, scale[i]);
-            }
-            if (!(top > 0.0)) break;
-            for (int i = 0; i < m; ++i) scale[i] = std::max(scale[i] / top, 1e-3);
-            if (!fit_pose(w, scale.data())) break;
-            fits = fits_targets(w);
-        }
+        // Lengths that some pose fits within the tolerance but the least-squares one does not
+        // (thin S: every length near the edge of its tolerance): the pose of smallest largest
+        // relative residual, if any, fits.
+        if (minimax_pose(md, cables_, pb_.targets, w) <= 1.0) fits = fits_targets(w);
         if (!fits) std::copy(u, u + pose_dim, w);
     }
     // Without a witness in sight the sample is likely inconsistent: every preconditioner then.
@@ -856,6 +953,17 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
         }
         out.searched = U;
         Y = enclose(U, u, count, out.injective);
+        // The mean-value form loses over wide boxes (large tolerances, S curved): when the
+        // enclosure still touches U, the hull of the parts of a split of it that survive the
+        // same contraction, before U is grown.
+        if (!is_empty(Y) && !interior_of(Y, U) && params_.enclose_splits > 0) {
+            Y = enclose_split(Y, u, count, spread, params_.enclose_splits);
+            if (!is_empty(Y)) {
+                bool inj = false;  // injectivity on the hull (and one more contraction of it)
+                Y = enclose(Y, u, count, inj);
+                out.injective = inj;
+            }
+        }
         if (is_empty(Y) || interior_of(Y, U)) break;  // S does not reach the boundary of U
     }
     const bool witness = fits && contains(out.searched, w);

@@ -50,6 +50,8 @@ struct SolverParams {
     // enclose: the contraction is repeated while it leaves less than this of the box's width sum.
     double enclose_ratio = 0.8;
     bool fit_only = false;  // enclose: only the least-squares pose (status undecided), for estimates
+    // enclose: contractions of parts of the enclosure when it touches the searched box (0: none).
+    int enclose_splits = 32;
 };
 
 struct SolutionBox {
@@ -162,6 +164,10 @@ class Prover {
     // narrow[rows] := g_rows at the weighted least-squares fit `fit` of all equations (from start).
     bool least_squares_targets(const std::vector<int>& rows, const std::vector<double>& start,
                                std::vector<Interval>& narrow, std::vector<double>& fit);
+    // Existence when the least-squares targets miss (thin S: every length at the edge of its
+    // tolerance): the minimax rigid pose from xt, when its reference points (enclosed) lie in the
+    // domain and fit every equation; witness := that enclosure.
+    bool rigid_witness(const std::vector<double>& xt, const Box& domain, Box& witness);
     // Enclosures and the existence test on a proven uniqueness domain; K = Krawczyk image of it.
     // parametric: K proved the subsystem's uniqueness for every target value (else injectivity of
     // all equations proved at most one pose per length vector, and existence is checked apart).
@@ -173,6 +179,7 @@ class Prover {
     FixPoint hc4_fix_;
     OrientationFilter orient_;
     double around_limit_ = 0.0;  // largest half-width prove_around tries
+    PoseCables cables_;          // for rigid_witness, built on its first use
 };
 
 // The enclose path (length tolerance): about S, the rigid poses u = (r, XYZ angles) in a searched
@@ -205,6 +212,9 @@ class ToleranceProver {
     // Contract Y (pose box) by the linear forms around u0 and the equations; empty when S misses Y.
     // count: how many of the preconditioners to use.
     Box enclose(Box Y, const double* u0, std::size_t count, bool& injective) const;
+    // The hull of the parts of Y that `enclose` does not empty, Y split breadth first into at most
+    // `budget` contracted parts (each on its widest coordinate in units of `unit`).
+    Box enclose_split(const Box& Y, const double* u0, std::size_t count, const double* unit, int budget) const;
     const Problem& pb_;
     const SolverParams& params_;
     PoseCables cables_;
