@@ -167,3 +167,34 @@ def test_solve_cli_prove_none_searches_the_whole_workspace_for_inconsistent_samp
     # the whole workspace is searched instead: none, or undecided where the 20 ms limit stops it
     assert "inconsistent" not in whole.output and ("undecided" in whole.output or " none " in whole.output)
     assert "--prove-none" in CliRunner().invoke(cli, ["solve", "--help"]).output
+
+
+def test_a_large_tolerance_enclosure_is_split_when_it_touches_the_searched_box(ipanema3_bundle):
+    """At 8 mm (noise 2 mm on IPAnema 3) the mean-value form over the whole pose box leaves the
+    enclosure touching the searched box U, and growing U only made it worse (hundreds of mm): the
+    hull of a few contracted parts of it is interior to U. The hull must still hold every pose of S."""
+    geometry = ipanema3_bundle.geometry
+    positions, angles = Trajectory.random(geometry.workspace, seed=0).at(np.arange(0, 2000, 100) / 1000.0)
+    lengths = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
+    tol = 8e-3
+    rng = np.random.default_rng(11)
+    noisy = lengths + rng.uniform(-0.9 * tol, 0.9 * tol, lengths.shape)  # the true pose is in S
+    split = ipanema3_bundle.solve_many(noisy, tolerance=tol)
+    plain = ipanema3_bundle.solve_many(noisy, tolerance=tol, enclose_splits=0)
+    assert (split.status == "unique").all() and (plain.status == "unique").all()
+    width = lambda r: r.position_box[:, :, 1] - r.position_box[:, :, 0]  # noqa: E731
+    assert np.all(width(split) <= width(plain) * (1 + 1e-9))
+    assert np.any(width(split).max(axis=1) < 0.5 * width(plain).max(axis=1))  # the blown-up ones
+    assert split.injective.all()
+    pbox, abox = split.position_box, split.angle_box
+    for k in range(len(noisy)):
+        assert np.all((pbox[k, :, 0] <= positions[k]) & (positions[k] <= pbox[k, :, 1]))
+        assert np.all((abox[k, :, 0] <= angles[k]) & (angles[k] <= abox[k, :, 1]))
+        # poses scattered about the true one (S is too thin in six dimensions for uniform draws to
+        # hit it), some reaching beyond the hull: those within the tolerance lie in it
+        box = np.concatenate([pbox[k], abox[k]])
+        u = np.concatenate([positions[k], angles[k]]) + rng.normal(0, 0.15 * (box[:, 1] - box[:, 0]), (200_000, 6))
+        fits = np.all(np.abs(geometry.inverse_kinematics(u[:, :3], cdprkit.rotation_xyz(u[:, 3:])) - noisy[k]) <= tol, axis=1)
+        assert fits.sum() > 10
+        assert np.all((pbox[k, :, 0] <= u[fits, :3]) & (u[fits, :3] <= pbox[k, :, 1]))
+        assert np.all((abox[k, :, 0] <= u[fits, 3:]) & (u[fits, 3:] <= abox[k, :, 1]))

@@ -805,7 +805,7 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
 Box ToleranceProver::enclose_split(const Box& Y, const double* fit, std::size_t count, const double* unit,
                                    int budget) const {
     // Breadth first, so that the budget refines the whole box evenly; each part is split on its
-    // widest coordinate in units of the tolerance's spread.
+    // widest coordinate in units of the tolerance's spread. At most `budget` contractions.
     std::deque<Box> work{Y};
     Box hull_of;  // of the parts that S may meet
     bool any = false;
@@ -814,16 +814,11 @@ Box ToleranceProver::enclose_split(const Box& Y, const double* fit, std::size_t 
         any = true;
     };
     bool injective = false;
-    for (int done = 0; !work.empty(); ++done) {
-        Box b = std::move(work.front());
+    for (int done = 1; !work.empty(); ++done) {  // done: contractions, this one included
+        Box b = enclose(std::move(work.front()), fit, count, injective);
         work.pop_front();
-        if (done >= budget) {
-            keep(b);
-            continue;
-        }
-        b = enclose(std::move(b), fit, count, injective);
         if (is_empty(b)) continue;
-        if (done + static_cast<int>(work.size()) + 2 > budget) {
+        if (done + static_cast<int>(work.size()) + 2 > budget) {  // every part left gets its contraction
             keep(b);
             continue;
         }

@@ -51,7 +51,7 @@ struct SolverParams {
     double enclose_ratio = 0.8;
     bool fit_only = false;  // enclose: only the least-squares pose (status undecided), for estimates
     // enclose: contractions of parts of the enclosure when it touches the searched box (0: none).
-    int enclose_splits = 32;
+    int enclose_splits = 4;
 };
 
 struct SolutionBox {
@@ -212,8 +212,8 @@ class ToleranceProver {
     // Contract Y (pose box) by the linear forms around u0 and the equations; empty when S misses Y.
     // count: how many of the preconditioners to use.
     Box enclose(Box Y, const double* u0, std::size_t count, bool& injective) const;
-    // The hull of the parts of Y that `enclose` does not empty, Y split breadth first into at most
-    // `budget` contracted parts (each on its widest coordinate in units of `unit`).
+    // The hull of the parts of Y that `enclose` does not empty, Y split breadth first (each part on
+    // its widest coordinate in units of `unit`) with at most `budget` contractions in all.
     Box enclose_split(const Box& Y, const double* u0, std::size_t count, const double* unit, int budget) const;
     const Problem& pb_;
     const SolverParams& params_;
