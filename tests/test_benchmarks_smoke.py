@@ -31,7 +31,7 @@ def smoke_interval(_bundle, _tmp):
 
 def smoke_tolerance(_bundle, _tmp):
     out = run("bench_tolerance.py", "--poses", 2, "--edge-poses", 1, "--max-time", 0.05)
-    assert out.count("| edge ε") == 24 and "| local ±2 cm" in out
+    assert out.count("| edge ε") == 36 and "| local ±2 cm" in out
 
 
 def smoke_log_io(_bundle, _tmp):

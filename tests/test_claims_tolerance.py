@@ -124,3 +124,25 @@ def test_bundle_methods_at_the_tolerance_edge_never_say_none(ipanema3_bundle, me
                     assert r.status == "unique", (method, eps, k, options, r.status, r.reason)
                 box = r.position_box
                 assert box is not None and np.all((box[:, 0] <= positions[0]) & (positions[0] <= box[:, 1])), (method, eps, k, options)
+
+
+def test_just_beyond_the_tolerance_edge_nothing_is_called_unique(edge_cases):
+    """Every cable at +eps (1 + 1e-4) (or every one at -eps): no pose near the true one fits (the
+    cables of IPAnema 3 pull in every direction, so no motion lengthens or shortens all of them
+    together), so a witness there would be a wrong proof. The minimax fit comes as close as it can;
+    its interval check must refuse it, and the enclose path proves `inconsistent`."""
+    geometry, reference, p, a, points, _ = edge_cases
+    float_points = np.array([float(x) for x in points])
+    local = Workspace(p - 0.02, p + 0.02, a - np.radians(1), a + np.radians(1))
+    lengths, _ = exact_pose(geometry, reference, p, a)
+    for eps in EPSILONS:
+        for sign in (1, -1):
+            with mpmath.workdps(50):
+                beyond = np.array([float(L + sign * mpmath.mpf(eps) * (1 + mpmath.mpf("1e-4"))) for L in lengths])
+            where = (eps, sign)
+            for options in (dict(region=local, max_boxes=2000),
+                            dict(region=np.stack([float_points - 4e-4, float_points + 7e-4], axis=1), fast_proof=True, max_boxes=2000)):
+                result = cdprkit.solve(geometry, beyond, tolerance=eps, **options)
+                assert result.status in {"none", "undecided"}, (where, result.status)
+            box = np.stack([float_points - 7e-4, float_points + 7e-4], axis=1)
+            assert cdprkit.solve(geometry, beyond, region=box, tolerance=eps, enclose=True).status == "inconsistent", where

@@ -7,7 +7,9 @@ in docs/interval.md, in one run:
   edge         the tolerance edge of tests/test_claims_tolerance.py: lengths at 50 digits (mpmath),
                every cable at +-eps (1 - 1e-9), eps 0.1 / 0.5 / 2 mm, four sign patterns, local and
                certified fast path, under --max-time (the all-plus and all-minus patterns make S a
-               thin sliver: the worst case of noisy logs).
+               thin sliver: the worst case of noisy logs), and for those two a whole-region search
+               (the paper's 4 x 4 x 3 m, +-10 deg) and the enclose path (a box of +-0.7 mm around
+               the true points as the guess, as `certified` with a tolerance runs it).
 
     python tests/benchmarks/bench_tolerance.py [--poses 20] [--seed 0] [--max-time 60]
 """
@@ -50,7 +52,7 @@ def row(name, results):
         counts[r.status] = counts.get(r.status, 0) + 1
     limited = sum("limit" in r.reason for r in results)
     return (f"| {name} | {len(results)} | {np.median(boxes):.0f} | {boxes.max()} | {1e3 * np.median(times):.2f} ms | "
-            f"{1e3 * times.max():.1f} ms | {limited} | {', '.join(f'{v} {k}' for k, v in sorted(counts.items()))} |")
+            f"{1e3 * times.max():.2f} ms | {limited} | {', '.join(f'{v} {k}' for k, v in sorted(counts.items()))} |")
 
 
 def main() -> None:
@@ -90,7 +92,7 @@ def main() -> None:
                 "random": rng.choice([-1.0, 1.0], 8)}
     for eps in (1e-4, 5e-4, 2e-3):
         for name, signs in patterns.items():
-            local_results, fast_results = [], []
+            local_results, fast_results, whole_results, enclose_results = [], [], [], []
             for p, a in zip(positions, angles):
                 L, x = mp_pose(geometry, reference, p, a)
                 with mpmath.workdps(50):
@@ -99,8 +101,15 @@ def main() -> None:
                 local_results.append(cdprkit.solve(geometry, l, region=w, tolerance=eps, max_time_s=args.max_time))
                 box = np.stack([x - 4e-4, x + 7e-4], axis=1)
                 fast_results.append(cdprkit.solve(geometry, l, region=box, tolerance=eps, fast_proof=True, max_time_s=args.max_time))
+                if name in ("all +", "all −"):
+                    whole_results.append(cdprkit.solve(geometry, l, region=test_region, tolerance=eps, max_time_s=args.max_time))
+                    enclose_results.append(cdprkit.solve(geometry, l, region=np.stack([x - 7e-4, x + 7e-4], axis=1),
+                                                         tolerance=eps, enclose=True, max_time_s=args.max_time))
             lines.append(row(f"edge ε {eps * 1e3:g} mm, {name}, local", local_results))
             lines.append(row(f"edge ε {eps * 1e3:g} mm, {name}, certified fast path", fast_results))
+            if whole_results:
+                lines.append(row(f"edge ε {eps * 1e3:g} mm, {name}, whole 4×4×3 m ±10°", whole_results))
+                lines.append(row(f"edge ε {eps * 1e3:g} mm, {name}, enclose path", enclose_results))
 
     print(f"IPAnema 3, seed {args.seed}, max_time_s {args.max_time}; machine {platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}; times inside C++, one thread")

@@ -948,11 +948,13 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
         }
         out.searched = U;
         Y = enclose(U, u, count, out.injective);
-        // The mean-value form loses over wide boxes (large tolerances, S curved): when the
+        // The mean-value form loses over wide boxes (large tolerances, S curved): while the
         // enclosure still touches U, the hull of the parts of a split of it that survive the
-        // same contraction, before U is grown.
+        // same contraction, 4 and 16 times finer, before U is grown (growing only widens J(U)).
         if (!is_empty(Y) && !interior_of(Y, U) && params_.enclose_splits > 0) {
-            Y = enclose_split(Y, u, count, spread, params_.enclose_splits);
+            for (int budget = params_.enclose_splits, k = 0; k < 3 && !is_empty(Y) && !interior_of(Y, U);
+                 ++k, budget *= 4)
+                Y = enclose_split(Y, u, count, spread, budget);
             if (!is_empty(Y)) {
                 bool inj = false;  // injectivity on the hull (and one more contraction of it)
                 Y = enclose(Y, u, count, inj);
