@@ -9,7 +9,8 @@ exact lengths (the reference throughput), Gaussian noise sigma = 0.1, 0.5, 1 and
 tolerance 2 mm, and an outlier log (sigma = 0.2 mm, tolerance 1 mm, one cable 20 mm off on every
 tenth sample) for the `inconsistent` status. Per log: statuses, samples hitting a time limit,
 throughput of `Bundle.solve_many` (chunks of 2000, wall time, network included) and its ratio to the
-exact-length throughput, the per-sample time (the solver's own, steady_clock, plus the network's
+exact-length throughput (each chunk timed right after the same chunk of exact lengths, so that both
+see the same load; the exact row compares exact with exact), the per-sample time (the solver's own, steady_clock, plus the network's
 share; on a loaded machine the maximum is mostly preemption), the widest position enclosure (median, max), how often injectivity was
 proven too, and the enclosure's tightness: for `--tight` unique samples, the enclosure width on each
 position coordinate divided by the extent of S, estimated two ways: "sampled", the spread of the poses
@@ -37,15 +38,22 @@ ROOT = Path(__file__).resolve().parents[2]
 CHUNK = 2000
 
 
-def solve(bundle, lengths, tolerance, threads):
-    parts, wall = [], time.perf_counter()
+def solve(bundle, lengths, tolerance, threads, exact):
+    """The log in chunks, each right after the same chunk of the exact-length log: the two rates
+    see the same machine load (it changes by 2x within minutes on a shared machine)."""
+    parts, wall, wall_exact = [], 0.0, 0.0
     for k in range(0, len(lengths), CHUNK):
+        t0 = time.perf_counter()
+        bundle.solve_many(exact[k:k + CHUNK], threads=threads, max_time_s=1.0)
+        t1 = time.perf_counter()
         parts.append(bundle.solve_many(lengths[k:k + CHUNK], tolerance=tolerance, threads=threads, max_time_s=1.0))
-    wall = time.perf_counter() - wall
+        wall_exact += t1 - t0
+        wall += time.perf_counter() - t1
     cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
     return {name: cat(name) for name in ("status", "position_box", "angle_box", "time_s", "injective", "worst_cable",
                                          "position", "rotation")} | {
-        "reason": sum((list(p.reason) for p in parts), []), "rate": len(lengths) / wall}
+        "reason": sum((list(p.reason) for p in parts), []), "rate": len(lengths) / wall,
+        "exact_rate": len(lengths) / wall_exact}
 
 
 def times(t) -> str:
@@ -147,10 +155,8 @@ def main() -> None:
               "width med/max", "injective", "tightness sampled x/y/z (median, max)",
               "tightness optimised x/y/z (median, max)")
     print(" | ".join(header))
-    base = None
     for name, lengths, tol in logs:
-        out = solve(bundle, lengths, tol, args.threads)
-        base = base or out["rate"]
+        out = solve(bundle, lengths, tol, args.threads, exact)
         names, counts = np.unique(out["status"], return_counts=True)
         statuses = ", ".join(f"{c} {n}" for n, c in zip(names, counts))
         limited = sum("time limit" in r for r in out["reason"])
@@ -162,7 +168,7 @@ def main() -> None:
             sampled, optimised = tightness(geometry, extremes, lengths, tol, out, picks, rng)
             tight = (ratios(sampled), ratios(optimised))
         row = (name, "-" if tol is None else f"{tol * 1e3:g} mm", statuses, str(limited), f"{out['rate']:.0f}",
-               f"{out['rate'] / base:.2f}", times(out["time_s"]),
+               f"{out['rate'] / out['exact_rate']:.2f}", times(out["time_s"]),
                f"{np.nanmedian(width[unique]) * 1e3:.3g} / {np.nanmax(width[unique]) * 1e3:.3g} mm" if len(unique) else "-",
                f"{out['injective'][unique].mean():.3f}" if len(unique) else "-", *tight)
         print(" | ".join(row))
