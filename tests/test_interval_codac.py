@@ -315,7 +315,7 @@ def inside(box, x):
 def unique_cases():
     """IPAnema 3 `unique` results of every kind: local and whole-region branch and bound, and the
     certified fast path (one Krawczyk or injectivity test on a small box around a guess), with
-    exact lengths and with 0.1 mm noise under a 0.5 mm tolerance."""
+    exact lengths, with 0.1 mm noise under a 0.5 mm tolerance, and at the edge of that tolerance."""
     geometry = cdprkit.Geometry.from_yaml(GEOMETRIES / "ipanema3.yaml")
     reference, _ = interval_model(geometry)
     region = geometry.workspace.centred_box(np.array([2.0, 2.0, 1.0]), 5)
@@ -335,6 +335,12 @@ def unique_cases():
         if k == 0:
             yield "whole region", geometry, exact, points, dict(region=region)
             yield "whole region, tolerance", geometry, noisy, points, dict(region=region, tolerance=5e-4)
+            # the tolerance edge: every cable 0.5 mm (1 - 1e-9) too long, S a sliver around the
+            # true pose (proven by the rigid minimax witness; the double lengths err by ~1e-16 m,
+            # far inside the 5e-13 m margin)
+            edge = exact + 5e-4 * (1 - 1e-9)
+            yield "local, tolerance edge", geometry, edge, points, dict(region=local, tolerance=5e-4)
+            yield "certified, tolerance edge", geometry, edge, points, dict(region=guess, fast_proof=True, tolerance=5e-4)
 
 
 def test_codac_reproves_every_claimed_unique_domain():
