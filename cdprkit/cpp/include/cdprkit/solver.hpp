@@ -50,7 +50,8 @@ struct SolverParams {
     // enclose: the contraction is repeated while it leaves less than this of the box's width sum.
     double enclose_ratio = 0.8;
     bool fit_only = false;  // enclose: only the least-squares pose (status undecided), for estimates
-    // enclose: contractions of parts of the enclosure when it touches the searched box (0: none).
+    // enclose: contractions of parts of the enclosure when it touches the searched box, then 4 and
+    // 16 times as many while it still does (0: no split).
     int enclose_splits = 4;
 };
 
@@ -184,15 +185,16 @@ class Prover {
 
 // The enclose path (length tolerance): about S, the rigid poses u = (r, XYZ angles) in a searched
 // pose box U whose cable equations all lie in their targets (lengths within eps_i). A weighted
-// least-squares pose is a witness when its interval-evaluated equations lie in the targets: then S
-// is not empty. The enclosure is U contracted by linear (mean-value) forms of the cable equations
+// least-squares pose, or where it misses the minimax pose (minimax.hpp), is a witness when its
+// interval-evaluated equations lie in the targets: then S is not empty. The enclosure is U contracted by linear (mean-value) forms of the cable equations
 // around that pose, g(u) - g(u0) in J(Y)(u - u0), each preconditioned by a left inverse Z of
 // J(u0) (least squares, and the inverses of the square subsets of 6 cables, whose intersection
 // approaches the linearised S's own extent), and by the interval equations themselves, in turns:
 // it holds all of S, and when it is empty S is (inconsistent). U is centred on the fit, holds the
 // pose of the region's middle (the guess) and reaches `growth` times the spread that the tolerance
-// allows (|Z| times the target radii) beyond it on every side; it grows again (twice as much, up to
-// three times) while the enclosure touches its boundary.
+// allows (|Z| times the target radii) beyond it on every side; while the enclosure touches its
+// boundary, the enclosure is split into parts contracted apart (their hull kept), and then U grows
+// again (twice as much, up to three times).
 class ToleranceProver {
   public:
     struct Outcome {
