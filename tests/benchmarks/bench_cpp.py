@@ -2,12 +2,15 @@
 Tracker::solve in examples/cpp, next to Python's bundle.solve and tracker.solve, in one run.
 
     python tests/benchmarks/bench_cpp.py BUNDLE [--seconds 2] [--rate 1000] [--build DIR]
+        [--noise SIGMA [--tolerance T]]
 
 Builds examples/cpp against the installed package (cdprkit.cmake_dir()), writes a simulated
 trajectory (cdprkit.apps.simulate.Trajectory, seed 0, speed limits 1.2 x its own bounds) as the
 example's CSV, runs the example with and without --track, then solves the same samples from
 Python. Latency = the whole call as the caller times it (steady_clock in C++, perf_counter in
-Python); the statuses of the two sides are compared too.
+Python); the statuses of the two sides are compared too. --noise adds Gaussian noise (seed 0) and
+solves with a tolerance (default 4 sigma): the enclose path, Bundle::load(path, {tolerance}) in
+C++ and tolerance= in Python.
 """
 
 from __future__ import annotations
@@ -61,6 +64,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=2.0)
     parser.add_argument("--rate", type=float, default=1000.0)
     parser.add_argument("--build", type=Path, default=None, help="build folder (default: a temporary one)")
+    parser.add_argument("--noise", type=float, default=0.0, help="Gaussian length noise sigma (m)")
+    parser.add_argument("--tolerance", type=float, default=None, help="default: 4 sigma (the geometry's without noise)")
     args = parser.parse_args()
     bundle = cdprkit.load_bundle(args.bundle)
     trajectory = Trajectory.random(bundle.geometry.workspace, seed=0)
@@ -68,30 +73,36 @@ def main() -> None:
     positions, angles = trajectory.at(t)
     lengths = bundle.geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
     v, w = (1.2 * s for s in speed_limits(trajectory))
+    if args.noise:
+        lengths = lengths + np.random.default_rng(0).normal(0.0, args.noise, lengths.shape)
+    tolerance = args.tolerance if args.tolerance is not None else (4 * args.noise if args.noise else None)
+    options = {} if tolerance is None else {"tolerance": tolerance}
+    flags = () if tolerance is None else ("--tolerance", repr(tolerance))
 
     with tempfile.TemporaryDirectory() as tmp:
         program = build_example(args.build or Path(tmp) / "build")
         csv = Path(tmp) / "trajectory.csv"
         csv.write_text("\n".join(",".join(repr(float(x)) for x in (s, *row)) for s, row in zip(t, lengths)) + "\n")
-        cpp_status, cpp_solve, _, allocations = run_example(program, args.bundle, csv)
-        trk_status, cpp_track, tracked, _ = run_example(program, args.bundle, csv, "--track", v, w)
+        cpp_status, cpp_solve, _, allocations = run_example(program, args.bundle, csv, *flags)
+        trk_status, cpp_track, tracked, _ = run_example(program, args.bundle, csv, "--track", v, w, *flags)
 
     py_solve, py_track, py_status, py_trk_status = [], [], [], []
     for row in lengths:  # warm: the compiled solver is built on the first call
-        bundle.solve(row)
+        bundle.solve(row, **options)
         break
     for row in lengths:
         start = time.perf_counter()
-        py_status.append(bundle.solve(row).status)
+        py_status.append(bundle.solve(row, **options).status)
         py_solve.append(time.perf_counter() - start)
-    tracker = bundle.tracker(v, w)
+    tracker = bundle.tracker(v, w, **options)
     for s, row in zip(t, lengths):
         start = time.perf_counter()
         py_trk_status.append(tracker.solve(row, s).status)
         py_track.append(time.perf_counter() - start)
     py_solve, py_track = 1e6 * np.array(py_solve), 1e6 * np.array(py_track)
 
-    print(f"{bundle.name}: {len(t)} samples at {args.rate:g} Hz, speed limits {v:.3f} m/s, {w:.3f} rad/s; {machine()}")
+    print(f"{bundle.name}: {len(t)} samples at {args.rate:g} Hz, noise {args.noise:g} m, tolerance "
+          f"{'geometry default' if tolerance is None else tolerance}, speed limits {v:.3f} m/s, {w:.3f} rad/s; {machine()}")
     print(f"{'per call, us':<28} {'p50':>8} {'p99':>8} {'max':>8}")
     print(f"{'C++ Bundle::solve':<28} {stats(cpp_solve[1:])}")
     print(f"{'Python bundle.solve':<28} {stats(py_solve)}")
