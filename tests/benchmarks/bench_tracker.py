@@ -2,7 +2,7 @@
 for exact lengths and for the noisy logs of issue 11, next to `bundle.solve`, in one run.
 
     python tests/benchmarks/bench_tracker.py [BUNDLE] [--seconds 10] [--logs exact,gauss0.1,gauss1,offset]
-        [--noise SIGMA --tolerance T]
+        [--noise SIGMA --tolerance T] [--repeat K]
 
 A simulated trajectory (cdprkit.apps.simulate.Trajectory, seed 0) sampled at 1 kHz; the speed
 limits are 1.2 x the trajectory's largest speeds between samples (--limits measured, default) or
@@ -14,7 +14,10 @@ replace them by one log. Each sample is solved by the tracker and, in the same l
 `bundle.solve` (the certified method from the network's guess; with a tolerance both take the
 compiled enclose path), so the columns of one log come from one run. Latency = perf_counter around
 the Python call; CPU = thread_time around it (the time this thread ran: no preemption, but the
-cache effects of sharing the core stay); compiled = the result's time_s. Goals (issue 13): p99 <=
+cache effects of sharing the core stay); compiled = the result's time_s; with --repeat K, "best of
+K" = the smallest compiled time of K trackers fed the same samples (the same work: their statuses
+and boxes are checked equal) and of K bundle.solve calls, an estimate of a quiet core's per-sample
+cost on a shared machine. Goals (issue 13): p99 <=
 50 us, max <= 250 us. The load average is printed before and after: on a shared machine the
 latency tails are other processes' time slices.
 """
@@ -65,19 +68,24 @@ def make_logs(names, exact: np.ndarray, rng) -> list[tuple[str, np.ndarray, floa
     return logs
 
 
-def run_log(bundle, t, lengths, positions, tolerance, limits):
+def run_log(bundle, t, lengths, positions, tolerance, limits, repeat=1):
     options = {} if tolerance is None else {"tolerance": tolerance}
-    tracker = bundle.tracker(max_speed=limits[0], max_angular_speed=limits[1], **options)
+    # `repeat` trackers fed the same samples do the same work; the fastest of them (and of as many
+    # bundle.solve calls) is what a sample costs without the other jobs' interruptions.
+    trackers = [bundle.tracker(max_speed=limits[0], max_angular_speed=limits[1], **options) for _ in range(repeat)]
     bundle.solve(lengths[0], **options)  # warm
     n = len(t)
     keys = ("tracker latency", "tracker CPU", "tracker compiled", "solve latency", "solve CPU", "solve compiled")
+    if repeat > 1:
+        keys += (f"tracker best of {repeat}", f"solve best of {repeat}")
     figures = {key: np.empty(n) for key in keys}
     statuses: dict[str, dict[str, int]] = {"tracker": {}, "solve": {}}
     enclosed = with_box = 0
+    boxes = {"tracker": 0, "solve": 0}  # samples that took more than one box
     for k in range(n):
         row = lengths[k]
         cpu, start = time.thread_time(), time.perf_counter()
-        r = tracker.solve(row, t[k])
+        r = trackers[0].solve(row, t[k])
         figures["tracker latency"][k] = time.perf_counter() - start
         figures["tracker CPU"][k] = time.thread_time() - cpu
         figures["tracker compiled"][k] = r.time_s
@@ -86,12 +94,19 @@ def run_log(bundle, t, lengths, positions, tolerance, limits):
         figures["solve latency"][k] = time.perf_counter() - start
         figures["solve CPU"][k] = time.thread_time() - cpu
         figures["solve compiled"][k] = s.time_s
+        if repeat > 1:
+            again = [tr.solve(row, t[k]) for tr in trackers[1:]]
+            assert all(a.status == r.status and a.boxes == r.boxes for a in again)  # the same work
+            figures[f"tracker best of {repeat}"][k] = min([r.time_s] + [a.time_s for a in again])
+            figures[f"solve best of {repeat}"][k] = min([s.time_s] + [bundle.solve(row, **options).time_s
+                                                                     for _ in range(repeat - 1)])
         for name, res in (("tracker", r), ("solve", s)):
             statuses[name][res.status] = statuses[name].get(res.status, 0) + 1
+            boxes[name] += (res.boxes or 0) > 1
         if r.position_box is not None and np.all(np.isfinite(r.position_box)):
             with_box += 1
             enclosed += bool(np.all((r.position_box[:, 0] <= positions[k]) & (positions[k] <= r.position_box[:, 1])))
-    return figures, statuses, tracker, enclosed, with_box
+    return figures, statuses, trackers[0], enclosed, with_box, boxes
 
 
 def main() -> None:
@@ -104,6 +119,8 @@ def main() -> None:
     parser.add_argument("--tolerance", type=float, default=None, help="with --noise; default 4 sigma")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--limits", choices=("measured", "analytic"), default="measured")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="K > 1: also the fastest compiled time of K identical trackers / solves per sample")
     args = parser.parse_args()
     bundle = cdprkit.load_bundle(args.bundle)
     geometry = bundle.geometry
@@ -132,11 +149,11 @@ def main() -> None:
     print(f"bundle {bundle.path}; {len(t)} samples a log at {args.rate:g} Hz; limits {limits[0]:.3f} m/s, "
           f"{limits[1]:.3f} rad/s ({args.limits})")
     for label, lengths, tolerance in logs:
-        figures, statuses, tracker, enclosed, with_box = run_log(bundle, t, lengths, positions, tolerance, limits)
+        figures, statuses, tracker, enclosed, with_box, boxes = run_log(bundle, t, lengths, positions, tolerance, limits, args.repeat)
         print(f"\n{label}")
         print(f"  tracker: {statuses['tracker']}, {tracker.tracked} tracked, {tracker.fallbacks} fell back to the "
-              f"network; true position enclosed in {enclosed}/{with_box} enclosures")
-        print(f"  bundle.solve: {statuses['solve']}")
+              f"network; true position enclosed in {enclosed}/{with_box} enclosures; {boxes['tracker']} took > 1 box")
+        print(f"  bundle.solve: {statuses['solve']}; {boxes['solve']} took > 1 box")
         print(f"  {'':20}{'p50':>10}{'p99':>10}{'max':>10}{'mean':>10}")
         for name, values in figures.items():
             print(f"  {name:20}" + "".join(f"{1e6 * x:8.1f}µs" for x in
