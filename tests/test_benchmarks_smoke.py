@@ -47,7 +47,7 @@ def smoke_latency(bundle, _tmp):
 
 
 def smoke_tracker(bundle, _tmp):
-    run("bench_tracker.py", bundle.path, "--seconds", 0.05)
+    run("bench_tracker.py", bundle.path, "--seconds", 0.05, "--repeat", 2)  # every log kind, the repeat check
 
 
 def smoke_cpp(bundle, tmp):
