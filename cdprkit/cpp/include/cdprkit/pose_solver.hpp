@@ -4,7 +4,10 @@
 // steps and the same arithmetic as the batch path (cdprkit/fk/certified.py, solve_many), so
 // both give the same status and pose.
 //
-// The first box's half-width comes from the bundle's per-cell bound where it has one.
+// The first box's half-width comes from the bundle's per-cell bound where it has one. With a
+// length tolerance (params.enclose) the solve in that box is the enclose path (solver.hpp,
+// ToleranceProver), and the pose, residuals and worst cable are its fit's, as solve_many reports
+// them.
 //
 // A PoseTracker starts each solve from the previous certified pose instead, in a box that the speed
 // limits allow for the elapsed time; whenever that box fails it falls back to PoseSolver::solve,
