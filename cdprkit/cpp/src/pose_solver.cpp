@@ -210,12 +210,9 @@ void PoseSolver::enclose_region(const double* lengths, const Box& region, const 
 }
 
 void PoseSolver::finish(const double* lengths, PoseResult& out) const {
-    if (out.enclosed) {  // the pose is the fit's (enclose_region), not the middle of the box
-        double worst = std::numeric_limits<double>::quiet_NaN();
-        if (out.has_fit) {
-            worst = 0.0;
-            for (double v : out.residuals) worst = std::max(worst, std::fabs(v));
-        }
+    if (out.has_fit) {  // the enclose path's pose is its fit's (enclose_region), not the box middle
+        double worst = 0.0;
+        for (double v : out.residuals) worst = std::max(worst, std::fabs(v));
         out.max_residual = worst;
         return;
     }
