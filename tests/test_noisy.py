@@ -167,6 +167,9 @@ def test_solve_cli_prove_none_searches_the_whole_workspace_for_inconsistent_samp
     # the whole workspace is searched instead: none, or undecided where the 20 ms limit stops it
     assert "inconsistent" not in whole.output and ("undecided" in whole.output or " none " in whole.output)
     assert "--prove-none" in CliRunner().invoke(cli, ["solve", "--help"]).output
+    other = CliRunner().invoke(cli, base + ["-o", str(tmp_path / "lm.mcap"), "--prove-none", "--method", "lm"])
+    assert other.exit_code != 0 and "certified method only" in other.output and "Traceback" not in other.output
+    assert not (tmp_path / "lm.mcap").exists()
 
 
 def test_a_large_tolerance_enclosure_is_split_when_it_touches_the_searched_box(ipanema3_bundle):

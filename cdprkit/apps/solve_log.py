@@ -133,6 +133,8 @@ def solve_log(
         raise LogError(f"unknown output format {format!r}; choose one of {', '.join(FORMATS)}")
     if chunk < 1:
         raise ValueError("chunk must be >= 1")
+    if prove_none and method != "certified":
+        raise LogError(f"prove_none applies to the certified method only, not {method!r}")
     input, output = os.fspath(input), os.fspath(output)
     if bag is None:
         bag = os.path.isdir(output) or output.endswith(os.sep)
@@ -153,7 +155,7 @@ def solve_log(
         expect(log.message_count)
     start = time.perf_counter()
     extra = {"max_time_s": float(max_time_s)} if max_time_s is not None and method in CERTIFYING else {}
-    if prove_none and method == "certified":
+    if prove_none:
         extra["prove_none"] = True
     solver = _ChunkSolver(bundle, method, tolerance, threads, tracking and method in TRACKING_METHODS, extra)
     num_cables = bundle.geometry.num_cables
