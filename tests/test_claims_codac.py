@@ -544,6 +544,26 @@ def test_a_domain_too_wide_for_krawczyk_is_still_reproven_by_splitting():
     assert unique_in(eqs, wide, T) == "split"
 
 
+def test_unique_domains_at_the_tolerance_edge_are_reproven():
+    """Every cable 0.5 mm (1 - 1e-9) too long under a 0.5 mm tolerance: S is a sliver around the true
+    pose. The local branch and bound and the certified fast path (a small guess box) both claim
+    `unique`; codac re-proves the returned domain, and the true pose is a witness in it (its
+    lengths are within the tolerance by 5e-13 m, far above the ~1e-16 m the double lengths err)."""
+    geometry = load("ipanema3")
+    reference, _ = interval_model(geometry)
+    space = geometry.workspace.centred_box(np.array([2.0, 2.0, 1.0]), 5)
+    positions, angles = cdprkit.sample_poses(space, 1, seed=21)
+    p, a = positions[0], angles[0]
+    points = points_of(reference, p, a)
+    edge = geometry.inverse_kinematics_xyz(p, a) + 5e-4 * (1 - 1e-9)
+    local = Workspace(p - 0.02, p + 0.02, a - np.radians(1), a + np.radians(1))
+    guess = np.stack([points - 4e-4, points + 7e-4], axis=1)  # a guess box, off-centre
+    for options in (dict(region=local), dict(region=guess, fast_proof=True)):
+        result = solve(geometry, edge, tolerance=5e-4, **options)
+        assert result.status == "unique", result.reason
+        assert_reproven(geometry, edge, result, [points], 5e-4)
+
+
 # ---- `unique` of the enclose path (certified with a tolerance) ------------------------------------------
 
 def enclose_claim(bundle, lengths, tolerance):
