@@ -157,3 +157,33 @@ def test_training_replaces_a_damaged_bundle(bundle, pristine):
     assert "invalid and will be replaced" in result.summary()
     assert result.ran == ["bundle"]  # every stage before it came from the cache
     cdprkit.load_bundle(bundle)
+
+
+@pytest.mark.parametrize("mode_name", ["upward", "downward", "toward_zero"])
+def test_a_bundle_loads_the_same_numbers_in_any_rounding_mode(ipanema3_bundle, mode_name):
+    """CPython parses "0.3" one ulp high under upward rounding (which importing codac sets for the
+    whole process); the bundle's checksums and numbers must not depend on the caller's mode."""
+    import ctypes
+    import ctypes.util
+
+    import numpy as np
+
+    libm = ctypes.CDLL(ctypes.util.find_library("m"))
+    modes = {"upward": 0x800, "downward": 0x400, "toward_zero": 0xC00}  # x86-64 glibc
+    if libm.fesetround(modes[mode_name]) != 0 or libm.fegetround() != modes[mode_name]:
+        libm.fesetround(0)
+        pytest.skip("x86-64 glibc rounding-mode constants only")
+    try:
+        parses_wrong = float("0.3") != 3 / 10 or float("0.1") != 1 / 10
+        loaded = cdprkit.load_bundle(ipanema3_bundle.path)
+        mode_after = libm.fegetround()
+    finally:
+        libm.fesetround(0)
+    assert mode_after == modes[mode_name]  # the caller's mode is given back
+    if mode_name == "upward":
+        assert parses_wrong  # what the guard is for (this CPython's dtoa needs round-to-nearest)
+    nearest = cdprkit.load_bundle(ipanema3_bundle.path)
+    assert np.array_equal(loaded.geometry.anchors, nearest.geometry.anchors)
+    assert np.array_equal(loaded.geometry.platform_points, nearest.geometry.platform_points)
+    assert loaded.geometry.sha256 == nearest.geometry.sha256
+    assert np.array_equal(loaded.bound, nearest.bound)

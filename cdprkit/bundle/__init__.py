@@ -39,6 +39,7 @@ from ..fk.network import NumpyNetwork, load_network
 from ..fk.pose_solver import PoseSolver, Tracker
 from ..model.reference_points import ReferencePoints, points_to_pose
 from ..model.rotations import angles_xyz
+from ..util.rounding import round_to_nearest
 from ..util.hashing import key_of, sha256_file, tree_checksums
 from ..util.version import __version__
 
@@ -74,6 +75,7 @@ def write_core(folder: Path, geometry: Geometry) -> None:
     (Path(folder) / CORE).write_text(json.dumps(core_numbers(geometry), indent=1) + "\n")
 
 
+@round_to_nearest
 def write_manifest(folder: Path, manifest: dict) -> None:
     manifest = dict(manifest)
     manifest["files"] = tree_checksums(folder, exclude=(MANIFEST,))
@@ -182,6 +184,7 @@ def _fail(path: Path, message: str) -> BundleError:
     return BundleError(f"{path}: {message}")
 
 
+@round_to_nearest
 def read_manifest(path) -> dict:
     """The manifest of a bundle folder, checked for format and self-consistency (not the files)."""
     folder = Path(path)
@@ -229,6 +232,7 @@ def verify_files(folder: Path, manifest: dict) -> None:
             raise _fail(folder / name, "checksum mismatch: the file was changed, truncated or corrupted")
 
 
+@round_to_nearest
 def load_bundle(path) -> Bundle:
     """Load a solver bundle after verifying its format version and every file's checksum."""
     folder = Path(path)

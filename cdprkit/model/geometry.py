@@ -18,6 +18,7 @@ import numpy as np
 
 import cdprkit._core as _core
 from ..errors import GeometryError
+from ..util.rounding import nearest_rounding, round_to_nearest
 from .yamlfile import Reporter, YamlFileError, parse_with_lines, read_text
 from .rotations import rotation_xyz
 
@@ -132,6 +133,7 @@ class Geometry:
         return cls.from_yaml_text(text, path)
 
     @classmethod
+    @round_to_nearest
     def from_yaml_text(cls, text: str, path="<string>") -> "Geometry":
         path = Path(path)
         try:
@@ -176,7 +178,8 @@ class Geometry:
     @functools.cached_property  # the geometry is frozen; solvers look their caches up by it per call
     def sha256(self) -> str:
         """Content hash of the canonical numbers: the key of everything computed from this robot."""
-        text = json.dumps(self.canonical_numbers(), sort_keys=True, separators=(",", ":"))
+        with nearest_rounding():
+            text = json.dumps(self.canonical_numbers(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
     # --- kinematics ---------------------------------------------------------------------------

@@ -6,6 +6,8 @@ import hashlib
 import json
 from pathlib import Path
 
+from .rounding import round_to_nearest
+
 
 def sha256_file(path) -> str:
     digest = hashlib.sha256()
@@ -26,6 +28,7 @@ def tree_checksums(folder, exclude: tuple[str, ...] = ()) -> dict[str, str]:
     return sums
 
 
+@round_to_nearest
 def key_of(payload: dict) -> str:
     """sha256 of a JSON payload in canonical form (sorted keys, no spaces)."""
     return hashlib.sha256(json.dumps(payload, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
