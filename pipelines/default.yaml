@@ -20,6 +20,9 @@
 # - one joint network for all reference points (4x fewer weights to evaluate than 4 networks);
 # - training poses in a box 5 % larger than the workspace (the largest errors are at the
 #   workspace boundary; the test box is the workspace itself), Adam with a cosine schedule.
+# - a second pass (refine) where the held-out maximum error exceeds 1 % of the platform radius and the
+#   budget has time left: more samples in the worst cells, a higher degree or a longer MLP
+#   (cdprkit/train/refine.py says which first, and `cdprkit train` prints what it chose and why).
 # These values are also the built-in defaults (cdprkit/train/params.py); a test keeps them equal.
 name: default
 description: "least-squares polynomial in squared lengths + residual MLP, sized to the design; <= 10 min and 4 GB on 2 cores"
@@ -51,6 +54,13 @@ train:
   validation_fraction: 0.05
   monitor: val_max
   early_stopping_patience: 3
+refine:
+  enabled: true
+  target: 0.01
+  poses: 10000
+  cells: 3
+  concentration: 2.0
+  seed: 1
 calibrate:
   margin: 0.25
   margin_mode: relative

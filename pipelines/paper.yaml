@@ -32,6 +32,8 @@ train:
   loss_power: 2.0
   validation_fraction: 0.0
   early_stopping_patience: null
+refine:
+  enabled: false   # fixed sizes: no second pass
 calibrate:
   margin: 0.25
   margin_mode: relative

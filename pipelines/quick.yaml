@@ -23,6 +23,8 @@ train:
   validation_fraction: 0.1
   monitor: val_max
   early_stopping_patience: 4
+refine:
+  enabled: false   # fixed sizes: no second pass
 calibrate:
   margin: 0.25
   margin_mode: relative

@@ -63,7 +63,7 @@ def built(tmp_path_factory):
 
 def test_bundle_for_a_new_robot_is_built_and_loads(built):
     root, _, _, result = built
-    assert result.ran == ["sample", "conversion", "train", "calibrate", "bundle"]
+    assert result.ran == ["sample", "conversion", "train", "refine", "calibrate", "bundle"]
     bundle = cdprkit.load_bundle(root / "bundles" / "box")
     assert bundle.name == "test-box-robot"
     assert (root / "bundles" / ".cache" / "train").is_dir()  # stage cache beside the bundles
@@ -112,7 +112,7 @@ def test_changed_anchor_retrains_and_reuses_the_conversion(built, tmp_path):
     changed = write_robot(tmp_path / "robot.yaml", anchors=moved)
     result = train_bundle(changed, pipeline, out, cache=root / "bundles" / ".cache", progress=False, threads=1)
     status = {s.name: s.status for s in result.stages}
-    assert status == {"sample": "ran", "conversion": "cached", "train": "ran", "calibrate": "ran", "bundle": "ran"}
+    assert status == {"sample": "ran", "conversion": "cached", "train": "ran", "refine": "ran", "calibrate": "ran", "bundle": "ran"}
     assert cdprkit.load_bundle(out).manifest["geometry"]["sha256"] != first.manifest["geometry"]["sha256"]
 
 

@@ -72,7 +72,7 @@ def test_keys_change_exactly_where_the_input_is_read(ipanema3):
 
     moved, _ = stage_keys(_moved_anchor(ipanema3), quick, text + "# moved\n")
     assert moved["conversion"] == base["conversion"]  # reference points read only the platform
-    assert all(moved[s] != base[s] for s in ("sample", "train", "calibrate", "bundle"))
+    assert all(moved[s] != base[s] for s in ("sample", "train", "refine", "calibrate", "bundle"))
 
     lm = parse_pipeline((PIPELINES / "quick.yaml").read_text().replace("lm_iterations: 20", "lm_iterations: 7"))
     changed, _ = stage_keys(ipanema3, lm, text)

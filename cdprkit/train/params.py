@@ -23,8 +23,8 @@ from ..errors import PipelineError
 from ..model.yamlfile import Reporter, YamlFileError, parse_with_lines, read_text
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-STAGES = ("sample", "train", "calibrate", "bundle")
-SECTIONS = (*STAGES, "sizing")  # sizing is read before the stages run (cdprkit/train/sizing.py), by none of them
+STAGES = ("sample", "train", "refine", "calibrate", "bundle")
+SECTIONS = (*STAGES, "sizing")  # sizing: read before the stages run (cdprkit/train/sizing.py), and by refine (the budget left)
 AUTO = "auto"                   # a field chosen from the design and the sizing budget
 
 
@@ -77,6 +77,19 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "validation_fraction": Field("float", 0.05, 0.0, 0.9, help="held out of the training poses to pick the best epoch"),
         "monitor": Field("choice", "val_max", choices=("val_max", "val_rms"), help="validation score that picks the best epoch"),
         "early_stopping_patience": Field("int", 3, 1, optional=True, help="stop after this many epochs without a better score"),
+    },
+    "refine": {
+        "enabled": Field("bool", True, help="a second training pass where the first fit is poor and budget is left "
+                                              "(cdprkit/train/refine.py)"),
+        "target": Field("float", 0.01, 0.0,
+                        help="the first fit is poor when its held-out maximum error exceeds this times the platform radius "
+                             "(beyond about 1-3 % the certified path falls back to branch and bound)"),
+        "poses": Field("int", 10_000, 100, help="fresh held-out poses in the test box that judge the first fit"),
+        "cells": Field("int", 3, 1, 8, help="cells per axis of the grid over the positions where the error is looked for"),
+        "concentration": Field("float", 2.0, 1.0,
+                               help="worst cell's maximum / median cell's maximum from which the pass adds samples in the "
+                                    "worst cells (else it raises the degree first)"),
+        "seed": Field("int", 1, 0, help="seed of the held-out poses and of the extra samples"),
     },
     "calibrate": {
         "margin": Field("float", 0.25, 0.0, help="safety margin on the test-set maximum error"),

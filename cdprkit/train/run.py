@@ -63,6 +63,7 @@ class RunResult:
     note: str = ""
     conditioning: Conditioning | None = None
     sizing: list[str] = field(default_factory=list)   # why each `auto` field got its value
+    refine: str = ""                                  # what the second pass did and why
 
     @property
     def did_work(self) -> bool:
@@ -77,6 +78,8 @@ class RunResult:
         if self.sizing:
             lines.append("  sized to the design:")
             lines.extend(f"    {line}" for line in self.sizing)
+        if self.refine:
+            lines.append(f"  refine: {self.refine}")
         for s in self.stages:
             took = f"{s.seconds:7.1f} s" if s.status == "ran" else " " * 9
             lines.append(f"  {s.name:<11} {s.status:<11} {took}  key {s.key[:12]}")
@@ -117,7 +120,8 @@ def stage_keys(geometry: Geometry, pipeline: Pipeline, geometry_text: str) -> tu
             "stage_format": stage.format,
             "cdprkit_version": __version__,
             "geometry": reads,
-            "params": pipeline.params.get(stage.name, {}),
+            "params": pipeline.params.get(stage.name, {}) if not stage.sections else
+                      {name: pipeline.params.get(name, {}) for name in (stage.name, *stage.sections)},
             "upstream": {name: keys[name] for name in stage.upstream},
         }
         if stage.name == "bundle":
@@ -179,6 +183,7 @@ def train_bundle(
         result.stages = [StageReport(s.name, keys[s.name], "up to date") for s in st.STAGES]
         result.manifest = read_manifest(output)
         result.note = "nothing changed: the bundle is up to date, no work done"
+        result.refine = (result.manifest.get("refine") or {}).get("reason", "")
         return result
     result.note = why
 
@@ -207,16 +212,29 @@ def train_bundle(
         reference = st.read_reference(folders["conversion"])
         st.write_training(tmp, st.train(samples, reference, pipeline.section("train"), progress=progress, threads=threads))
 
+    def produce_refine(tmp: Path):
+        from .refine import refine  # trains again: torch, like the train stage
+
+        samples = st.read_samples(folders["sample"])
+        reference = st.read_reference(folders["conversion"])
+        sections = {name: pipeline.section(name) for name in ("refine", "sizing", "train", "sample")}
+        retrained, record = refine(geometry, samples, reference, st.read_network(folders["train"]),
+                                   st.read_history(folders["train"]), sections, progress=progress, threads=threads)
+        st.write_refined(tmp, folders["train"], retrained, record)
+
     def produce_calibrate(tmp: Path):
         samples = st.read_samples(folders["sample"])
         reference = st.read_reference(folders["conversion"])
-        network = st.read_network(folders["train"])
-        report = st.calibrate(samples, reference, network, st.read_history(folders["train"]), pipeline.section("calibrate"))
+        network = st.read_network(folders["refine"])
+        report = st.calibrate(samples, reference, network, st.read_history(folders["refine"]), pipeline.section("calibrate"))
         st.write_report(tmp, report, f"{geometry.name}, pipeline '{pipeline.name}': {network.spec.describe()}")
 
     stage("sample", produce_sample)
     stage("conversion", produce_conversion)
     stage("train", produce_train)
+    stage("refine", produce_refine)
+    result.refine = st.read_refine(folders["refine"])["reason"]
+    echo(f"refine: {result.refine}")
     stage("calibrate", produce_calibrate)
 
     echo("bundle: writing")
@@ -232,7 +250,7 @@ def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline:
         (tmp / "geometry.yaml").write_text(geometry_text, encoding="utf-8")
         write_core(tmp, geometry)
         shutil.copy2(folders["conversion"] / st.REFERENCE_FILE, tmp / st.REFERENCE_FILE)
-        shutil.copy2(folders["train"] / st.NETWORK_FILE, tmp / st.NETWORK_FILE)
+        shutil.copy2(folders["refine"] / st.NETWORK_FILE, tmp / st.NETWORK_FILE)
         (tmp / "report").mkdir()
         for name in (st.REPORT_JSON, st.REPORT_PNG):
             shutil.copy2(folders["calibrate"] / name, tmp / "report" / name)
@@ -243,7 +261,8 @@ def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline:
             generate_c(functions, tmp / "lm")
         report = st.read_report(folders["calibrate"])
         reference = st.read_reference(folders["conversion"])
-        network = st.read_network(folders["train"])
+        network = st.read_network(folders["refine"])
+        refined = st.read_refine(folders["refine"])
         stage_info = {}
         for name in keys:
             info = {"key": keys[name]}
@@ -271,6 +290,9 @@ def write_bundle(output: Path, geometry: Geometry, geometry_text: str, pipeline:
             "stages": stage_info,
             "network": {"description": network.spec.describe(), "parameters": network.spec.parameter_count(), "spec": network.spec.to_dict()},
             "training": report["training"],
+            "refine": {k: refined.get(k) for k in ("choice", "reason", "kept", "target_m", "held_out_poses", "extra_samples")}
+                      | {"first_max": refined["first"]["max"],
+                         "refined_max": refined["refined"]["max"] if refined["refined"] else None},
             "bounds": {
                 "unit": "m",
                 "per_coordinate": report["bound"],

@@ -72,6 +72,12 @@ def mlp_parameters(inputs: int, hidden: list[int], outputs: int) -> int:
     return sum(a * b + b for a, b in zip(widths[:-1], widths[1:]))
 
 
+def mlp_epoch_seconds(samples: int, inputs: int, train: dict, outputs: int) -> float:
+    """Estimated time of one MLP epoch over the fitted (not held-out) part of the training samples."""
+    fitted = samples * (1 - train["validation_fraction"])
+    return fitted * 6 * mlp_parameters(inputs, train["hidden"], outputs) / TORCH_FLOPS
+
+
 def pilot_errors(geometry: Geometry, sample_params: dict) -> dict[str, float]:
     """Held-out maximum error (metres) of a degree-2 polynomial in each kind of input feature."""
     params = dict(sample_params, train=PILOT_TRAIN, test=PILOT_TEST)
@@ -154,8 +160,7 @@ def size_pipeline(geometry: Geometry, pipeline: Pipeline, outputs: int) -> tuple
         reasons.append(f"train.hidden = [{width}, {width}]: 8 units per cable ({m}), within [32, 128]")
 
     if train["epochs"] == AUTO:
-        fitted = n * (1 - train["validation_fraction"])
-        epoch = fitted * 6 * mlp_parameters(m, train["hidden"], outputs) / TORCH_FLOPS
+        epoch = mlp_epoch_seconds(n, m, train, outputs)
         mlp_budget = seconds - (polynomial_seconds(n, count, r) if degree else 0.0)
         epochs = int(min(30, max(3, mlp_budget // max(epoch, 1e-9))))
         train["epochs"] = epochs

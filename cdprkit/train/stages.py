@@ -1,4 +1,4 @@
-"""The five stages of `cdprkit train` (paper, section 3.1) as plain functions, and what each reads.
+"""The six stages of `cdprkit train` (paper, section 3.1) as plain functions, and what each reads.
 
 Each stage is {inputs, params, outputs}: it reads some of the geometry's numbers, its own section
 of the pipeline and the outputs of upstream stages, and writes files into a folder. Its key is the
@@ -11,7 +11,9 @@ stage         reads                                            writes
 sample        anchors, platform points, workspace; `sample`    samples.npz
 conversion    platform points                                  reference_points.json
 train         sample, conversion; `train`                      network.safetensors, history.json
-calibrate     sample, conversion, train; `calibrate`           report.json, report.png
+refine        workspace, sample, conversion, train; `refine`,  network.safetensors, history.json,
+              `sizing`, `train`, `sample`                      refine.json (the second pass)
+calibrate     sample, conversion, refine; `calibrate`          report.json, report.png
 bundle        whole geometry file, all of the above; `bundle`  the solver bundle folder
 ============  ===============================================  ==============================
 """
@@ -39,6 +41,7 @@ NETWORK_FILE = "network.safetensors"
 HISTORY_FILE = "history.json"
 REPORT_JSON = "report.json"
 REPORT_PNG = "report.png"
+REFINE_FILE = "refine.json"
 MAX_MONOMIALS = 6000  # polynomial skip terms beyond this cost more memory and time than they buy
 
 
@@ -48,6 +51,7 @@ class Stage:
     format: int                       # bump when the stage's code changes what it writes
     upstream: tuple[str, ...]
     geometry_reads: object            # Geometry -> the plain data the stage reads from it
+    sections: tuple[str, ...] = ()    # pipeline sections it reads besides its own (its key hashes them)
 
 
 def _ik_numbers(g: Geometry) -> dict:
@@ -58,8 +62,10 @@ STAGES = (
     Stage("sample", 1, (), _ik_numbers),
     Stage("conversion", 1, (), lambda g: {"platform": g.platform_points.tolist()}),
     Stage("train", 3, ("sample", "conversion"), lambda g: None),
-    Stage("calibrate", 3, ("sample", "conversion", "train"), lambda g: None),
-    Stage("bundle", 2, ("conversion", "train", "calibrate"), None),  # reads the geometry file itself
+    # The second pass reads the budget, and retrains with the train section on (more) samples.
+    Stage("refine", 1, ("sample", "conversion", "train"), _ik_numbers, ("sizing", "train", "sample")),
+    Stage("calibrate", 4, ("sample", "conversion", "refine"), lambda g: None),
+    Stage("bundle", 3, ("conversion", "refine", "calibrate"), None),  # reads the geometry file itself
 )
 STAGE_BY_NAME = {s.name: s for s in STAGES}
 
@@ -184,6 +190,28 @@ def _threads() -> int:
     import torch
 
     return torch.get_num_threads()
+
+
+def write_refined(folder: Path, train_folder: Path, result, record: dict) -> None:
+    """The refine stage's output: the retrained network (its history counting both passes' time), or
+    the first one as it was; and the record of the decision."""
+    import shutil
+
+    first = read_history(train_folder)
+    if result is None:
+        for name in (NETWORK_FILE, HISTORY_FILE):
+            shutil.copy2(Path(train_folder) / name, Path(folder) / name)
+    else:
+        write_training(folder, result)
+        history = read_history(folder)
+        history["first_pass_seconds"] = first["training_seconds"]
+        history["training_seconds"] += first["training_seconds"]
+        (Path(folder) / HISTORY_FILE).write_text(json.dumps(history, indent=1))
+    (Path(folder) / REFINE_FILE).write_text(json.dumps(record, indent=1))
+
+
+def read_refine(folder: Path) -> dict:
+    return json.loads((Path(folder) / REFINE_FILE).read_text())
 
 
 def read_history(folder: Path) -> dict:
