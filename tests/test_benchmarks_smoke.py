@@ -66,10 +66,18 @@ def smoke_designs(bundle, tmp):
     shutil.copytree(bundle.path, bundles / Path(bundle.path).name)
     out = run("bench_designs.py", "--bundles", bundles, "--geometries", geometries, "--pipeline",
               ROOT / "pipelines" / "quick.yaml", "--poses", 5)
-    assert "goals met on" in out
+    assert "goals met on" in out and "the fastest of 3 runs" in out
+    out = run("bench_designs.py", "--bundles", bundles, "--no-retrain", "--poses", 3, "--repeat", 1)
+    assert "| ipanema3-wek | 8 |" in out and "pipeline: quick" in out
+
+
+def smoke_box_width(bundle, _tmp):
+    out = run("bench_box_width.py", bundle.path, "--poses", 3, "--widths", 1, 30)
+    assert out.count("half-width") == 2 and "unique 3/3" in out
 
 
 SMOKE = {
+    "bench_box_width.py": smoke_box_width,
     "bench_cpp.py": smoke_cpp,
     "bench_designs.py": smoke_designs,
     "bench_interval.py": smoke_interval,

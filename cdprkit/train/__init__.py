@@ -1,4 +1,5 @@
-"""The retraining pipeline (paper, section 3.1): sample -> conversion -> train -> calibrate -> bundle.
+"""The retraining pipeline (paper, section 3.1): sample -> conversion -> train -> refine -> calibrate
+-> bundle.
 
 See docs/pipeline.md. `train_bundle` builds one bundle, `retrain` every bundle under a folder.
 """

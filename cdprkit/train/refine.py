@@ -112,6 +112,7 @@ def plan(first: dict, history: dict, n: int, m: int, outputs: int, train: dict, 
 
     def samples() -> Plan | None:
         if not concentrated:
+            options.append(f"samples: the errors are spread (worst cell {worst_ratio:.1f} x the median cell)")
             return None
         per_sample = _cost(1, degree, epochs_run, m, train, outputs)
         extra = int(min(n, left / per_sample - n))

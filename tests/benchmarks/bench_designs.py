@@ -28,12 +28,13 @@ from cdprkit.model.conditioning import ILL_CONDITIONED, smallest_singular_value
 from cdprkit.model.rotations import rotation_xyz
 from cdprkit.model.sampling import sample_poses
 from cdprkit.train import retrain
+from cdprkit.train.run import find_bundles
 
 ROOT = Path(__file__).resolve().parents[2]
 WRONG_M = 1e-4
 
 
-def bench_design(bundle, poses: int, seed: int) -> dict:
+def bench_design(bundle, poses: int, seed: int, repeat: int = 1) -> dict:
     geometry = bundle.geometry
     region = geometry.workspace.scaled(0.9, 0.9)  # the central 90 % of each range
     positions, angles = sample_poses(region, poses, seed)
@@ -43,10 +44,17 @@ def bench_design(bundle, poses: int, seed: int) -> dict:
     well = sigma >= ILL_CONDITIONED
     bundle.solve_many(lengths[:2], method="certified", threads=1)   # warm-up (model cache)
     bundle.solve_many(lengths[:2], method="lm", threads=1)          # warm-up (compiles the LM C code)
-    start = time.perf_counter()
-    certified = bundle.solve_many(lengths, method="certified", threads=1)
-    certified_wall = time.perf_counter() - start
-    lm = bundle.solve_many(lengths, method="lm", threads=1)
+    # Each pose's time is its fastest of `repeat` runs (certified and LM alternating): on a shared
+    # machine a pose preempted by the scheduler in one run is rarely preempted in all of them.
+    cert_times, lm_times, certified_wall = [], [], 0.0
+    for _ in range(repeat):
+        start = time.perf_counter()
+        certified = bundle.solve_many(lengths, method="certified", threads=1)
+        certified_wall += (time.perf_counter() - start) / repeat
+        lm = bundle.solve_many(lengths, method="lm", threads=1)
+        cert_times.append(certified.time_s)
+        lm_times.append(lm.time_s)
+    certified.time_s[:], lm.time_s[:] = np.min(cert_times, axis=0), np.min(lm_times, axis=0)
     box = certified.position_box
     inside = np.all((box[:, :, 0] <= positions + 1e-9) & (positions - 1e-9 <= box[:, :, 1]), axis=1)
     unique = (certified.status == "unique") & inside
@@ -56,7 +64,9 @@ def bench_design(bundle, poses: int, seed: int) -> dict:
     half = bundle.bound_for(guess.points).reshape(poses, -1).max(axis=1)
     manifest = bundle.manifest
     out = {
-        "design": bundle.name, "cables": geometry.num_cables, "poses": poses,
+        "design": bundle.name, "cables": geometry.num_cables, "poses": poses, "repeat": repeat,
+        "pipeline": manifest["pipeline"]["name"], "refine": (manifest.get("refine") or {}).get("reason"),
+        "certified_boxes_median": float(np.median(certified.boxes)), "certified_boxes_max": int(certified.boxes.max()),
         "training_s": manifest["training"]["seconds"],
         "network": manifest["network"]["description"],
         "test_max_m": manifest["errors"]["max"], "test_mean_m": manifest["errors"]["mean"],
@@ -121,21 +131,33 @@ def main() -> None:
     parser.add_argument("--pipeline", default=str(ROOT / "pipelines" / "zoo.yaml"))
     parser.add_argument("--poses", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--repeat", type=int, default=3, help="runs per pose; each pose's time is its fastest run")
+    parser.add_argument("--no-retrain", action="store_true",
+                        help="bench the bundles under --bundles as they are (each trained with its own pipeline)")
+    parser.add_argument("--only", nargs="*", help="bench only these designs (bundle names); all are still brought up to date")
     parser.add_argument("--threads", type=int, default=1, help="torch threads for training")
     parser.add_argument("--json", help="write the rows as JSON here")
     args = parser.parse_args()
 
-    outcome = retrain(args.bundles, args.geometries, args.pipeline, progress=False, threads=args.threads,
-                      echo=lambda m: print(m, flush=True))
-    for problem in outcome.problems:
-        print(f"problem: {problem}")
+    if args.no_retrain:
+        folders = find_bundles(Path(args.bundles))
+    else:
+        outcome = retrain(args.bundles, args.geometries, args.pipeline, progress=False, threads=args.threads,
+                          echo=lambda m: print(m, flush=True))
+        for problem in outcome.problems:
+            print(f"problem: {problem}")
+        folders = [r.output for r in outcome.results]
     rows = []
-    for result in sorted(outcome.results, key=lambda r: r.geometry):
-        bundle = cdprkit.load_bundle(result.output)
+    for folder in sorted(folders, key=lambda f: cdprkit.load_bundle(f).name):
+        bundle = cdprkit.load_bundle(folder)
+        if args.only and bundle.name not in args.only:
+            continue
         print(f"benching {bundle.name} ...", flush=True)
-        rows.append(bench_design(bundle, args.poses, args.seed))
-    print(f"\n{args.poses} poses a design from the central 90 % of its workspace, seed {args.seed}; machine: {machine()}")
-    print(f"pipeline: {args.pipeline}\n")
+        rows.append(bench_design(bundle, args.poses, args.seed, args.repeat))
+    print(f"\n{args.poses} poses a design from the central 90 % of its workspace, seed {args.seed}, each pose's time "
+          f"the fastest of {args.repeat} runs; machine: {machine()}")
+    pipelines = sorted({r["pipeline"] for r in rows})
+    print(f"pipeline: {', '.join(pipelines) if args.no_retrain else args.pipeline}\n")
     print(markdown(rows))
     missed = [r["design"] for r in rows if not (r["goals"]["all_unique"] and r["goals"]["certified_over_lm"] <= 10
                                                  and r["goals"]["certified_max_ms"] <= 10)]
