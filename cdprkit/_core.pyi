@@ -11,6 +11,15 @@ def inverse_kinematics(
     rotations: NDArray[np.float64],
 ) -> NDArray[np.float64]: ...
 
+def worst_cable(
+    anchors: NDArray[np.float64],
+    platform: NDArray[np.float64],
+    positions: NDArray[np.float64],
+    rotations: NDArray[np.float64],
+    residuals: NDArray[np.float64],
+) -> NDArray[np.int64]: ...
+def encloses(cables: int, tolerance: float) -> bool: ...
+
 # ---- statuses (cdprkit/cpp/include/cdprkit/status.hpp) ----
 
 class Status(enum.Enum):
@@ -103,10 +112,13 @@ class IntervalModel:
 # ---- one pose at a time (cdprkit/cpp/include/cdprkit/pose_solver.hpp) ----
 
 # (status code, reason, position (3,) | None, rotation (3, 3) | None, position_box (3, 2) | None,
-#  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked)
+#  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked, injective, tolerance, enclose)
+# enclose: None (exact lengths) or (residuals (m,) | None, worst_cable, angle_box (3, 2) | None,
+# searched (6, 2))
+EncloseTuple = tuple[NDArray[np.float64] | None, int, NDArray[np.float64] | None, NDArray[np.float64]]
 PoseTuple = tuple[
     int, str, NDArray[np.float64] | None, NDArray[np.float64] | None, NDArray[np.float64] | None,
-    int, float, float, float, float, bool,
+    int, float, float, float, float, bool, bool, float, EncloseTuple | None,
 ]
 
 class PoseSolver:

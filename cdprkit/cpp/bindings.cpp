@@ -56,6 +56,24 @@ Output inverse_kinematics(Matrix anchors, Matrix platform, Matrix positions, Ten
     return Output(out, {n, m}, owner);
 }
 
+// The enclose path's worst cable (solver.hpp) of n poses: residuals (n, m) at positions (n, 3) and
+// rotations (n, 3, 3); int64 (n,), -1 where every residual is NaN.
+nb::ndarray<nb::numpy, std::int64_t, nb::ndim<1>> worst_cables(Matrix anchors, Matrix platform, Matrix positions,
+                                                              Tensor3 rotations, Matrix residuals) {
+    const std::size_t m = anchors.shape(0), n = positions.shape(0);
+    if (anchors.shape(1) != 3 || platform.shape(0) != m || platform.shape(1) != 3)
+        throw std::invalid_argument("anchors and platform points must both be (m, 3)");
+    if (positions.shape(1) != 3 || rotations.shape(0) != n || rotations.shape(1) != 3 || rotations.shape(2) != 3 ||
+        residuals.shape(0) != n || residuals.shape(1) != m)
+        throw std::invalid_argument("positions must be (n, 3), rotations (n, 3, 3) and residuals (n, m)");
+    auto* out = new std::int64_t[n ? n : 1];
+    nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<std::int64_t*>(p); });
+    for (std::size_t k = 0; k < n; ++k)
+        out[k] = cdprkit::worst_cable(static_cast<int>(m), anchors.data(), platform.data(), positions.data() + 3 * k,
+                                      rotations.data() + 9 * k, residuals.data() + m * k);
+    return nb::ndarray<nb::numpy, std::int64_t, nb::ndim<1>>(out, {n}, owner);
+}
+
 // ---- statuses: names, meanings and the certifying set, all from status_table --------------------
 
 void bind_statuses(nb::module_& mod) {
@@ -382,18 +400,29 @@ void bind_model(nb::module_& mod) {
 // ---- one pose at a time (pose_solver.hpp) -----------------------------------------------------------
 
 // (status code, reason, position (3,) | None, rotation (3, 3) | None, position_box (3, 2) | None,
-//  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked): plain values, so that
-// Python builds its result without small-array work.
-nb::tuple pose_tuple(const cdprkit::PoseResult& r) {
-    nb::object position = nb::none(), rotation = nb::none(), position_box = nb::none();
+//  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked, injective, tolerance,
+//  enclose) with enclose None for exact lengths, else (residuals (m,) | None, worst_cable (-1: none),
+// angle_box (3, 2) | None, searched (6, 2)): plain values, so that Python builds its
+// result without small-array work. The enclose path's pose without an enclosure (inconsistent:
+// the least-squares pose, unproven) comes with a NaN position_box, as solve_many gives it.
+nb::tuple pose_tuple(const cdprkit::PoseResult& r, double tolerance) {
+    nb::object position = nb::none(), rotation = nb::none(), position_box = nb::none(), enclose = nb::none();
     const double nan = std::nan("");
-    if (r.has_pose) {
+    if (r.has_pose || r.has_fit) {
         position = nb::cast(make_array(r.position, 3, {3}));
         rotation = nb::cast(make_array(r.rotation, 9, {3, 3}));
-        position_box = nb::cast(make_array(r.position_box, 6, {3, 2}));
+        const double none[6] = {nan, nan, nan, nan, nan, nan};
+        position_box = nb::cast(make_array(r.has_pose ? r.position_box : none, 6, {3, 2}));
+    }
+    if (r.enclosed) {
+        nb::object residuals = nb::none(), angle_box = nb::none();
+        if (r.has_fit) residuals = nb::cast(make_array(r.residuals, {r.residuals.size()}));
+        if (r.has_pose && !std::isnan(r.angle_box[0])) angle_box = nb::cast(make_array(r.angle_box, 6, {3, 2}));
+        enclose = nb::make_tuple(residuals, r.worst_cable, angle_box, make_array(r.searched, 12, {6, 2}));
     }
     return nb::make_tuple(static_cast<int>(r.status), r.reason, position, rotation, position_box, r.boxes, r.time_s,
-                          r.max_residual, r.has_pose ? r.enclosure_width : nan, r.network_time_s, r.tracked);
+                          r.max_residual, r.has_pose ? r.enclosure_width : nan, r.network_time_s, r.tracked,
+                          r.injective, tolerance, enclose);
 }
 
 void check_pose_lengths(const cdprkit::PoseSolver& s, const Vector& lengths) {
@@ -454,11 +483,12 @@ void bind_pose_solver(nb::module_& mod) {
                     nb::gil_scoped_release release;
                     r = s.solve(lengths.data(), p);
                 }
-                return pose_tuple(r);
+                return pose_tuple(r, p.tolerance);
             },
             nb::arg("lengths"), nb::arg("params"),
             "Certified solve of one length vector (m,); a tuple (status code, reason, position, rotation, "
-            "position_box, boxes, time_s, max_residual, enclosure_width, network_time_s, tracked).");
+            "position_box, boxes, time_s, max_residual, enclosure_width, network_time_s, tracked, injective, "
+            "tolerance, enclose), enclose None or (residuals, worst_cable, angle_box, searched).");
 
     nb::class_<LockedTracker>(mod, "Tracker", "Streaming solves from the previous certified pose (pose_solver.hpp).")
         .def(
@@ -480,7 +510,7 @@ void bind_pose_solver(nb::module_& mod) {
                     std::lock_guard<std::mutex> hold(tr.lock);
                     r = tr.tracker.solve(lengths.data(), t, p);
                 }
-                return pose_tuple(r);
+                return pose_tuple(r, p.tolerance);
             },
             nb::arg("lengths"), nb::arg("t"), nb::arg("params"),
             "Solve lengths (m,) at time t (s); the same tuple as PoseSolver.solve.")
@@ -500,6 +530,11 @@ NB_MODULE(_core, mod) {
     mod.doc() = "cdprkit compiled core";
     mod.def("inverse_kinematics", &inverse_kinematics, nb::arg("anchors"), nb::arg("platform"), nb::arg("positions"),
             nb::arg("rotations"), "Cable lengths (n, m) for n poses: ||a_i - r - R b_i||.");
+    mod.def("worst_cable", &worst_cables, nb::arg("anchors"), nb::arg("platform"), nb::arg("positions"),
+            nb::arg("rotations"), nb::arg("residuals"),
+            "The cable that fits worst (largest standardised residual) at each of n poses (solver.hpp).");
+    mod.def("encloses", &cdprkit::encloses, nb::arg("cables"), nb::arg("tolerance"),
+            "Whether the certified method takes the enclose path (a tolerance > 0 and >= 6 cables).");
     bind_statuses(mod);
     bind_solver_params(mod);
     bind_network(mod);
