@@ -100,6 +100,9 @@ def test_the_plan_spends_the_budget_where_the_error_is():
     assert longer.choice == "epochs" and longer.train["epochs"] == 8 and "3000 poses are fewer" not in longer.reason
     stuck = rf.plan(_first(spread), history, 3000, 8, 12, TRAIN, refine, budget, scale=0.8)
     assert stuck.choice == "none" and "degree 3: 3000 poses are fewer than 30 per monomial (165)" in stuck.reason
+    top = rf.plan(_first(spread), history, 200_000, 6, 12, dict(TRAIN, skip_degree=6), refine, budget, scale=0.8)
+    assert top.choice == "none" and "degree 7: above the highest degree, 6" in top.reason
+    assert "samples: the errors are spread (worst cell 1.2 x the median cell)" in top.reason
 
 
 def test_extra_samples_lie_in_the_chosen_cells_of_the_training_box(ipanema3):

@@ -128,7 +128,9 @@ def plan(first: dict, history: dict, n: int, m: int, outputs: int, train: dict, 
         d = degree + 1
         count = sizing.monomials(m, d)
         cost = _cost(n, d, epochs_run, m, train, outputs)
-        if d > sizing.MAX_DEGREE or count > sizing.MAX_MONOMIALS or sizing.polynomial_bytes(count) > budget["memory_gb"] * 1e9:
+        if d > sizing.MAX_DEGREE:
+            options.append(f"degree {d}: above the highest degree, {sizing.MAX_DEGREE}")
+        elif count > sizing.MAX_MONOMIALS or sizing.polynomial_bytes(count) > budget["memory_gb"] * 1e9:
             options.append(f"degree {d}: {count} monomials exceed the size or memory caps")
         elif n < sizing.SAMPLES_PER_MONOMIAL * count:
             options.append(f"degree {d}: {n} poses are fewer than {sizing.SAMPLES_PER_MONOMIAL} per monomial ({count})")
