@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.conditioning import platform_radius
 from ..model.geometry import Geometry, Workspace
 from ..model.reference_points import ReferencePoints, pose_to_points
 from ..model.rotations import rotation_xyz
@@ -50,9 +51,9 @@ class Plan:
 
 
 def platform_scale(geometry: Geometry) -> float:
-    """The platform radius (largest distance of a platform point from the platform frame's origin);
-    a point-like platform falls back to the workspace's largest position span."""
-    radius = float(np.max(np.linalg.norm(geometry.platform_points, axis=1)))
+    """The platform radius (as the conditioning's: largest distance of a platform point from their
+    centroid); a point-like platform falls back to the workspace's largest position span."""
+    radius = platform_radius(geometry)
     if radius > 0:
         return radius
     return float(np.max(geometry.workspace.position_max - geometry.workspace.position_min))

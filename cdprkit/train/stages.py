@@ -63,7 +63,7 @@ STAGES = (
     Stage("conversion", 1, (), lambda g: {"platform": g.platform_points.tolist()}),
     Stage("train", 3, ("sample", "conversion"), lambda g: None),
     # The second pass reads the budget, and retrains with the train section on (more) samples.
-    Stage("refine", 1, ("sample", "conversion", "train"), _ik_numbers, ("sizing", "train", "sample")),
+    Stage("refine", 2, ("sample", "conversion", "train"), _ik_numbers, ("sizing", "train", "sample")),
     Stage("calibrate", 4, ("sample", "conversion", "refine"), lambda g: None),
     Stage("bundle", 3, ("conversion", "refine", "calibrate"), None),  # reads the geometry file itself
 )
