@@ -1,7 +1,10 @@
 """Benchmark (not a test): the robot zoo. Every design in geometries/, trained, then certified and LM on
 poses from the central 90 % of its own workspace, in one run.
 
-    python tests/benchmarks/bench_designs.py [--bundles bundles/zoo] [--pipeline pipelines/zoo.yaml] [--poses 200]
+    python tests/benchmarks/bench_designs.py [--bundles bundles/zoo] [--pipeline pipelines/zoo.yaml] [--poses 200] [--repeat 3]
+    python tests/benchmarks/bench_designs.py --bundles bundles/zoo-default --no-retrain   # bundles as they are
+
+The table it prints is the "Robot zoo" of docs/pipeline.md.
 
 Bundles are built or refreshed first with `cdprkit.train.retrain` (the same as
 `cdprkit retrain BUNDLES --pipeline PIPELINE`): only changed designs retrain. Per design it prints
@@ -9,7 +12,7 @@ cables, training time, test-set error, the bound over the test poses (median and
 per cell where the bundle has cells), certified and LM times, how many poses certified proves `unique`
 with the true pose in the enclosure, LM's wrong poses (converged more than 0.1 mm from the truth, or not
 converged) and the conditioning (smallest singular value of the scaled IK Jacobian, over the poses).
-Poses with conditioning below 0.05 are timed separately. Goals, as ratios in this run: certified avg
+Poses with conditioning below 0.05 are timed separately. Each pose's time is its fastest of --repeat runs. Goals, as ratios in this run: certified avg
 <= 10 x LM avg and certified max <= 10 ms on the well-conditioned poses, and every pose `unique`.
 """
 
