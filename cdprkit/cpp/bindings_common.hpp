@@ -36,7 +36,8 @@ inline Owned make_array(const std::vector<double>& values, std::initializer_list
     return make_array(values.data(), values.size(), shape);
 }
 
-inline Owned box_array(const Box& b) {
+template <class Intervals>  // a Box, or a vector of M intervals
+Owned box_array(const Intervals& b) {
     std::vector<double> v;
     v.reserve(2 * b.size());
     for (const Interval& i : b) {

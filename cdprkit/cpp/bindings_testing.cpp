@@ -157,7 +157,7 @@ void bind_testing(nb::module_& m) {
         "equations",
         [](const FKModel& md, Matrix box) {
             Box x = box_argument(box, md.n, "box");
-            Box out(md.M);
+            std::vector<Interval> out(md.M);
             for (int e = 0; e < md.M; ++e) out[e] = equation_value(md, e, x.data());
             return box_array(out);
         },

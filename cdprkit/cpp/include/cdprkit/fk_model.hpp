@@ -27,6 +27,7 @@ inline double square(double v) { return v * v; }
 inline Interval square(const Interval& v) { return sqr(v); }
 
 constexpr int max_unknowns = 12;  // 3 f with f <= 4: fixed-size scratch arrays
+static_assert(max_unknowns <= box_capacity, "a Box holds every unknown");
 
 struct FKModel {
     int m = 0;       // cables

@@ -26,6 +26,8 @@
 #include <limits>
 #include <vector>
 
+#include "cdprkit/small_vector.hpp"
+
 namespace cdprkit {
 
 #if defined(__GNUC__) || defined(__clang__)
@@ -224,7 +226,9 @@ inline Interval sin(const Interval& a) {
 
 // ---- boxes ------------------------------------------------------------------------------------
 
-using Box = std::vector<Interval>;
+// Inline storage (no heap allocation): 3f <= 12 reference-point coordinates, or 6 pose coordinates.
+constexpr int box_capacity = 12;
+using Box = SmallVector<Interval, box_capacity>;
 
 inline bool is_empty(const Box& x) {
     for (const Interval& v : x)
