@@ -109,6 +109,30 @@ def test_example_tracks_like_python(programs, ipanema3_bundle):
     assert tracker.tracked > 70 and tracker.fallbacks == 2
 
 
+def allocations_after_first(summary: str) -> tuple[int, int]:
+    """(allocations, solves) after the first solve, from the example's '# allocations:' line."""
+    words = summary.split()
+    assert words[:2] == ["#", "allocations:"] and words[11:] == ["solves", "after", "it"], summary
+    return int(words[7]), int(words[10])
+
+
+@pytest.mark.parametrize("track", [False, True])
+def test_solves_after_the_first_make_no_heap_allocation(programs, ipanema3_bundle, track):
+    """Issue 13, point 3: Bundle::solve and Tracker::solve allocate nothing per call after load and
+    a first solve. The example counts every global operator new inside its solve calls; the
+    trajectory has samples the one-box proof decides, an outlier that the widening (branch and
+    bound on wider boxes) resolves, and, for the tracker, its fallbacks to the network's box."""
+    t, lengths, limits = trajectory_lengths(ipanema3_bundle, 200, seed=11)
+    lengths[120, 0] += 0.05  # no pose near the guess: widening, and the tracker falls back
+    statuses, _, tracked, summary, boxes = run_example(programs, ipanema3_bundle.path, lengths, t,
+                                                       *(("--track", *limits) if track else ()))
+    assert statuses.count("unique") >= 199 and max(boxes) > 1  # the branch and bound ran
+    if track:
+        assert sum(tracked) >= 190
+    count, solves = allocations_after_first(summary)
+    assert (count, solves) == (0, 199)
+
+
 def test_sha256_matches_hashlib_and_nist(programs, tmp_path):
     files = []
     for k, data in enumerate(NIST):

@@ -241,11 +241,11 @@ void bind_testing(nb::module_& m) {
             Box x = box_argument(box, md.n, "box");
             std::vector<double> xt(md.n), Y(md.n * md.n);
             for (int i = 0; i < md.n; ++i) xt[i] = x[i].mid();
-            std::vector<int> rows;
+            cdprkit::Rows rows;
             if (!choose_square_rows(pb, xt.data(), rows) || !preconditioner(pb, rows, xt.data(), Y.data()))
                 throw std::runtime_error("singular subsystem at the box midpoint");
             Box K = cdprkit::krawczyk(pb, rows, pb.targets, x, xt.data(), Y.data());
-            return nb::make_tuple(box_array(K), interior_of(K, x), rows);
+            return nb::make_tuple(box_array(K), interior_of(K, x), std::vector<int>(rows.begin(), rows.end()));
         },
         nb::arg("model"), nb::arg("lengths"), nb::arg("tolerance"), nb::arg("box"),
         "Krawczyk operator K(X) on the square subsystem chosen at the box midpoint: (K, strictly inside, "

@@ -2,6 +2,7 @@
 #include "cdprkit/pose_solver.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -116,6 +117,8 @@ PoseSolver::PoseSolver(FKModel model, Network network, std::vector<double> platf
       workspace_(std::move(workspace)),
       widening_(widening),
       cells_(std::move(cells)) {
+    static std::atomic<std::uint64_t> solvers{0};
+    id_ = ++solvers;
     if (network_.inputs != model_.m || network_.outputs != model_.n)
         throw std::invalid_argument("the network does not match the model's cables and reference points");
     if (platform_.size() != std::size_t(3 * model_.m)) throw std::invalid_argument("platform points must be (m, 3)");
@@ -142,11 +145,28 @@ bool PoseSolver::reject(const double* lengths, PoseResult& out) const {
     return true;
 }
 
+PoseWorkspace& PoseSolver::thread_workspace() const {
+    // A few solvers per thread (one per bundle in use), the least recently added one replaced.
+    struct Slot {
+        std::uint64_t owner = 0;
+        std::unique_ptr<PoseWorkspace> workspace;
+    };
+    thread_local Slot slots[4];
+    thread_local unsigned next = 0;
+    for (Slot& s : slots)
+        if (s.owner == id_) return *s.workspace;
+    Slot& s = slots[next++ % 4];
+    s.owner = id_;
+    s.workspace = std::make_unique<PoseWorkspace>();
+    return *s.workspace;
+}
+
 void PoseSolver::solve_region(const double* lengths, const Box& region, const SolverParams& params,
-                              PoseResult& out) const {
-    SolveResult r = solve_interval(model_, lengths, region, params);
+                              PoseWorkspace& ws, PoseResult& out) const {
+    SolveResult& r = ws.result;
+    solve_interval(model_, lengths, region, params, ws.solve, r);
     out.status = r.status;
-    out.reason = std::move(r.reason);
+    out.reason = r.reason;
     out.boxes += r.boxes;
     out.time_s += r.time_s;
     const bool with_pose = r.status == Status::unique || r.status == Status::multiple || r.status == Status::undecided;
@@ -180,13 +200,16 @@ void PoseSolver::finish(const double* lengths, PoseResult& out) const {
 }
 
 PoseResult PoseSolver::solve(const double* lengths, const SolverParams& params) const {
+    return solve(lengths, params, thread_workspace());
+}
+
+PoseResult PoseSolver::solve(const double* lengths, const SolverParams& params, PoseWorkspace& ws) const {
     PoseResult out;
     if (reject(lengths, out)) return out;
     const int n = model_.n;
     const auto start = clock::now();
-    thread_local std::vector<double> scratch;
     double guess[max_unknowns];
-    network_.evaluate(lengths, guess, scratch);
+    network_.evaluate(lengths, guess, ws.network);
     out.network_time_s = seconds_since(start);
     out.time_s = out.network_time_s;
     const double cell = cells_.lookup(model_.f, guess);
@@ -195,7 +218,7 @@ PoseResult PoseSolver::solve(const double* lengths, const SolverParams& params) 
         const double half = std::isfinite(cell) ? std::min(cell, bound_[j]) : bound_[j];
         region[j] = Interval(guess[j] - half, guess[j] + half);
     }
-    solve_region(lengths, region, params, out);
+    solve_region(lengths, region, params, ws, out);
     // Widen while the box holds no pose: centred on the guess, clipped into the workspace box.
     SolverParams wide_params = params;
     wide_params.fast_proof = false;
@@ -211,7 +234,7 @@ PoseResult PoseSolver::solve(const double* lengths, const SolverParams& params) 
             wide[j] = Interval(std::max(centre - half, w.lo), std::min(centre + half, w.hi));
             whole = whole && wide[j].lo <= w.lo && wide[j].hi >= w.hi;
         }
-        solve_region(lengths, wide, wide_params, out);
+        solve_region(lengths, wide, wide_params, ws, out);
         factor *= widening_;
     }
     finish(lengths, out);
@@ -219,10 +242,15 @@ PoseResult PoseSolver::solve(const double* lengths, const SolverParams& params) 
 }
 
 PoseResult PoseSolver::solve_in(const double* lengths, const Box& region, const SolverParams& params) const {
+    return solve_in(lengths, region, params, thread_workspace());
+}
+
+PoseResult PoseSolver::solve_in(const double* lengths, const Box& region, const SolverParams& params,
+                                PoseWorkspace& ws) const {
     PoseResult out;
     if (reject(lengths, out)) return out;
     if (region.size() != std::size_t(model_.n)) throw std::invalid_argument("region must have 3f intervals");
-    solve_region(lengths, region, params, out);
+    solve_region(lengths, region, params, ws, out);
     finish(lengths, out);
     return out;
 }
@@ -251,16 +279,16 @@ PoseResult PoseTracker::solve(const double* lengths, double t, const SolverParam
             const double reach = (speed * step + turn * step * Interval(reach_[k])).hi;
             for (int d = 0; d < 3; ++d) region[3 * k + d] = last_box_[3 * k + d] + Interval(-reach, reach);
         }
-        out = solver_->solve_in(lengths, region, params);
+        out = solver_->solve_in(lengths, region, params, workspace_);
         out.tracked = out.status == Status::unique;
         if (!out.tracked && out.status != Status::invalid_input) {  // fall back: the network's box, widened
-            PoseResult again = solver_->solve(lengths, params);
+            PoseResult again = solver_->solve(lengths, params, workspace_);
             again.boxes += out.boxes;
             again.time_s += out.time_s;
             out = std::move(again);
         }
     } else {
-        out = solver_->solve(lengths, params);
+        out = solver_->solve(lengths, params, workspace_);
     }
     if (out.status == Status::unique) {
         have_last_ = true;

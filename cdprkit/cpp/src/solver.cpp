@@ -25,10 +25,10 @@ int WidestBisector::choose(const Box& x) {
 int SmearBisector::choose(const Box& x) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
-    std::vector<Interval> g(n);
-    std::vector<double> score(n, 0.0), row(n);
+    Interval g[max_unknowns];
+    double score[max_unknowns] = {}, row[max_unknowns];
     for (int e = 0; e < md.M; ++e) {
-        equation_gradient(md, e, x.data(), g.data());
+        equation_gradient(md, e, x.data(), g);
         double total = 0.0;
         for (int j = 0; j < n; ++j) total += row[j] = g[j].mag() * x[j].width();
         if (total > 0.0)
@@ -52,23 +52,30 @@ static double platform_size(const FKModel& md) {
 // ---- prover -----------------------------------------------------------------------------------------
 
 Prover::Prover(const Problem& pb, const SolverParams& params)
-    : pb_(pb), params_(params), hc4_(pb), hc4_fix_(hc4_, params.hc4_ratio, params.hc4_max_iter), orient_(pb) {
+    : pb_(pb),
+      params_(params),
+      hc4_(pb),
+      hc4_fix_(hc4_, params.hc4_ratio, params.hc4_max_iter),
+      orient_(pb),
+      narrow_(pb.model->M),
+      weights_(pb.model->M),
+      in_rows_(pb.model->M) {
     around_limit_ = 0.5 * params.prove_size * platform_size(*pb.model);
 }
 
-bool Prover::newton(std::vector<double>& x, std::vector<int>* rows_used) {
+bool Prover::newton(double* x, Rows* rows_used) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
-    std::vector<int> rows;
-    if (!choose_square_rows(pb_, x.data(), rows)) return false;
+    Rows rows;
+    if (!choose_square_rows(pb_, x, rows)) return false;
     if (rows_used) *rows_used = rows;
     double J[max_unknowns * max_unknowns], step[max_unknowns];
     int piv[max_unknowns];
-    double scale = 1.0 + linalg::norm_inf(n, x.data()), previous = std::numeric_limits<double>::infinity();
+    double scale = 1.0 + linalg::norm_inf(n, x), previous = std::numeric_limits<double>::infinity();
     for (int it = 0; it < params_.newton_iterations; ++it) {
         for (int r = 0; r < n; ++r) {
-            equation_gradient(md, rows[r], x.data(), J + r * n);
-            step[r] = equation_value(md, rows[r], x.data()) - pb_.nominal[rows[r]].mid();
+            equation_gradient(md, rows[r], x, J + r * n);
+            step[r] = equation_value(md, rows[r], x) - pb_.nominal[rows[r]].mid();
         }
         if (!linalg::lu_factor(n, J, piv)) return false;
         linalg::lu_solve(n, J, piv, step);
@@ -84,20 +91,20 @@ bool Prover::newton(std::vector<double>& x, std::vector<int>* rows_used) {
 
 Proof Prover::prove(const Box& x, const Box& region, const std::vector<Box>& known) {
     const int n = pb_.model->n;
-    std::vector<double> xt(n);
+    double xt[max_unknowns];
     for (int i = 0; i < n; ++i) xt[i] = x[i].mid();
     if (!newton(xt)) return {};
-    if (!contains(region, xt.data())) return {};
+    if (!contains(region, xt)) return {};
     for (const Box& k : known)  // converged to a zero that is already accounted for
-        if (contains(k, xt.data())) return {};
+        if (contains(k, xt)) return {};
     double radius = 0.0;
     for (int i = 0; i < n; ++i) radius = std::max(radius, std::max(xt[i] - x[i].lo, x[i].hi - xt[i]));
-    Proof p = prove_at(xt.data(), radius, region);
-    if (p.kind == Proof::failed) p = prove_around(xt.data(), x);
+    Proof p = prove_at(xt, radius, region);
+    if (p.kind == Proof::failed) p = prove_around(xt, x);
     return p;
 }
 
-Proof Prover::prove_around(const double* xt, const Box& x, const std::vector<int>* rows) {
+Proof Prover::prove_around(const double* xt, const Box& x, const Rows* rows) {
     const int n = pb_.model->n;
     double r = 0.0;
     for (int i = 0; i < n; ++i) r = std::max(r, std::max(xt[i] - x[i].lo, x[i].hi - xt[i]));
@@ -116,18 +123,19 @@ Proof Prover::prove_around(const double* xt, const Box& x, const std::vector<int
 Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
-    std::vector<double> xt(xt_in, xt_in + n), Y(n * n);
-    std::vector<int> rows;
-    if (!choose_square_rows(pb_, xt.data(), rows)) return {};
-    if (!preconditioner(pb_, rows, xt.data(), Y.data())) return {};
+    double xt[max_unknowns], Y[max_unknowns * max_unknowns];
+    std::copy(xt_in, xt_in + n, xt);
+    Rows rows;
+    if (!choose_square_rows(pb_, xt, rows)) return {};
+    if (!preconditioner(pb_, rows, xt, Y)) return {};
     // The inflated box must at least hold the Newton correction -Y F(xt) for every target value.
-    std::vector<Interval> A, b;
+    Interval A[max_unknowns * max_unknowns], b[max_unknowns];
     Box point(n);
     for (int i = 0; i < n; ++i) point[i] = Interval(xt[i]);
-    linearise(pb_, rows, pb_.targets, point, xt.data(), Y.data(), A, b);
+    linearise(pb_, rows, pb_.targets, point, xt, Y, A, b);
     double correction = 0.0;
     for (int i = 0; i < n; ++i) correction = std::max(correction, b[i].mag());
-    double scale = 1.0 + linalg::norm_inf(n, xt.data());
+    double scale = 1.0 + linalg::norm_inf(n, xt);
     double rho_min = 2.0 * correction + 1e-13 * scale;
     double rho = std::max(radius, 4.0 * rho_min);
     auto around = [&](double r) {
@@ -137,7 +145,7 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
     };
     Box K;  // Krawczyk image of the last domain tried
     auto proves = [&](const Box& b) {
-        K = krawczyk(pb_, rows, pb_.targets, b, xt.data(), Y.data());
+        K = krawczyk(pb_, rows, pb_.targets, b, xt, Y);
         return interior_of(K, b);
     };
     // Radii from the box's down to just above the Newton correction, by factors of 4.
@@ -158,16 +166,16 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
     return {};
 }
 
-Proof Prover::prove_domain(const double* xt_in, const Box& x, const std::vector<int>* rows_hint) {
+Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint) {
     const int n = pb_.model->n;
-    std::vector<double> xt(xt_in, xt_in + n), Y(n * n);
-    std::vector<int> rows;
-    if (!contains(x, xt.data())) return {};
+    double Y[max_unknowns * max_unknowns];
+    Rows rows;
+    if (!contains(x, xt)) return {};
     if (rows_hint) rows = *rows_hint;
-    else if (!choose_square_rows(pb_, xt.data(), rows)) return {};
-    if (!preconditioner(pb_, rows, xt.data(), Y.data())) return {};
+    else if (!choose_square_rows(pb_, xt, rows)) return {};
+    if (!preconditioner(pb_, rows, xt, Y)) return {};
     double b_radius[max_unknowns];
-    Box K = krawczyk(pb_, rows, pb_.targets, x, xt.data(), Y.data(), b_radius);
+    Box K = krawczyk(pb_, rows, pb_.targets, x, xt, Y, b_radius);
     if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true);
     // The parametric test cannot hold when a length tolerance spreads the subsystem's zeros (the
     // width of b) over about the box or more; injectivity of all the equations on x still proves
@@ -175,7 +183,7 @@ Proof Prover::prove_domain(const double* xt_in, const Box& x, const std::vector<
     // and bound gives tighter enclosures), and only a decided outcome (a solution, or none) counts.
     bool tolerance_sized = true;
     for (int i = 0; i < n; ++i) tolerance_sized = tolerance_sized && x[i].width() <= 16.0 * b_radius[i];
-    if (tolerance_sized && injective_on(pb_, x, xt.data())) {
+    if (tolerance_sized && injective_on(pb_, x, xt)) {
         Proof p = finish(rows, Y, xt, x, K, false);
         if (p.kind != Proof::unknown) return p;
     }
@@ -187,15 +195,15 @@ namespace {
 // shrink by 10 % and until `done(E, b_radius)`, at most `iterations` times. b_radius: the radii
 // of the last K's constant term b, below which no K can shrink (the targets' own spread).
 template <class Done>
-Box refine(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets, Box E,
-           const std::vector<double>& Y, int iterations, Done done) {
+Box refine(const Problem& pb, const Rows& rows, const std::vector<Interval>& targets, Box E, const double* Y,
+           int iterations, Done done) {
     const int n = pb.model->n;
     double xm[max_unknowns], b_radius[max_unknowns];
     for (int i = 0; i < n; ++i) b_radius[i] = 0.0;
     for (int it = 0; it < iterations && !done(E, b_radius); ++it) {
         double before = sum_width(E);
         for (int i = 0; i < n; ++i) xm[i] = E[i].mid();
-        E = intersect(E, krawczyk(pb, rows, targets, E, xm, Y.data(), b_radius));
+        E = intersect(E, krawczyk(pb, rows, targets, E, xm, Y, b_radius));
         if (is_empty(E)) return E;
         if (!(sum_width(E) < 0.9 * before)) break;
     }
@@ -203,12 +211,12 @@ Box refine(const Problem& pb, const std::vector<int>& rows, const std::vector<In
 }
 }  // namespace
 
-bool Prover::least_squares_targets(const std::vector<int>& rows, const std::vector<double>& start,
-                                   std::vector<Interval>& narrow, std::vector<double>& x) {
+bool Prover::least_squares_targets(const Rows& rows, const double* start, std::vector<Interval>& narrow,
+                                   double* x) {
     const FKModel& md = *pb_.model;
     const int n = md.n, M = md.M;
-    x = start;
-    std::vector<double> w(M);
+    std::copy(start, start + n, x);
+    std::vector<double>& w = weights_;
     double g[max_unknowns], H[max_unknowns * max_unknowns], step[max_unknowns];
     int piv[max_unknowns];
     for (int e = 0; e < M; ++e) w[e] = 1.0 / std::max(pb_.targets[e].rad(), 1e-300);
@@ -217,8 +225,8 @@ bool Prover::least_squares_targets(const std::vector<int>& rows, const std::vect
         std::fill(H, H + n * n, 0.0);
         std::fill(step, step + n, 0.0);
         for (int e = 0; e < M; ++e) {
-            equation_gradient(md, e, x.data(), g);
-            double r = w[e] * (equation_value(md, e, x.data()) - pb_.targets[e].mid());
+            equation_gradient(md, e, x, g);
+            double r = w[e] * (equation_value(md, e, x) - pb_.targets[e].mid());
             for (int i = 0; i < n; ++i) {
                 double gi = w[e] * g[i];
                 step[i] += gi * r;
@@ -228,7 +236,7 @@ bool Prover::least_squares_targets(const std::vector<int>& rows, const std::vect
         if (!linalg::lu_factor(n, H, piv, 1e-300)) break;
         linalg::lu_solve(n, H, piv, step);
         for (int i = 0; i < n; ++i) x[i] -= step[i];
-        double s = linalg::norm_inf(n, step), scale = 1.0 + linalg::norm_inf(n, x.data());
+        double s = linalg::norm_inf(n, step), scale = 1.0 + linalg::norm_inf(n, x);
         // Converged, or down to rounding noise (the step no longer shrinks).
         if (!(s > 1e-15 * scale) || (s <= 1e-12 * scale && s > 0.25 * previous)) break;
         previous = s;
@@ -243,8 +251,8 @@ bool Prover::least_squares_targets(const std::vector<int>& rows, const std::vect
     return true;
 }
 
-Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
-                     const Box& domain, const Box& K, bool parametric) {
+Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const Box& domain, const Box& K,
+                     bool parametric) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
     Proof out;
@@ -252,7 +260,7 @@ Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y,
     // Every solution of the full system in the domain is a zero of the subsystem, and every such
     // zero lies in K (whether or not K proved anything): enclose them all, down to near the width
     // that the targets' own spread allows (K is never narrower than b).
-    const double noise = 1e-13 * (1.0 + linalg::norm_inf(n, xt.data()));
+    const double noise = 1e-13 * (1.0 + linalg::norm_inf(n, xt));
     auto near_floor = [&](const Box& b, const double* b_radius) {
         for (int i = 0; i < n; ++i)
             if (b[i].width() > std::max(3.0 * b_radius[i], noise)) return false;
@@ -265,7 +273,8 @@ Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y,
     // otherwise Krawczyk with N must show that zero on the domain first (K0). Krawczyk with N then
     // narrows the enclosure to E0 around it, until the other equations and the handedness hold on
     // all of E0: that zero is then a solution.
-    std::vector<char> in_rows(md.M, 0);
+    std::vector<char>& in_rows = in_rows_;
+    std::fill(in_rows.begin(), in_rows.end(), 0);
     for (int r : rows) in_rows[r] = 1;
     auto fits_the_rest = [&](const Box& b, const double* = nullptr) {
         for (int e = 0; e < md.M; ++e)
@@ -274,19 +283,20 @@ Proof Prover::finish(const std::vector<int>& rows, const std::vector<double>& Y,
     };
     bool exists = false;
     if (!is_empty(E)) {
-        std::vector<Interval> narrow = pb_.nominal;
-        std::vector<double> fit;
+        std::vector<Interval>& narrow = narrow_;
+        narrow = pb_.nominal;  // keeps narrow_'s buffer
+        double fit[max_unknowns];
         if (least_squares_targets(rows, xt, narrow, fit)) {
             Box start = E;
             bool zero = true;
             if (!parametric) {  // a small box around the fit, inside the domain, that K0 maps into itself
                 zero = false;
-                const double scale = 1.0 + linalg::norm_inf(n, fit.data());
+                const double scale = 1.0 + linalg::norm_inf(n, fit);
                 for (double rho = 1e-9 * scale; rho <= 1e-3 * scale && !zero; rho *= 100.0) {
                     Box D0(n);
                     for (int i = 0; i < n; ++i) D0[i] = Interval(fit[i]) + Interval(-rho, rho);
                     if (!subset_of(D0, domain)) break;
-                    Box K0 = krawczyk(pb_, rows, narrow, D0, fit.data(), Y.data());
+                    Box K0 = krawczyk(pb_, rows, narrow, D0, fit, Y);
                     zero = interior_of(K0, D0);
                     start = intersect(D0, K0);
                 }
@@ -374,9 +384,10 @@ std::string check_input(const FKModel& md, const double* lengths, const Box& reg
     return {};
 }
 
-// The targets of one solve: the lengths within the tolerance (and the nominal ones, for the
-// existence test), made exact for the real platform over the region.
-Problem make_problem(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params) {
+// The targets of one solve into pb (bound to md): the lengths within the tolerance (and the
+// nominal ones, for the existence test), made exact for the real platform over the region.
+void fill_problem(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params,
+                  Problem& pb) {
     // Bound of |r| over the region (for the affine defect of C): r = P_1 - R b_1.
     Interval s(0.0), sb(0.0);
     for (int d = 0; d < 3; ++d) {
@@ -385,8 +396,15 @@ Problem make_problem(const FKModel& md, const double* lengths, const Box& region
     }
     const double pos_bound = (sqrt(s) + sqrt(sb)).hi;
     const double eps = std::max(params.tolerance, params.min_tolerance);
-    return Problem(md, make_targets(md, lengths, eps, params.min_tolerance, pos_bound),
-                   make_targets(md, lengths, 0.0, 0.0, pos_bound));
+    make_targets(md, lengths, eps, params.min_tolerance, pos_bound, pb.targets);
+    make_targets(md, lengths, 0.0, 0.0, pos_bound, pb.nominal);
+}
+
+Problem make_problem(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params) {
+    Problem pb;
+    pb.bind(md);
+    fill_problem(md, lengths, region, params, pb);
+    return pb;
 }
 
 // The strategy objects of one solve, built from the options (the only place that reads them).
@@ -419,17 +437,17 @@ struct Strategies {
 // region, else on a box around the Newton point that holds it. True when that decided the region.
 bool decide_at_once(Prover& prover, const Box& region, SolutionSet& solutions) {
     const int n = static_cast<int>(region.size());
-    std::vector<double> xt(n);
+    double xt[max_unknowns];
     for (int i = 0; i < n; ++i) xt[i] = region[i].mid();
-    std::vector<int> rows;  // the square subsystem Newton used serves the proof as well
+    Rows rows;  // the square subsystem Newton used serves the proof as well
     if (!prover.newton(xt, &rows)) return false;
     Proof p;
-    if (contains(region, xt.data())) p = prover.prove_domain(xt.data(), region, &rows);
+    if (contains(region, xt)) p = prover.prove_domain(xt, region, &rows);
     if (p.kind != Proof::solution) {
         // With a length tolerance the poses it allows can spread beyond the region and the Newton
         // point (a fit of noisy lengths) can lie outside it: a box around the Newton point that
         // holds the region, when proven, is what the statuses are about.
-        Proof q = prover.prove_around(xt.data(), region, &rows);
+        Proof q = prover.prove_around(xt, region, &rows);
         if (q.kind == Proof::solution || (p.kind == Proof::failed && q.kind != Proof::failed)) {
             p = std::move(q);
             solutions.search(p.domain);
@@ -555,45 +573,64 @@ bool BranchAndBound::next() {
 SolveResult summarize(const FKModel& md, const SolutionSet& solutions, std::vector<Box> unexplored,
                       const std::string& stop_reason) {
     SolveResult result;
+    std::vector<Box> open;
+    summarize(md, solutions, unexplored, stop_reason, result, open);
+    return result;
+}
+
+void summarize(const FKModel& md, const SolutionSet& solutions, const std::vector<Box>& unexplored,
+               const std::string& stop_reason, SolveResult& result, std::vector<Box>& open) {
     result.proofs = solutions.proofs();
+    result.solutions.clear();
+    result.reason.clear();
+    result.injective = false;
     // Leaves inside a domain found after them are accounted for. When a limit stopped the search,
     // the unexplored boxes join them: every solution in the region stays inside a returned box.
-    std::vector<Box> open;
+    open.clear();
     for (const Box& b : solutions.leaves())
         if (!solutions.covers(b)) open.push_back(b);
-    for (Box& b : unexplored)
-        if (!solutions.covers(b)) open.push_back(std::move(b));
+    for (const Box& b : unexplored)
+        if (!solutions.covers(b)) open.push_back(b);
     if (open.size() > 4000) {  // too many to cluster: one hull encloses them all
         Box all = open[0];
         for (const Box& b : open) all = hull(all, b);
         open.assign(1, all);
     }
-    std::vector<SolutionBox> proven, undecided;
-    for (const SolutionBox& s : solutions.found()) (s.proven ? proven : undecided).push_back(s);
-    for (Box& b : cluster(std::move(open))) {
-        SolutionBox s;
-        s.box = b;
-        s.domain = std::move(b);
-        undecided.push_back(std::move(s));
-    }
-    for (SolutionBox& s : proven) result.solutions.push_back(std::move(s));
-    for (SolutionBox& s : undecided) result.solutions.push_back(std::move(s));
+    // Proven first, then the undecided: those found, and the clusters of open boxes.
+    std::size_t proven = 0, undecided = 0;
+    for (const SolutionBox& s : solutions.found())
+        if (s.proven) {
+            result.solutions.push_back(s);
+            ++proven;
+        }
+    for (const SolutionBox& s : solutions.found())
+        if (!s.proven) {
+            result.solutions.push_back(s);
+            ++undecided;
+        }
+    if (!open.empty())
+        for (Box& b : cluster(std::move(open))) {
+            SolutionBox s;
+            s.box = b;
+            s.domain = b;
+            result.solutions.push_back(s);
+            ++undecided;
+        }
     for (SolutionBox& s : result.solutions) position_enclosure(md, s.box, s.position);
 
     if (!stop_reason.empty()) {
         result.status = Status::undecided;
         result.reason = stop_reason;
-    } else if (!undecided.empty() || solutions.ambiguous()) {
+    } else if (undecided > 0 || solutions.ambiguous()) {
         result.status = Status::undecided;
         result.reason = solutions.ambiguous() ? "two proven solution boxes overlap"
-                                              : std::to_string(undecided.size()) + " box(es) could not be decided";
-    } else if (proven.empty()) {
+                                              : std::to_string(undecided) + " box(es) could not be decided";
+    } else if (proven == 0) {
         result.status = Status::none;
     } else {
-        result.status = proven.size() == 1 ? Status::unique : Status::multiple;
+        result.status = proven == 1 ? Status::unique : Status::multiple;
         result.injective = true;  // every proven box is a uniqueness domain
     }
-    return result;
 }
 
 // ---- length tolerance: witness and enclosure ----------------------------------------------------------
@@ -884,28 +921,83 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
 
 // ---- entry points -------------------------------------------------------------------------------------
 
-SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params) {
+// ---- the workspace ------------------------------------------------------------------------------------
+
+struct SolveWorkspace::Impl {
+    const FKModel* model = nullptr;
+    SolverParams params;  // the options the strategies read (they keep a reference to it)
+    Problem pb;
+    std::unique_ptr<Strategies> strategies;
+    SolutionSet solutions{Box()};
+    std::vector<Box> open;  // summarize's undecided boxes
+
+    // Ready for a solve of md with these options: the strategies are rebuilt when the model or an
+    // option they read at construction changed.
+    void prepare(const FKModel& md, const SolverParams& p) {
+        const bool same = strategies && model == &md && p.hc4_ratio == params.hc4_ratio &&
+                          p.hc4_max_iter == params.hc4_max_iter && p.newton == params.newton &&
+                          p.newton_size == params.newton_size && p.prove_size == params.prove_size &&
+                          p.bisector == params.bisector && p.buffer == params.buffer;
+        params = p;  // short option strings: no allocation
+        if (same) {
+            strategies->buffer.clear();
+            return;
+        }
+        model = &md;
+        pb.bind(md);
+        pb.targets.resize(md.M);
+        pb.nominal.resize(md.M);
+        strategies = std::make_unique<Strategies>(pb, params);
+        strategies->buffer.reserve(256);  // a reserved pool: most branch-and-bound solves stay within it
+    }
+};
+
+SolveWorkspace::SolveWorkspace() : impl_(std::make_unique<Impl>()) {}
+SolveWorkspace::~SolveWorkspace() = default;
+SolveWorkspace::SolveWorkspace(SolveWorkspace&&) noexcept = default;
+SolveWorkspace& SolveWorkspace::operator=(SolveWorkspace&&) noexcept = default;
+
+// ---- entry points -------------------------------------------------------------------------------------
+
+void solve_interval(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params,
+                    SolveWorkspace& workspace, SolveResult& out) {
     Limits limits{params.max_boxes, params.max_time_s, std::chrono::steady_clock::now()};
     std::string bad = check_input(md, lengths, region, params);
-    if (!bad.empty()) return invalid(bad);
-    Problem pb = make_problem(md, lengths, region, params);
-    if (params.enclose) return solve_with_tolerance(pb, region, params, limits);
-    Strategies s(pb, params);
-    SolutionSet solutions(region);
+    if (!bad.empty()) {
+        out = invalid(bad);
+        return;
+    }
+    if (params.enclose) {
+        out = solve_with_tolerance(make_problem(md, lengths, region, params), region, params, limits);
+        return;
+    }
+    SolveWorkspace::Impl& w = *workspace.impl_;
+    w.prepare(md, params);
+    fill_problem(md, lengths, region, w.params, w.pb);
+    Strategies& s = *w.strategies;
+    w.solutions.reset(region);
     const double prove_width = params.prove ? params.prove_size * platform_size(md) : -1.0;
-    BranchAndBound search(s.contractor, *s.bisector, s.buffer, s.prover, solutions, prove_width, params.accuracy,
+    BranchAndBound search(s.contractor, *s.bisector, s.buffer, s.prover, w.solutions, prove_width, params.accuracy,
                           limits);
     long boxes = 1;  // the fast path decides in one box
-    if (!(params.fast_proof && decide_at_once(s.prover, region, solutions))) {
+    if (!(params.fast_proof && decide_at_once(s.prover, region, w.solutions))) {
         search.start(region);
         while (search.next()) {
         }
         boxes = search.boxes();
     }
-    SolveResult result = summarize(md, solutions, search.unexplored(), search.stop_reason());
-    result.boxes = boxes;
-    result.searched = solutions.searched();
-    result.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - limits.start).count();
+    summarize(md, w.solutions, search.unexplored(), search.stop_reason(), out, w.open);
+    out.boxes = boxes;
+    out.fit.clear();
+    out.pose_box.clear();
+    out.searched = w.solutions.searched();
+    out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - limits.start).count();
+}
+
+SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params) {
+    SolveWorkspace workspace;
+    SolveResult result;
+    solve_interval(md, lengths, region, params, workspace, result);
     return result;
 }
 
@@ -919,8 +1011,10 @@ std::vector<SolveResult> solve_interval_batch(const FKModel& md, const double* l
     }
     std::atomic<std::size_t> next{0};
     auto work = [&] {
+        SolveWorkspace workspace;  // one per thread, reused by its solves
         for (std::size_t i; (i = next.fetch_add(1)) < count;)
-            out[i] = solve_interval(md, lengths + i * md.m, regions.size() == 1 ? regions[0] : regions[i], params);
+            solve_interval(md, lengths + i * md.m, regions.size() == 1 ? regions[0] : regions[i], params, workspace,
+                           out[i]);
     };
     int t = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     t = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(t), std::max<std::size_t>(count, 1)));

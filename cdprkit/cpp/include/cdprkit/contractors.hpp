@@ -19,16 +19,25 @@
 
 namespace cdprkit {
 
+// The rows of a square subsystem (n <= 12 equation indices), stored inline.
+using Rows = SmallVector<int, max_unknowns>;
+
 // A model plus the targets of one solve: g_e(x) must lie in targets[e] for every equation e.
 struct Problem {
     const FKModel* model = nullptr;
     std::vector<Interval> targets;  // what the solve certifies (lengths within the tolerance)
     std::vector<Interval> nominal;  // narrow targets around the measured lengths (existence test)
-    std::vector<int> forced_rows;   // rows every square subsystem must contain (the pair equations)
+    Rows forced_rows;               // rows every square subsystem must contain (the pair equations)
 
     Problem() = default;
     Problem(const FKModel& md, std::vector<Interval> t, std::vector<Interval> nom)
-        : model(&md), targets(std::move(t)), nominal(std::move(nom)) {
+        : targets(std::move(t)), nominal(std::move(nom)) {
+        bind(md);
+    }
+    // For a Problem kept between solves (SolveWorkspace): the model; targets are refilled per solve.
+    void bind(const FKModel& md) {
+        model = &md;
+        forced_rows.clear();
         for (int j = 0; j < md.npairs; ++j) forced_rows.push_back(md.m + j);
     }
 };
@@ -156,27 +165,27 @@ class OrientationFilter : public Contractor {
 
 // Rows of a well-conditioned square subsystem at point xt: every pair equation, then the cable
 // equations chosen by Gram-Schmidt with row pivoting on the normalised Jacobian.
-inline bool choose_square_rows(const Problem& pb, const double* xt, std::vector<int>& rows) {
+inline bool choose_square_rows(const Problem& pb, const double* xt, Rows& rows) {
     const FKModel& md = *pb.model;
-    std::vector<double> J(md.M * md.n);
+    linalg::Scratch<double, 32 * max_unknowns> J(std::size_t(md.M) * md.n);
     for (int e = 0; e < md.M; ++e) equation_gradient(md, e, xt, J.data() + e * md.n);
     return linalg::select_rows(md.M, md.n, J.data(), pb.forced_rows, rows);
 }
 
 // Preconditioner Y = J_rows(xt)^-1 (a plain double matrix).
-inline bool preconditioner(const Problem& pb, const std::vector<int>& rows, const double* xt, double* Y) {
+inline bool preconditioner(const Problem& pb, const Rows& rows, const double* xt, double* Y) {
     const FKModel& md = *pb.model;
     const int n = md.n;
-    std::vector<double> A(n * n);
-    for (int r = 0; r < n; ++r) equation_gradient(md, rows[r], xt, A.data() + r * n);
-    return linalg::inverse(n, A.data(), Y);
+    double A[max_unknowns * max_unknowns];
+    for (int r = 0; r < n; ++r) equation_gradient(md, rows[r], xt, A + r * n);
+    return linalg::inverse(n, A, Y);
 }
 
 // Preconditioned linearisation of the subsystem on box X around xt in X, in midpoint-radius form:
 //   A = Y J_rows(X) in Am +- Ar (n x n), b = -Y (g_rows(xt) - T_rows) in bm +- br (n).
 // Every zero x in X of g_rows - t (t in T) satisfies A (x - xt) contains b. Returns false when
 // something is not finite (no linearisation to use). Buffers hold at least n * n values.
-inline bool linearise_midrad(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
+inline bool linearise_midrad(const Problem& pb, const Rows& rows, const std::vector<Interval>& targets,
                              const Box& X, const double* xt, const double* Y, double* Am, double* Ar, double* bm,
                              double* br) {
     const FKModel& md = *pb.model;
@@ -197,16 +206,14 @@ inline bool linearise_midrad(const Problem& pb, const std::vector<int>& rows, co
 }
 
 // The same linearisation as intervals (for Gauss-Seidel): A (n x n) and b (n).
-inline bool linearise(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
-                      const Box& X, const double* xt, const double* Y, std::vector<Interval>& A,
-                      std::vector<Interval>& b) {
+// A holds n * n intervals, b n.
+inline bool linearise(const Problem& pb, const Rows& rows, const std::vector<Interval>& targets,
+                      const Box& X, const double* xt, const double* Y, Interval* A, Interval* b) {
     const int n = pb.model->n;
     double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns], bm[max_unknowns], br[max_unknowns];
-    A.resize(n * n);
-    b.resize(n);
     if (!linearise_midrad(pb, rows, targets, X, xt, Y, Am, Ar, bm, br)) {
-        std::fill(A.begin(), A.end(), Interval::entire());
-        std::fill(b.begin(), b.end(), Interval::entire());
+        std::fill(A, A + n * n, Interval::entire());
+        std::fill(b, b + n, Interval::entire());
         return false;
     }
     for (int i = 0; i < n * n; ++i) A[i] = midrad::join(Am[i], Ar[i]);
@@ -220,7 +227,7 @@ inline bool linearise(const Problem& pb, const std::vector<int>& rows, const std
 // compute: K is the whole space (no proof, no contraction).
 // b_radius (optional, n values): the radii of b, below which no K(X) can shrink (the spread that
 // the width of the targets alone causes).
-inline Box krawczyk(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
+inline Box krawczyk(const Problem& pb, const Rows& rows, const std::vector<Interval>& targets,
                     const Box& X, const double* xt, const double* Y, double* b_radius = nullptr) {
     const int n = pb.model->n;
     double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns], bm[max_unknowns], br[max_unknowns];
@@ -240,10 +247,10 @@ inline Box krawczyk(const Problem& pb, const std::vector<int>& rows, const std::
 
 // Preconditioned interval Gauss-Seidel on X (in place). Returns true when every new component lay
 // strictly inside the old one (then the subsystem has exactly one zero in X: Hansen-Sengupta).
-inline bool gauss_seidel(const Problem& pb, const std::vector<int>& rows, const std::vector<Interval>& targets,
+inline bool gauss_seidel(const Problem& pb, const Rows& rows, const std::vector<Interval>& targets,
                          Box& X, const double* xt, const double* Y) {
     const int n = pb.model->n;
-    std::vector<Interval> A, b;
+    Interval A[max_unknowns * max_unknowns], b[max_unknowns];
     if (!linearise(pb, rows, targets, X, xt, Y, A, b)) return false;
     bool strict = true;
     for (int i = 0; i < n; ++i) {
@@ -277,17 +284,19 @@ inline bool injective_on(const Problem& pb, const Box& X, const double* xt) {
     const FKModel& md = *pb.model;
     const int n = md.n, M = md.M;
     if (M > midrad::max_vector) return false;
-    std::vector<double> J(M * n), H(n * n, 0.0), Hinv(n * n), Z(n * M), Jm(M * n), Jr(M * n), W(M * n);
-    std::vector<Interval> G(n);
+    using Buffer = linalg::Scratch<double, 32 * max_unknowns>;
+    Buffer J(M * n), Z(n * M), Jm(M * n), Jr(M * n), W(M * n);
+    double H[max_unknowns * max_unknowns] = {}, Hinv[max_unknowns * max_unknowns];
+    Interval G[max_unknowns];
     for (int e = 0; e < M; ++e) {
         equation_gradient(md, e, xt, J.data() + e * n);
-        equation_gradient(md, e, X.data(), G.data());
+        equation_gradient(md, e, X.data(), G);
         for (int j = 0; j < n; ++j) midrad::split(G[j], Jm[e * n + j], Jr[e * n + j]);
     }
     for (int i = 0; i < n; ++i)
         for (int j = 0; j < n; ++j)
             for (int e = 0; e < M; ++e) H[i * n + j] += J[e * n + i] * J[e * n + j];
-    if (!linalg::inverse(n, H.data(), Hinv.data(), 1e-300)) return false;
+    if (!linalg::inverse(n, H, Hinv, 1e-300)) return false;
     for (int i = 0; i < n; ++i)  // Z = (J^T J)^-1 J^T
         for (int e = 0; e < M; ++e) {
             double z = 0.0;
@@ -310,13 +319,11 @@ inline bool injective_on(const Problem& pb, const Box& X, const double* xt) {
 
 // The linearisation point of an interval Newton step on x: its midpoint xt, the square subsystem
 // chosen there and the preconditioner Y (inverse of the subsystem's Jacobian at xt).
-inline bool newton_setup(const Problem& pb, const Box& x, std::vector<double>& xt, std::vector<int>& rows,
-                         std::vector<double>& Y) {
+// xt holds n values, Y n * n.
+inline bool newton_setup(const Problem& pb, const Box& x, double* xt, Rows& rows, double* Y) {
     const int n = pb.model->n;
-    xt.resize(n);
-    Y.resize(n * n);
     for (int i = 0; i < n; ++i) xt[i] = x[i].mid();
-    return choose_square_rows(pb, xt.data(), rows) && preconditioner(pb, rows, xt.data(), Y.data());
+    return choose_square_rows(pb, xt, rows) && preconditioner(pb, rows, xt, Y);
 }
 
 // Interval Newton (Gauss-Seidel form) on a square subsystem chosen at the box midpoint; the other
@@ -326,15 +333,15 @@ class NewtonGaussSeidel : public Contractor {
     explicit NewtonGaussSeidel(const Problem& pb, double max_width = 1e300) : pb_(pb), max_width_(max_width) {}
     void contract(Box& x) override {
         if (is_empty(x) || max_width(x) > max_width_) return;
-        std::vector<double> xt, Y;
+        double xt[max_unknowns], Y[max_unknowns * max_unknowns];
         if (!newton_setup(pb_, x, xt, rows_, Y)) return;
-        gauss_seidel(pb_, rows_, pb_.targets, x, xt.data(), Y.data());
+        gauss_seidel(pb_, rows_, pb_.targets, x, xt, Y);
     }
 
   private:
     const Problem& pb_;
     double max_width_;
-    std::vector<int> rows_;
+    Rows rows_;
 };
 
 class KrawczykContractor : public Contractor {
@@ -342,9 +349,9 @@ class KrawczykContractor : public Contractor {
     explicit KrawczykContractor(const Problem& pb, double max_width = 1e300) : pb_(pb), max_width_(max_width) {}
     void contract(Box& x) override {
         if (is_empty(x) || max_width(x) > max_width_) return;
-        std::vector<double> xt, Y;
+        double xt[max_unknowns], Y[max_unknowns * max_unknowns];
         if (!newton_setup(pb_, x, xt, rows_, Y)) return;
-        Box K = krawczyk(pb_, rows_, pb_.targets, x, xt.data(), Y.data());
+        Box K = krawczyk(pb_, rows_, pb_.targets, x, xt, Y);
         x = intersect(x, K);
         if (is_empty(x)) set_empty(x);
     }
@@ -352,7 +359,7 @@ class KrawczykContractor : public Contractor {
   private:
     const Problem& pb_;
     double max_width_;
-    std::vector<int> rows_;
+    Rows rows_;
 };
 
 // ---- combinators ----------------------------------------------------------------------------------

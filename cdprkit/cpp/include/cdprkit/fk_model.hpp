@@ -223,10 +223,11 @@ inline Interval orientation(const FKModel& md, const Interval* x) {
 // double-precision C exact for the real platform; they are of the order of 1e-15 m), and the
 // distance of each pair must lie within pair_slack of the platform's ||b_p - b_q|| (pair_slack = 0:
 // exactly the platform's distance, enclosed).
-inline std::vector<Interval> make_targets(const FKModel& md, const double* lengths, double tolerance,
-                                          double pair_slack, double position_bound) {
+// Into T (resized to M: no allocation once it has the capacity).
+inline void make_targets(const FKModel& md, const double* lengths, double tolerance, double pair_slack,
+                         double position_bound, std::vector<Interval>& T) {
     const Interval positive(0.0, std::numeric_limits<double>::infinity());
-    std::vector<Interval> T(md.M);
+    T.resize(md.M);
     for (int i = 0; i < md.m; ++i) {
         Interval eps = Interval(tolerance) + Interval(md.model_error[i]) +
                        Interval(md.affine_defect[i]) * Interval(position_bound);
@@ -242,6 +243,12 @@ inline std::vector<Interval> make_targets(const FKModel& md, const double* lengt
             T[md.m + j] = md.pair_targets[j];
         }
     }
+}
+
+inline std::vector<Interval> make_targets(const FKModel& md, const double* lengths, double tolerance,
+                                          double pair_slack, double position_bound) {
+    std::vector<Interval> T;
+    make_targets(md, lengths, tolerance, pair_slack, position_bound, T);
     return T;
 }
 

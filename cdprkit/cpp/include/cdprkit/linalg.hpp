@@ -10,6 +10,26 @@
 namespace cdprkit {
 namespace linalg {
 
+// n values of T: on the stack up to N, else on the heap (sizes that grow with the number of
+// cables: the solver's hot paths allocate nothing for robots of up to 26 cables).
+template <class T, std::size_t N>
+class Scratch {
+  public:
+    explicit Scratch(std::size_t n) {
+        if (n > N) heap_.resize(n);
+        data_ = n > N ? heap_.data() : stack_;
+    }
+    Scratch(const Scratch&) = delete;
+    Scratch& operator=(const Scratch&) = delete;
+    T* data() { return data_; }
+    T& operator[](std::size_t i) { return data_[i]; }
+
+  private:
+    T stack_[N];
+    std::vector<T> heap_;
+    T* data_;
+};
+
 // Sizes up to this are worked on the stack (3 f with f <= 4, and the 6 pose coordinates: every
 // caller's), so the hot paths allocate nothing here.
 constexpr int stack_dim = 12;
@@ -88,11 +108,13 @@ inline double norm_inf(int n, const double* x) {
 // rows chosen so far (Gram-Schmidt with row pivoting). Returns false if fewer than n independent
 // rows exist. `rows` receives the chosen row indices. The residuals of all candidate rows are
 // updated once per chosen row (modified Gram-Schmidt, each projection done twice for stability).
-inline bool select_rows(int M, int n, const double* J, const std::vector<int>& forced,
-                        std::vector<int>& rows, double rel_tol = 1e-10) {
+template <class RowList>  // std::vector<int> or cdprkit::Rows
+bool select_rows(int M, int n, const double* J, const RowList& forced, RowList& rows, double rel_tol = 1e-10) {
     rows.clear();
-    std::vector<double> res(J, J + M * n);  // residual of each row, normalised to unit length
-    std::vector<char> used(M, 0);
+    Scratch<double, 32 * 12> res(std::size_t(M) * n);  // residual of each row, normalised to unit length
+    std::copy(J, J + M * n, res.data());
+    Scratch<char, 32> used(M);
+    std::fill(used.data(), used.data() + M, 0);
     for (int r = 0; r < M; ++r) {
         double norm = std::sqrt(dot(n, res.data() + r * n, res.data() + r * n));
         for (int j = 0; j < n; ++j) res[r * n + j] = norm > 0.0 ? res[r * n + j] / norm : 0.0;

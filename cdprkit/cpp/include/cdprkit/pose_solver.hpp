@@ -11,6 +11,7 @@
 // so its certificate is never weaker than the certified method's.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -56,6 +57,14 @@ struct CellBound {
     double lookup(int f, const double* guess) const;
 };
 
+// Per-call data of a PoseSolver (Pinocchio's Data): the solver's workspace, its result and the
+// network's scratch, reused from call to call so that a solve allocates nothing after the first.
+struct PoseWorkspace {
+    SolveWorkspace solve;
+    SolveResult result;
+    std::vector<double> network;
+};
+
 class PoseSolver {
   public:
     // platform: m x 3 attachment points (for the residual); bound: 3f half-widths of the box around
@@ -65,9 +74,13 @@ class PoseSolver {
 
     // The certified method for one length vector (m values). params: the first solve's (fast_proof
     // as given); the widening solves run without fast_proof, as in the batch path.
+    // Without a workspace: the calling thread's own for this solver (thread-safe).
     PoseResult solve(const double* lengths, const SolverParams& params) const;
+    PoseResult solve(const double* lengths, const SolverParams& params, PoseWorkspace& workspace) const;
     // One solve on a given region, no widening (the tracker's first try).
     PoseResult solve_in(const double* lengths, const Box& region, const SolverParams& params) const;
+    PoseResult solve_in(const double* lengths, const Box& region, const SolverParams& params,
+                        PoseWorkspace& workspace) const;
 
     const FKModel& model() const { return model_; }
     const Box& workspace() const { return workspace_; }
@@ -75,7 +88,9 @@ class PoseSolver {
 
   private:
     bool reject(const double* lengths, PoseResult& out) const;  // invalid_input: NaN, inf, < 0
-    void solve_region(const double* lengths, const Box& region, const SolverParams& params, PoseResult& out) const;
+    void solve_region(const double* lengths, const Box& region, const SolverParams& params, PoseWorkspace& ws,
+                      PoseResult& out) const;
+    PoseWorkspace& thread_workspace() const;  // this thread's workspace for this solver
     void finish(const double* lengths, PoseResult& out) const;  // pose, residual
 
     FKModel model_;
@@ -85,6 +100,7 @@ class PoseSolver {
     Box workspace_;
     double widening_;
     CellBound cells_;
+    std::uint64_t id_;  // never reused: keys the threads' workspaces
 };
 
 class PoseTracker {  // cdprkit::Tracker (cdprkit.hpp) is the public wrapper
@@ -98,6 +114,7 @@ class PoseTracker {  // cdprkit::Tracker (cdprkit.hpp) is the public wrapper
 
   private:
     std::shared_ptr<const PoseSolver> solver_;
+    PoseWorkspace workspace_;  // the tracker's own (a tracker is not shared between threads)
     double max_speed_, max_angular_speed_;
     std::vector<double> reach_;  // per reference point: distance from the platform origin (metres)
     bool have_last_ = false;

@@ -8,7 +8,6 @@
 #pragma once
 
 #include <chrono>
-#include <deque>
 #include <memory>
 #include <string>
 #include <vector>
@@ -103,30 +102,39 @@ class SmearBisector : public Bisector {
 // "smear" or "widest" (anything else is widest): the one place that reads the option string.
 std::unique_ptr<Bisector> make_bisector(const std::string& name, const Problem& pb);
 
+// The boxes waiting to be processed, in one vector that keeps its capacity between solves (the
+// reserved pool of a SolveWorkspace): LIFO pops the back, FIFO advances a head index.
 class Buffer {
   public:
     explicit Buffer(bool lifo) : lifo_(lifo) {}
     // "lifo" (depth first) or "fifo" (breadth first); anything else is LIFO.
     static Buffer named(const std::string& name) { return Buffer(name != "fifo"); }
-    void push(Box b) { items_.push_back(std::move(b)); }
+    void push(const Box& b) { items_.push_back(b); }
     Box pop() {
         Box b;
         if (lifo_) {
-            b = std::move(items_.back());
+            b = items_.back();
             items_.pop_back();
         } else {
-            b = std::move(items_.front());
-            items_.pop_front();
+            b = items_[head_++];
         }
+        if (head_ == items_.size()) clear();
         return b;
     }
-    bool empty() const { return items_.empty(); }
-    std::size_t size() const { return items_.size(); }
-    std::deque<Box>& items() { return items_; }
+    bool empty() const { return head_ == items_.size(); }
+    std::size_t size() const { return items_.size() - head_; }
+    void clear() {
+        items_.clear();
+        head_ = 0;
+    }
+    void reserve(std::size_t n) { items_.reserve(n); }
+    // The boxes still waiting, oldest first.
+    std::vector<Box> remaining() const { return {items_.begin() + static_cast<long>(head_), items_.end()}; }
 
   private:
     bool lifo_;
-    std::deque<Box> items_;
+    std::vector<Box> items_;
+    std::size_t head_ = 0;  // FIFO: items before it are taken
 };
 
 // Outcome of one proof attempt.
@@ -149,30 +157,34 @@ class Prover {
     // Proof on exactly the domain x (xt in x, no inflation): failed unless Krawczyk maps x into its
     // interior, i.e. unless the whole of x is a uniqueness domain.
     // rows: the square subsystem to use (chosen at xt when null).
-    Proof prove_domain(const double* xt, const Box& x, const std::vector<int>* rows = nullptr);
+    Proof prove_domain(const double* xt, const Box& x, const Rows* rows = nullptr);
     // Proofs on boxes around xt that hold x, 1.5x, 3x, ... the farthest distance from xt to x, up
     // to half the prove size: for a length tolerance whose poses spread beyond x. The first
     // solution wins; a box shown empty is returned unless a wider one holds a solution.
-    Proof prove_around(const double* xt, const Box& x, const std::vector<int>* rows = nullptr);
-    // Point Newton iterations on a square subsystem (chosen at the start, returned in rows_used);
-    // false when they do not converge.
-    bool newton(std::vector<double>& x, std::vector<int>* rows_used = nullptr);
+    Proof prove_around(const double* xt, const Box& x, const Rows* rows = nullptr);
+    // Point Newton iterations on a square subsystem (chosen at the start, returned in rows_used)
+    // from x (n values, in place); false when they do not converge.
+    bool newton(double* x, Rows* rows_used = nullptr);
 
   private:
-    // narrow[rows] := g_rows at the weighted least-squares fit `fit` of all equations (from start).
-    bool least_squares_targets(const std::vector<int>& rows, const std::vector<double>& start,
-                               std::vector<Interval>& narrow, std::vector<double>& fit);
+    // narrow[rows] := g_rows at the weighted least-squares fit `fit` (n values) of all equations
+    // (from start).
+    bool least_squares_targets(const Rows& rows, const double* start, std::vector<Interval>& narrow, double* fit);
     // Enclosures and the existence test on a proven uniqueness domain; K = Krawczyk image of it.
     // parametric: K proved the subsystem's uniqueness for every target value (else injectivity of
     // all equations proved at most one pose per length vector, and existence is checked apart).
-    Proof finish(const std::vector<int>& rows, const std::vector<double>& Y, const std::vector<double>& xt,
-                 const Box& domain, const Box& K, bool parametric);
+    Proof finish(const Rows& rows, const double* Y, const double* xt, const Box& domain, const Box& K,
+                 bool parametric);
     const Problem& pb_;
     const SolverParams& params_;
     HC4 hc4_;
     FixPoint hc4_fix_;
     OrientationFilter orient_;
     double around_limit_ = 0.0;  // largest half-width prove_around tries
+    // Per-equation scratch of finish (M values each), sized once: a proof allocates nothing.
+    std::vector<Interval> narrow_;
+    std::vector<double> weights_;
+    std::vector<char> in_rows_;
 };
 
 // The enclose path (length tolerance): about S, the rigid poses u = (r, XYZ angles) in a searched
@@ -221,6 +233,15 @@ class ToleranceProver {
 class SolutionSet {
   public:
     explicit SolutionSet(Box searched) : searched_(std::move(searched)) {}
+    // Empty again, about `searched` (the vectors keep their capacity for the next solve).
+    void reset(const Box& searched) {
+        searched_ = searched;
+        domains_.clear();
+        found_.clear();
+        leaves_.clear();
+        ambiguous_ = false;
+        proofs_ = 0;
+    }
     // The box the statuses are about: the region, or a proven domain around it (the fast path).
     const Box& searched() const { return searched_; }
     void search(Box searched) { searched_ = std::move(searched); }
@@ -270,7 +291,7 @@ class BranchAndBound {
     long boxes() const { return boxes_; }          // boxes taken from the buffer
     const std::string& stop_reason() const { return stop_reason_; }
     // The boxes still in the buffer (after a limit): unexplored, so possibly holding solutions.
-    std::vector<Box> unexplored() { return {buffer_.items().begin(), buffer_.items().end()}; }
+    std::vector<Box> unexplored() const { return buffer_.remaining(); }
 
   private:
     Contractor& contractor_;
@@ -290,6 +311,9 @@ class BranchAndBound {
 // position enclosures. stop_reason: why a limit stopped the search (empty if none did).
 SolveResult summarize(const FKModel& md, const SolutionSet& solutions, std::vector<Box> unexplored,
                       const std::string& stop_reason);
+// The same into `result` (its vectors keep their capacity); open: scratch for the undecided boxes.
+void summarize(const FKModel& md, const SolutionSet& solutions, const std::vector<Box>& unexplored,
+               const std::string& stop_reason, SolveResult& result, std::vector<Box>& open);
 
 // ---- entry points ------------------------------------------------------------------------------------
 
@@ -297,9 +321,32 @@ SolveResult summarize(const FKModel& md, const SolutionSet& solutions, std::vect
 Box pose_region_box(const FKModel& md, const double* pos_lo, const double* pos_hi, const double* ang_lo,
                     const double* ang_hi, int split);
 
+// What one solve needs besides its inputs, kept from solve to solve (Pinocchio's Data): the
+// problem's targets, the strategy objects, the buffer (a reserved pool of boxes) and the solution
+// set, built on the first solve and rebuilt only when the model or the options they read change.
+// After the first solve a solve allocates nothing on the heap, unless it needs more boxes or
+// solutions than any before it, or gives a reason (undecided, invalid_input), or takes the
+// enclose path. One per thread: not shared between concurrent solves.
+class SolveWorkspace {
+  public:
+    SolveWorkspace();
+    ~SolveWorkspace();
+    SolveWorkspace(SolveWorkspace&&) noexcept;
+    SolveWorkspace& operator=(SolveWorkspace&&) noexcept;
+    struct Impl;
+
+  private:
+    friend void solve_interval(const FKModel&, const double*, const Box&, const SolverParams&, SolveWorkspace&,
+                               SolveResult&);
+    std::unique_ptr<Impl> impl_;
+};
+
 // Solve for lengths (m values) in the reference-point box `region` (3f intervals). Never throws on
 // bad lengths or boxes: it returns status invalid_input with a reason.
 SolveResult solve_interval(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params);
+// The same with a workspace kept by the caller, into `out` (whose vectors keep their capacity).
+void solve_interval(const FKModel& md, const double* lengths, const Box& region, const SolverParams& params,
+                    SolveWorkspace& workspace, SolveResult& out);
 
 // Many solves: lengths (count x m), regions (count boxes, or one box shared by all); results in
 // input order. threads <= 0 uses the hardware concurrency.
