@@ -37,6 +37,8 @@ struct Network {
     std::vector<double> skip;                  // G x M x out (M monomials), empty: no skip term
     std::vector<double> residual_scale;        // G x out
 
+    static constexpr int max_outputs = 12;  // 3 f with f <= 4
+
     int monomial_count() const { return parent.empty() ? inputs + 1 : static_cast<int>(parent.back().size()); }
 
     static Activation activation_named(const std::string& name) {
@@ -52,6 +54,7 @@ struct Network {
     void check() const {
         if (widths.size() < 2 || widths.front() != inputs || widths.back() * groups != outputs)
             throw std::invalid_argument("network widths do not match its inputs and outputs");
+        if (outputs > max_outputs) throw std::invalid_argument("at most 12 network outputs (4 reference points)");
         if (weights.size() != widths.size() - 1 || biases.size() != weights.size())
             throw std::invalid_argument("one weight matrix and bias per layer needed");
         for (std::size_t j = 0; j + 1 < widths.size(); ++j)
@@ -81,6 +84,37 @@ struct Network {
         return v;
     }
 
+    // y[0..per) = sum over c < count of v(c) S[c, 0..per), summed in the order of c (the same sums as
+    // a plain loop, bit for bit). For the usual widths (P > 0: 12 outputs, 9 planar) the
+    // accumulators stay in vector registers; the skip term is most of the network's work.
+    template <int P, class Coefficient>
+    CDPRKIT_INLINE static void rows_sum(int count, int per, Coefficient v, const double* __restrict S,
+                                        double* __restrict y) {
+        if constexpr (P > 0) {
+            double acc[P] = {};
+            for (int c = 0; c < count; ++c) {
+                const double s = v(c);
+                const double* __restrict row = S + std::size_t(c) * P;
+                for (int k = 0; k < P; ++k) acc[k] += s * row[k];
+            }
+            for (int k = 0; k < P; ++k) y[k] = acc[k];
+        } else {
+            for (int k = 0; k < per; ++k) y[k] = 0.0;
+            for (int c = 0; c < count; ++c) {
+                const double s = v(c);
+                const double* __restrict row = S + std::size_t(c) * per;
+                for (int k = 0; k < per; ++k) y[k] += s * row[k];
+            }
+        }
+    }
+
+    template <class Coefficient>
+    CDPRKIT_INLINE static void skip_sum(int count, int per, Coefficient v, const double* S, double* y) {
+        if (per == 12) rows_sum<12>(count, per, v, S, y);
+        else if (per == 9) rows_sum<9>(count, per, v, S, y);
+        else rows_sum<0>(count, per, v, S, y);
+    }
+
     // One sample: lengths (m) -> outputs (3 f). scratch is reused between calls of one thread.
     // (AVX2 where the CPU has it: the products are most of the time; see interval.hpp.)
     CDPRKIT_VECTOR_KERNEL
@@ -98,12 +132,12 @@ struct Network {
             double f = squared ? lengths[i] * lengths[i] : lengths[i];
             x[i] = 2.0 * (f - low[i]) / (high[i] - low[i]) - 1.0;
         }
-        if (!skip.empty()) {  // monomials of [1, x], level by level
-            double* ext = next + M;  // [1, x] (inputs + 1 values)
+        double* ext = next + M;  // [1, x] (inputs + 1 values)
+        if (!skip.empty()) {  // monomials of [1, x], level by level; the last one is fused with its product
             ext[0] = 1.0;
             std::copy(x, x + inputs, ext + 1);
             std::copy(ext, ext + inputs + 1, mono);
-            for (std::size_t L = 0; L < parent.size(); ++L) {
+            for (std::size_t L = 0; L + 1 < parent.size(); ++L) {
                 const std::vector<int>& p = parent[L];
                 const std::vector<int>& q = last[L];
                 for (std::size_t c = 0; c < p.size(); ++c) next[c] = mono[p[c]] * ext[q[c]];
@@ -118,11 +152,11 @@ struct Network {
                 const int in = widths[j], width = widths[j + 1];
                 const double* W = weights[j].data() + std::size_t(g) * in * width;
                 const double* bias = biases[j].data() + std::size_t(g) * width;
-                double* o = (j % 2 == 0) ? a : b;
+                double* __restrict o = (j % 2 == 0) ? a : b;
                 for (int k = 0; k < width; ++k) o[k] = 0.0;
                 for (int i = 0; i < in; ++i) {
                     const double hi = h[i];
-                    const double* row = W + std::size_t(i) * width;
+                    const double* __restrict row = W + std::size_t(i) * width;
                     for (int k = 0; k < width; ++k) o[k] += hi * row[k];
                 }
                 for (int k = 0; k < width; ++k) o[k] += bias[k];
@@ -136,13 +170,15 @@ struct Network {
             } else {
                 const double* S = skip.data() + std::size_t(g) * M * per;
                 const double* scale = residual_scale.data() + std::size_t(g) * per;
-                for (int k = 0; k < per; ++k) y[k] = 0.0;
-                for (int c = 0; c < M; ++c) {
-                    const double v = mono[c];
-                    const double* row = S + std::size_t(c) * per;
-                    for (int k = 0; k < per; ++k) y[k] += v * row[k];
+                double sum[max_outputs];
+                if (parent.empty()) {
+                    skip_sum(M, per, [&](int c) { return mono[c]; }, S, sum);
+                } else {  // the last level's monomial c is parent(c) of the level before times last(c)
+                    const int* __restrict p = parent.back().data();
+                    const int* __restrict q = last.back().data();
+                    skip_sum(M, per, [&](int c) { return mono[p[c]] * ext[q[c]]; }, S, sum);
                 }
-                for (int k = 0; k < per; ++k) y[k] = h[k] * scale[k] + y[k];
+                for (int k = 0; k < per; ++k) y[k] = h[k] * scale[k] + sum[k];
             }
         }
         for (int k = 0; k < outputs; ++k) out[k] = out[k] * std[k] + mean[k];
