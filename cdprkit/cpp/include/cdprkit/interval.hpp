@@ -343,9 +343,37 @@ CDPRKIT_INLINE Interval join(double m, double r) { return Interval::outward(m - 
 // sum, never a single entry, so that it cannot underflow while the rounding it covers does not.
 // The bodies are inlined into each clone; the tests also compile them for one target each
 // (cdprkit._core midrad_* with kernel="default" / "avx2") to check that the clones agree.
+// The same sums for P columns known at compile time (12: the Jacobian, 1: a vector, 6: poses), each
+// in the same order as below, so the same bits: the accumulators of a row stay in registers.
+template <int P>
+CDPRKIT_INLINE void point_times_fixed(int n, int k, const double* __restrict Y, const double* __restrict Mm,
+                                      const double* __restrict Mr, double* __restrict Om, double* __restrict Or) {
+    const double g = gamma(k), factor = safety(k);
+    for (int i = 0; i < n; ++i) {
+        double om[P] = {}, spread[P] = {}, size[P] = {};
+        for (int j = 0; j < k; ++j) {
+            const double y = Y[i * k + j], ay = std::fabs(y);
+            const double* __restrict mm = Mm + j * P;
+            const double* __restrict mr = Mr + j * P;
+            for (int l = 0; l < P; ++l) {
+                om[l] += y * mm[l];
+                spread[l] += ay * mr[l];
+                size[l] += ay * std::fabs(mm[l]);
+            }
+        }
+        for (int l = 0; l < P; ++l) {
+            Om[i * P + l] = om[l];
+            Or[i * P + l] = radius_up(spread[l] + g * size[l], k, factor);
+        }
+    }
+}
+
 CDPRKIT_INLINE void point_times_body(int n, int k, int p, const double* __restrict Y, const double* __restrict Mm,
                                      const double* __restrict Mr, double* __restrict Om, double* __restrict Or,
                                      double* __restrict W) {
+    if (p == 12) return point_times_fixed<12>(n, k, Y, Mm, Mr, Om, Or);
+    if (p == 6) return point_times_fixed<6>(n, k, Y, Mm, Mr, Om, Or);
+    if (p == 1) return point_times_fixed<1>(n, k, Y, Mm, Mr, Om, Or);
     const double g = gamma(k), factor = safety(k);
     double spread[max_vector], size[max_vector];  // one row of |Y| Mr and of |Y| |Mm|
     for (int i = 0; i < k * p; ++i) W[i] = std::fabs(Mm[i]);
