@@ -170,14 +170,14 @@ inline FKModel FKModel::build(int m, int f, const double* anchors, const double*
 
 // u_d = sum_k C_ik P_k,d - a_i,d : world position of cable i's platform point minus its anchor.
 template <class T>
-T cable_offset(const FKModel& md, int i, int d, const T* x) {
+CDPRKIT_INLINE T cable_offset(const FKModel& md, int i, int d, const T* x) {
     T u = T(-md.anchors[3 * i + d]);
     for (const auto& t : md.terms[i]) u = u + t.second * x[3 * t.first + d];
     return u;
 }
 
 template <class T>
-T equation_value(const FKModel& md, int e, const T* x) {
+CDPRKIT_INLINE T equation_value(const FKModel& md, int e, const T* x) {
     T s = T(0.0);
     if (e < md.m) {
         for (int d = 0; d < 3; ++d) s = s + square(cable_offset(md, e, d, x));
@@ -190,7 +190,7 @@ T equation_value(const FKModel& md, int e, const T* x) {
 
 // Row e of the Jacobian (n entries, zeros included).
 template <class T>
-void equation_gradient(const FKModel& md, int e, const T* x, T* grad) {
+CDPRKIT_INLINE void equation_gradient(const FKModel& md, int e, const T* x, T* grad) {
     for (int j = 0; j < md.n; ++j) grad[j] = T(0.0);
     if (e < md.m) {
         for (int d = 0; d < 3; ++d) {
