@@ -176,7 +176,7 @@ Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint
     if (!preconditioner(pb_, rows, xt, Y)) return {};
     double b_radius[max_unknowns];
     Box K = krawczyk(pb_, rows, pb_.targets, x, xt, Y, b_radius);
-    if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true);
+    if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true, b_radius);
     // The parametric test cannot hold when a length tolerance spreads the subsystem's zeros (the
     // width of b) over about the box or more; injectivity of all the equations on x still proves
     // at most one pose per length vector. Only for such tolerance-sized boxes (elsewhere branch
@@ -193,13 +193,14 @@ Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint
 namespace {
 // E := E n K(E) (every zero in E stays), each time around the new midpoint, while the widths
 // shrink by 10 % and until `done(E, b_radius)`, at most `iterations` times. b_radius: the radii
-// of the last K's constant term b, below which no K can shrink (the targets' own spread).
+// of the last K's constant term b, below which no K can shrink (the targets' own spread); b_start:
+// those of the K that gave E, if any.
 template <class Done>
 Box refine(const Problem& pb, const Rows& rows, const std::vector<Interval>& targets, Box E, const double* Y,
-           int iterations, Done done) {
+           int iterations, Done done, const double* b_start = nullptr) {
     const int n = pb.model->n;
     double xm[max_unknowns], b_radius[max_unknowns];
-    for (int i = 0; i < n; ++i) b_radius[i] = 0.0;
+    for (int i = 0; i < n; ++i) b_radius[i] = b_start ? b_start[i] : 0.0;
     for (int it = 0; it < iterations && !done(E, b_radius); ++it) {
         double before = sum_width(E);
         for (int i = 0; i < n; ++i) xm[i] = E[i].mid();
@@ -252,7 +253,7 @@ bool Prover::least_squares_targets(const Rows& rows, const double* start, std::v
 }
 
 Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const Box& domain, const Box& K,
-                     bool parametric) {
+                     bool parametric, const double* b_radius) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
     Proof out;
@@ -266,7 +267,25 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
             if (b[i].width() > std::max(3.0 * b_radius[i], noise)) return false;
         return true;
     };
-    Box E = refine(pb_, rows, pb_.targets, intersect(domain, K), Y, 40, near_floor);
+    // After a parametric proof, a box B = xt +- (4 b + noise) that Krawczyk maps into its interior
+    // holds the subsystem's zero for every target value (existence in B; uniqueness in the
+    // domain), so the refinement can start from B n K(B), near the floor, instead of from the
+    // whole domain (one Krawczyk step instead of several). Otherwise it starts from the domain.
+    Box start = intersect(domain, K);
+    double b_start[max_unknowns];
+    bool tight = false;
+    if (parametric && b_radius) {
+        Box B(n);
+        for (int i = 0; i < n; ++i) B[i] = Interval(xt[i]) + Interval(-(4.0 * b_radius[i] + 16.0 * noise), 4.0 * b_radius[i] + 16.0 * noise);
+        if (subset_of(B, start)) {
+            double xm[max_unknowns];
+            for (int i = 0; i < n; ++i) xm[i] = B[i].mid();
+            Box KB = krawczyk(pb_, rows, pb_.targets, B, xm, Y, b_start);
+            tight = interior_of(KB, B);
+            if (tight) start = intersect(B, KB);
+        }
+    }
+    Box E = refine(pb_, rows, pb_.targets, start, Y, 40, near_floor, tight ? b_start : nullptr);
     // Existence: a point x_ls that fits every equation as well as possible (weighted least squares,
     // weights 1 / radius of each target) gives narrowed targets N_rows = g_rows(x_ls), inside the
     // targets. After a parametric proof on the domain the subsystem has a zero for N in it, in E;
