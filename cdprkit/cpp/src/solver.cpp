@@ -143,10 +143,13 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         for (int i = 0; i < n; ++i) b[i] = Interval(xt[i]) + Interval(-r, r);
         return b;
     };
-    Box K;  // Krawczyk image of the last domain tried
+    Box K, proven;  // Krawczyk images of the last domain tried and of the last one proven
+    double b_radius[max_unknowns];  // the same for every box around xt (b does not depend on it)
     auto proves = [&](const Box& b) {
-        K = krawczyk(pb_, rows, pb_.targets, b, xt, Y);
-        return interior_of(K, b);
+        K = krawczyk(pb_, rows, pb_.targets, b, xt, Y, b_radius);
+        if (!interior_of(K, b)) return false;
+        proven = K;
+        return true;
     };
     // Radii from the box's down to just above the Newton correction, by factors of 4.
     for (int attempt = 0; attempt < 10; ++attempt, rho /= 4.0) {
@@ -159,9 +162,7 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         // neighbouring boxes (no cluster of undecided boxes around the solution).
         for (int grow = 0; grow < 12 && proves(around(4.0 * rho)); ++grow) rho *= 4.0;
         if (proves(around(2.0 * rho))) rho *= 2.0;
-        Box domain = around(rho);
-        proves(domain);  // K of the chosen domain (the last try may have failed)
-        return finish(rows, Y, xt, domain, K, true);
+        return finish(rows, Y, xt, around(rho), proven, true, b_radius);  // proven: K of that domain
     }
     return {};
 }
