@@ -57,11 +57,9 @@ def test_lengths_within_the_tolerance_are_never_called_inconsistent(ipanema3_bun
         noisy = lengths + tol * rng.choice([-0.999, 0.999], lengths.shape)  # at the edge of the tolerance
         result = ipanema3_bundle.solve_many(noisy, tolerance=tol)
         assert not (result.status == "inconsistent").any(), result.counts()
-        # the poses that fit are very few here (every length at the edge), so the least-squares
-        # pose (and its minimax reweighting) may miss them: undecided then, never a wrong proof,
-        # and the enclosure still holds the true pose
-        assert (result.status == "unique").mean() > 0.6
-        assert set(result.status) <= {"unique", "undecided"}
+        # the poses that fit are very few here (every length at the edge): the least-squares pose
+        # misses them, the minimax fit finds one, and the enclosure holds the true pose
+        assert (result.status == "unique").all(), result.counts()
         box = result.position_box
         assert np.all((box[:, :, 0] <= positions) & (positions <= box[:, :, 1]))
 
@@ -150,3 +148,56 @@ def test_bench_cli_with_noise_and_tolerance(ipanema3_bundle, tmp_path):
     certified = report["methods"]["certified"]
     assert sum(certified["statuses"].values()) == 20 and certified["statuses"].get("unique", 0) >= 19
     assert "statuses certified" in run.output and "noise 0.5 mm" in run.output
+
+
+def test_solve_cli_prove_none_searches_the_whole_workspace_for_inconsistent_samples(ipanema3_bundle, tmp_path):
+    from click.testing import CliRunner
+
+    from cdprkit.apps import simulate_log
+    from cdprkit.cli import cli
+
+    log = tmp_path / "noisy.mcap"
+    simulate_log(ipanema3_bundle.geometry, log, samples=12, noise=2e-3, seed=3)  # 2 mm noise ...
+    base = ["solve", str(ipanema3_bundle.path), str(log), "--tolerance", "0.0001", "--max-time", "0.02", "--no-progress"]
+    near = CliRunner().invoke(cli, base + ["-o", str(tmp_path / "near.mcap")])
+    assert near.exit_code == 0, near.output
+    assert "inconsistent" in near.output  # ... against a 0.1 mm tolerance: no pose fits near the guess
+    whole = CliRunner().invoke(cli, base + ["-o", str(tmp_path / "whole.mcap"), "--prove-none"])
+    assert whole.exit_code == 0, whole.output
+    # the whole workspace is searched instead: none, or undecided where the 20 ms limit stops it
+    assert "inconsistent" not in whole.output and ("undecided" in whole.output or " none " in whole.output)
+    assert "--prove-none" in CliRunner().invoke(cli, ["solve", "--help"]).output
+    other = CliRunner().invoke(cli, base + ["-o", str(tmp_path / "lm.mcap"), "--prove-none", "--method", "lm"])
+    assert other.exit_code != 0 and "certified method only" in other.output and "Traceback" not in other.output
+    assert not (tmp_path / "lm.mcap").exists()
+
+
+def test_a_large_tolerance_enclosure_is_split_when_it_touches_the_searched_box(ipanema3_bundle):
+    """At 8 mm (noise 2 mm on IPAnema 3) the mean-value form over the whole pose box leaves the
+    enclosure touching the searched box U, and growing U only made it worse (hundreds of mm): the
+    hull of a few contracted parts of it is interior to U. The hull must still hold every pose of S."""
+    geometry = ipanema3_bundle.geometry
+    positions, angles = Trajectory.random(geometry.workspace, seed=0).at(np.arange(0, 2000, 100) / 1000.0)
+    lengths = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
+    tol = 8e-3
+    rng = np.random.default_rng(11)
+    noisy = lengths + rng.uniform(-0.9 * tol, 0.9 * tol, lengths.shape)  # the true pose is in S
+    split = ipanema3_bundle.solve_many(noisy, tolerance=tol)
+    plain = ipanema3_bundle.solve_many(noisy, tolerance=tol, enclose_splits=0)
+    assert (split.status == "unique").all() and (plain.status == "unique").all()
+    width = lambda r: r.position_box[:, :, 1] - r.position_box[:, :, 0]  # noqa: E731
+    assert np.all(width(split) <= width(plain) * (1 + 1e-9))
+    assert np.any(width(split).max(axis=1) < 0.5 * width(plain).max(axis=1))  # the blown-up ones
+    assert split.injective.all()
+    pbox, abox = split.position_box, split.angle_box
+    for k in range(len(noisy)):
+        assert np.all((pbox[k, :, 0] <= positions[k]) & (positions[k] <= pbox[k, :, 1]))
+        assert np.all((abox[k, :, 0] <= angles[k]) & (angles[k] <= abox[k, :, 1]))
+        # poses scattered about the true one (S is too thin in six dimensions for uniform draws to
+        # hit it), some reaching beyond the hull: those within the tolerance lie in it
+        box = np.concatenate([pbox[k], abox[k]])
+        u = np.concatenate([positions[k], angles[k]]) + rng.normal(0, 0.15 * (box[:, 1] - box[:, 0]), (200_000, 6))
+        fits = np.all(np.abs(geometry.inverse_kinematics(u[:, :3], cdprkit.rotation_xyz(u[:, 3:])) - noisy[k]) <= tol, axis=1)
+        assert fits.sum() > 10
+        assert np.all((pbox[k, :, 0] <= u[fits, :3]) & (u[fits, :3] <= pbox[k, :, 1]))
+        assert np.all((abox[k, :, 0] <= u[fits, 3:]) & (u[fits, 3:] <= abox[k, :, 1]))

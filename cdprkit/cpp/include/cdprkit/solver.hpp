@@ -49,6 +49,9 @@ struct SolverParams {
     // enclose: the contraction is repeated while it leaves less than this of the box's width sum.
     double enclose_ratio = 0.8;
     bool fit_only = false;  // enclose: only the least-squares pose (status undecided), for estimates
+    // enclose: contractions of parts of the enclosure when it touches the searched box, then 4 and
+    // 16 times as many while it still does (0: no split).
+    int enclose_splits = 4;
 };
 
 struct SolutionBox {
@@ -170,6 +173,10 @@ class Prover {
     // narrow[rows] := g_rows at the weighted least-squares fit `fit` (n values) of all equations
     // (from start).
     bool least_squares_targets(const Rows& rows, const double* start, std::vector<Interval>& narrow, double* fit);
+    // Existence when the least-squares targets miss (thin S: every length at the edge of its
+    // tolerance): the minimax rigid pose from xt, when its reference points (enclosed) lie in the
+    // domain and fit every equation; witness := that enclosure.
+    bool rigid_witness(const double* xt, const Box& domain, Box& witness);
     // Enclosures and the existence test on a proven uniqueness domain; K = Krawczyk image of it.
     // parametric: K proved the subsystem's uniqueness for every target value (else injectivity of
     // all equations proved at most one pose per length vector, and existence is checked apart).
@@ -186,19 +193,21 @@ class Prover {
     std::vector<Interval> narrow_;
     std::vector<double> weights_;
     std::vector<char> in_rows_;
+    PoseCables cables_;          // for rigid_witness
 };
 
 // The enclose path (length tolerance): about S, the rigid poses u = (r, XYZ angles) in a searched
 // pose box U whose cable equations all lie in their targets (lengths within eps_i). A weighted
-// least-squares pose is a witness when its interval-evaluated equations lie in the targets: then S
-// is not empty. The enclosure is U contracted by linear (mean-value) forms of the cable equations
+// least-squares pose, or where it misses the minimax pose (minimax.hpp), is a witness when its
+// interval-evaluated equations lie in the targets: then S is not empty. The enclosure is U contracted by linear (mean-value) forms of the cable equations
 // around that pose, g(u) - g(u0) in J(Y)(u - u0), each preconditioned by a left inverse Z of
 // J(u0) (least squares, and the inverses of the square subsets of 6 cables, whose intersection
 // approaches the linearised S's own extent), and by the interval equations themselves, in turns:
 // it holds all of S, and when it is empty S is (inconsistent). U is centred on the fit, holds the
 // pose of the region's middle (the guess) and reaches `growth` times the spread that the tolerance
-// allows (|Z| times the target radii) beyond it on every side; it grows again (twice as much, up to
-// three times) while the enclosure touches its boundary.
+// allows (|Z| times the target radii) beyond it on every side; while the enclosure touches its
+// boundary, the enclosure is split into parts contracted apart (their hull kept), and then U grows
+// again (twice as much, up to three times).
 class ToleranceProver {
   public:
     struct Outcome {
@@ -218,6 +227,9 @@ class ToleranceProver {
     // Contract Y (pose box) by the linear forms around u0 and the equations; empty when S misses Y.
     // count: how many of the preconditioners to use.
     Box enclose(Box Y, const double* u0, std::size_t count, bool& injective) const;
+    // The hull of the parts of Y that `enclose` does not empty, Y split breadth first (each part on
+    // its widest coordinate in units of `unit`) with at most `budget` contractions in all.
+    Box enclose_split(const Box& Y, const double* u0, std::size_t count, const double* unit, int budget) const;
     const Problem& pb_;
     const SolverParams& params_;
     PoseCables cables_;
