@@ -8,8 +8,8 @@
 // (min 3, max 3), "tracked" (decided in the tracker's box) or "-", the boxes, the solve time the
 // library measured and the whole call's time in microseconds, the worst cable (-1: none),
 // injective (0/1) and the largest residual (metres); then a '#' line with the number of heap
-// allocations made inside the solve calls (a replaced global operator new counts them;
-// docs/user-guide.md says where they come from).
+// allocations made inside the solve calls after the first (a replaced global operator new counts
+// them; with exact lengths there are none: docs/user-guide.md).
 #include <cdprkit/cdprkit.hpp>
 
 #include <atomic>
