@@ -229,7 +229,7 @@ Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint
     if (rows_hint) rows = *rows_hint;
     else if (!choose_square_rows(pb_, xt, rows)) return {};
     if (!preconditioner(pb_, rows, xt, Y)) return {};
-    double b_radius[max_unknowns];
+    double b_radius[max_unknowns] = {};  // stays 0 when nothing finite came out (then K proves nothing)
     Box K = krawczyk(pb_, rows, pb_.targets, x, xt, Y, b_radius);
     if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true, b_radius);
     // The parametric test cannot hold when a length tolerance spreads the subsystem's zeros (the
