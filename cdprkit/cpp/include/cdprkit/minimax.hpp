@@ -22,8 +22,10 @@ namespace cdprkit {
 inline bool chebyshev_step(int m, int n, const double* r, const double* A, double* d, double& t) {
     const int rows = n + 1, cols = 2 * m + rows, width = cols + 1;  // structural, artificial, right-hand side
     // rows 0..n: constraints; row rows: phase-1 cost; row rows + 1: phase-2 cost
-    std::vector<double> T(std::size_t(rows + 2) * width, 0.0);
-    std::vector<int> basis(rows);
+    // On the stack up to 32 cables (no heap allocation on the real-time path; linalg::Scratch).
+    linalg::Scratch<double, 9 * 72> T(std::size_t(rows + 2) * width);
+    std::fill(T.data(), T.data() + std::size_t(rows + 2) * width, 0.0);
+    linalg::Scratch<int, 16> basis(rows);
     auto at = [&](int row, int col) -> double& { return T[std::size_t(row) * width + col]; };
     double scale = 1.0;
     for (int i = 0; i < m; ++i) {
