@@ -101,6 +101,54 @@ def test_tracker_agrees_with_solve_along_a_trajectory(bundle):
     assert tracker.fallbacks == 1 and tracker.tracked == len(t) - 1  # only the first sample used the network
 
 
+def straight_line(bundle, speed, n, reverse_at):
+    """Times (1 kHz), positions and lengths of a pure translation at `speed` (m/s) along x through
+    the workspace centre, turning back at sample `reverse_at`."""
+    ws = bundle.geometry.workspace
+    centre = 0.5 * (ws.position_min + ws.position_max)
+    t = np.arange(n) * 1e-3
+    s = speed * np.minimum(t, 2 * t[reverse_at] - t)
+    positions = centre + np.outer(s - s.mean(), [1.0, 0.0, 0.0])
+    rotations = cdprkit.rotation_xyz(np.tile(0.5 * (ws.rotation_min + ws.rotation_max), (n, 1)))
+    return t, positions, bundle.geometry.inverse_kinematics(positions, rotations)
+
+
+def test_tracker_proves_poses_near_the_edge_of_its_box_in_one_test(ipanema3_bundle):
+    """On this stretch of bench_tracker.py's trajectory (seed 0, 0.69-0.76 s, its limits) the new
+    pose lies near the edge of the box the limits allow around the last one: there the one-box
+    Krawczyk test fails and the branch and bound runs (predict=False, the box before). Centred on
+    the predicted pose, the box, which still holds the limits' box, is decided by that one test."""
+    geometry = ipanema3_bundle.geometry
+    t = np.arange(690, 760) * 1e-3
+    positions, angles = Trajectory.random(geometry.workspace, seed=0).at(t)
+    lengths = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
+    counts = {}
+    for predict in (False, True):
+        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict)
+        for k in range(len(t)):
+            result = tracker.solve(lengths[k], t[k])
+            assert result.status == "unique", result.reason
+            lo, hi = result.position_box[:, 0], result.position_box[:, 1]
+            assert np.all((lo <= positions[k]) & (positions[k] <= hi))
+        assert tracker.tracked == len(t) - 1
+        counts[predict] = tracker.at_once
+    assert counts[False] < 0.5 * (len(t) - 1), counts  # the edge case is real on this stretch
+    assert counts[True] == len(t) - 1, counts  # every tracked pose proven by the first test
+
+
+def test_tracker_box_still_holds_what_the_limits_allow_when_the_motion_turns(ipanema3_bundle):
+    """A reversal at the speed limit: the prediction points the wrong way by 2 v dt, but the box
+    searched holds the limits' box, so the pose is still tracked and enclosed."""
+    t, positions, lengths = straight_line(ipanema3_bundle, 2.0, 60, reverse_at=30)
+    tracker = ipanema3_bundle.tracker(max_speed=2.1, max_angular_speed=0.0)
+    for k in range(len(t)):
+        result = tracker.solve(lengths[k], t[k])
+        assert result.status == "unique", result.reason
+        lo, hi = result.position_box[:, 0], result.position_box[:, 1]
+        assert np.all((lo <= positions[k]) & (positions[k] <= hi))
+    assert tracker.tracked == len(t) - 1 and tracker.fallbacks == 1
+
+
 def test_tracker_certifies_jumps_beyond_its_limits(ipanema3_bundle):
     positions, rotations, lengths = region_poses(ipanema3_bundle, 3, seed=23)
     tracker = ipanema3_bundle.tracker(max_speed=0.5, max_angular_speed=0.5)

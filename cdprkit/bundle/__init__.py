@@ -162,7 +162,8 @@ class Bundle:
     def tracker(self, max_speed: float, max_angular_speed: float, **options) -> Tracker:
         """A streaming solver: `tracker.solve(lengths, t)` per sample (cdprkit.fk.pose_solver.Tracker).
 
-        max_speed in m/s, max_angular_speed in rad/s; options as for `solve` (tolerance, ...)."""
+        max_speed in m/s, max_angular_speed in rad/s; predict=False keeps the box centred on the last
+        pose (for comparison); options as for `solve` (tolerance, ...)."""
         return self._pose_solver.tracker(max_speed, max_angular_speed, **options)
 
     def solve(self, lengths, method: str = "certified", **options):

@@ -436,8 +436,9 @@ void check_pose_lengths(const cdprkit::PoseSolver& s, const Vector& lengths) {
 // A tracker carries state from call to call and solves with the GIL released: the lock keeps two
 // Python threads sharing one tracker from racing on it.
 struct LockedTracker {
-    LockedTracker(std::shared_ptr<const cdprkit::PoseSolver> solver, double max_speed, double max_angular_speed)
-        : tracker(std::move(solver), max_speed, max_angular_speed) {}
+    LockedTracker(std::shared_ptr<const cdprkit::PoseSolver> solver, double max_speed, double max_angular_speed,
+                  bool predict)
+        : tracker(std::move(solver), max_speed, max_angular_speed, predict) {}
     cdprkit::PoseTracker tracker;
     std::mutex lock;
 };
@@ -495,12 +496,13 @@ void bind_pose_solver(nb::module_& mod) {
     nb::class_<LockedTracker>(mod, "Tracker", "Streaming solves from the previous certified pose (pose_solver.hpp).")
         .def(
             "__init__",
-            [](LockedTracker* self, const PoseSolver& solver, double max_speed, double max_angular_speed) {
+            [](LockedTracker* self, const PoseSolver& solver, double max_speed, double max_angular_speed, bool predict) {
                 // Not owning: keep_alive below keeps the Python PoseSolver alive as long as the tracker.
                 std::shared_ptr<const PoseSolver> view(&solver, [](const PoseSolver*) {});
-                new (self) LockedTracker(std::move(view), max_speed, max_angular_speed);
+                new (self) LockedTracker(std::move(view), max_speed, max_angular_speed, predict);
             },
-            nb::arg("solver"), nb::arg("max_speed"), nb::arg("max_angular_speed"), nb::keep_alive<1, 2>())
+            nb::arg("solver"), nb::arg("max_speed"), nb::arg("max_angular_speed"), nb::arg("predict") = true,
+            nb::keep_alive<1, 2>())
         .def(
             "solve",
             [](LockedTracker& tr, Vector lengths, double t, const SolverParams& params) {
@@ -523,7 +525,14 @@ void bind_pose_solver(nb::module_& mod) {
                 std::lock_guard<std::mutex> hold(tr.lock);
                 tr.tracker.reset();
             },
-            "Forget the previous pose: the next solve starts from the network.");
+            "Forget the previous pose: the next solve starts from the network.")
+        .def_prop_ro(
+            "at_once",
+            [](LockedTracker& tr) {
+                std::lock_guard<std::mutex> hold(tr.lock);
+                return tr.tracker.at_once();
+            },
+            "Tracked solves (exact lengths) decided by the one-box Krawczyk test, without the branch and bound.");
 }
 
 }  // namespace

@@ -66,8 +66,8 @@ class PoseSolver:
         return _result(self._compiled.solve(self.lengths(lengths), params))
 
     def tracker(self, max_speed: float, max_angular_speed: float, tolerance: float | None = None,
-                accuracy: float = DEFAULT_ACCURACY, **options) -> "Tracker":
-        return Tracker(self, max_speed, max_angular_speed, self.params(tolerance, accuracy, **options))
+                accuracy: float = DEFAULT_ACCURACY, predict: bool = True, **options) -> "Tracker":
+        return Tracker(self, max_speed, max_angular_speed, self.params(tolerance, accuracy, **options), predict)
 
 
 class Tracker:
@@ -78,12 +78,16 @@ class Tracker:
     max_speed·dt + max_angular_speed·dt·|b_k|. When that box does not give `unique` (the
     limits were exceeded, the first sample, time going back), it falls back to the certified
     method (network guess, widening), so the certificate is never weaker than `certified`'s:
-    `unique` means exactly one pose in the box that was searched.
+    `unique` means exactly one pose in the box that was searched. With exact lengths and `predict`
+    that box is the smallest cube around the pose predicted from the last two certified ones that
+    holds the limits' box (docs/solvers.md); `at_once` counts the tracked solves it decided in one
+    Krawczyk test.
     """
 
-    def __init__(self, solver: PoseSolver, max_speed: float, max_angular_speed: float, params: _core.SolverParams):
+    def __init__(self, solver: PoseSolver, max_speed: float, max_angular_speed: float, params: _core.SolverParams,
+                 predict: bool = True):
         self._solver, self._params = solver, params
-        self._compiled = _core.Tracker(solver._compiled, float(max_speed), float(max_angular_speed))
+        self._compiled = _core.Tracker(solver._compiled, float(max_speed), float(max_angular_speed), bool(predict))
         self.tracked = 0   # solves decided in the box around the previous pose
         self.fallbacks = 0  # solves that needed the network's box
 
@@ -98,3 +102,8 @@ class Tracker:
     def reset(self) -> None:
         """Forget the previous pose: the next solve starts from the network's guess."""
         self._compiled.reset()
+
+    @property
+    def at_once(self) -> int:
+        """Tracked solves (exact lengths) decided by the one-box Krawczyk test, no branch and bound."""
+        return self._compiled.at_once

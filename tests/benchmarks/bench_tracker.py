@@ -2,7 +2,7 @@
 for exact lengths and for the noisy logs of issue 11, next to `bundle.solve`, in one run.
 
     python tests/benchmarks/bench_tracker.py [BUNDLE] [--seconds 10] [--logs exact,gauss0.1,gauss1,offset]
-        [--noise SIGMA --tolerance T] [--repeat K]
+        [--noise SIGMA --tolerance T] [--repeat K] [--compare]
 
 A simulated trajectory (cdprkit.apps.simulate.Trajectory, seed 0) sampled at 1 kHz; the speed
 limits are 1.2 x the trajectory's largest speeds between samples (--limits measured, default) or
@@ -17,7 +17,8 @@ the Python call; CPU = thread_time around it (the time this thread ran: no preem
 cache effects of sharing the core stay); compiled = the result's time_s; with --repeat K, "best of
 K" = the smallest compiled time of K trackers fed the same samples (the same work: their statuses
 and boxes are checked equal) and of K bundle.solve calls, an estimate of a quiet core's per-sample
-cost on a shared machine. Goals (issue 13): p99 <=
+cost on a shared machine. --compare adds, in the same loop, trackers with predict=False (the box
+centred on the last pose, as before the predicted box): the "before" rows. Goals (issue 13): p99 <=
 50 us, max <= 250 us. The load average is printed before and after: on a shared machine the
 latency tails are other processes' time slices.
 """
@@ -68,16 +69,21 @@ def make_logs(names, exact: np.ndarray, rng) -> list[tuple[str, np.ndarray, floa
     return logs
 
 
-def run_log(bundle, t, lengths, positions, tolerance, limits, repeat=1):
+def run_log(bundle, t, lengths, positions, tolerance, limits, repeat=1, compare=False):
     options = {} if tolerance is None else {"tolerance": tolerance}
     # `repeat` trackers fed the same samples do the same work; the fastest of them (and of as many
     # bundle.solve calls) is what a sample costs without the other jobs' interruptions.
     trackers = [bundle.tracker(max_speed=limits[0], max_angular_speed=limits[1], **options) for _ in range(repeat)]
+    before = [bundle.tracker(max_speed=limits[0], max_angular_speed=limits[1], predict=False, **options)
+              for _ in range(repeat if compare else 0)]
     bundle.solve(lengths[0], **options)  # warm
     n = len(t)
     keys = ("tracker latency", "tracker CPU", "tracker compiled", "solve latency", "solve CPU", "solve compiled")
+    if compare:
+        keys += ("before: tracker latency", "before: tracker CPU", "before: tracker compiled")
     if repeat > 1:
         keys += (f"tracker best of {repeat}", f"solve best of {repeat}")
+        keys += (f"before: tracker best of {repeat}",) if compare else ()
     figures = {key: np.empty(n) for key in keys}
     statuses: dict[str, dict[str, int]] = {"tracker": {}, "solve": {}}
     enclosed = with_box = 0
@@ -94,6 +100,17 @@ def run_log(bundle, t, lengths, positions, tolerance, limits, repeat=1):
         figures["solve latency"][k] = time.perf_counter() - start
         figures["solve CPU"][k] = time.thread_time() - cpu
         figures["solve compiled"][k] = s.time_s
+        if compare:
+            cpu, start = time.thread_time(), time.perf_counter()
+            b = before[0].solve(row, t[k])
+            figures["before: tracker latency"][k] = time.perf_counter() - start
+            figures["before: tracker CPU"][k] = time.thread_time() - cpu
+            figures["before: tracker compiled"][k] = b.time_s
+            assert b.status == r.status
+            if repeat > 1:
+                again = [tr.solve(row, t[k]) for tr in before[1:]]
+                assert all(a.status == b.status and a.boxes == b.boxes for a in again)
+                figures[f"before: tracker best of {repeat}"][k] = min([b.time_s] + [a.time_s for a in again])
         if repeat > 1:
             again = [tr.solve(row, t[k]) for tr in trackers[1:]]
             assert all(a.status == r.status and a.boxes == r.boxes for a in again)  # the same work
@@ -106,7 +123,7 @@ def run_log(bundle, t, lengths, positions, tolerance, limits, repeat=1):
         if r.position_box is not None and np.all(np.isfinite(r.position_box)):
             with_box += 1
             enclosed += bool(np.all((r.position_box[:, 0] <= positions[k]) & (positions[k] <= r.position_box[:, 1])))
-    return figures, statuses, trackers[0], enclosed, with_box, boxes
+    return figures, statuses, trackers[0], enclosed, with_box, boxes, before[0] if compare else None
 
 
 def main() -> None:
@@ -121,6 +138,8 @@ def main() -> None:
     parser.add_argument("--limits", choices=("measured", "analytic"), default="measured")
     parser.add_argument("--repeat", type=int, default=1,
                         help="K > 1: also the fastest compiled time of K identical trackers / solves per sample")
+    parser.add_argument("--compare", action="store_true",
+                        help="also trackers with predict=False (the box around the last pose), in the same loop")
     args = parser.parse_args()
     bundle = cdprkit.load_bundle(args.bundle)
     geometry = bundle.geometry
@@ -149,14 +168,19 @@ def main() -> None:
     print(f"bundle {bundle.path}; {len(t)} samples a log at {args.rate:g} Hz; limits {limits[0]:.3f} m/s, "
           f"{limits[1]:.3f} rad/s ({args.limits})")
     for label, lengths, tolerance in logs:
-        figures, statuses, tracker, enclosed, with_box, boxes = run_log(bundle, t, lengths, positions, tolerance, limits, args.repeat)
+        figures, statuses, tracker, enclosed, with_box, boxes, before = run_log(
+            bundle, t, lengths, positions, tolerance, limits, args.repeat, args.compare)
         print(f"\n{label}")
-        print(f"  tracker: {statuses['tracker']}, {tracker.tracked} tracked, {tracker.fallbacks} fell back to the "
-              f"network; true position enclosed in {enclosed}/{with_box} enclosures; {boxes['tracker']} took > 1 box")
+        print(f"  tracker: {statuses['tracker']}, {tracker.tracked} tracked ({tracker.at_once} by the one-box test), "
+              f"{tracker.fallbacks} fell back to the network; true position enclosed in {enclosed}/{with_box} "
+              f"enclosures; {boxes['tracker']} took > 1 box")
+        if before is not None:
+            print(f"  before (predict=False): {before.tracked} tracked ({before.at_once} by the one-box test), "
+                  f"{before.fallbacks} fell back")
         print(f"  bundle.solve: {statuses['solve']}; {boxes['solve']} took > 1 box")
-        print(f"  {'':20}{'p50':>10}{'p99':>10}{'max':>10}{'mean':>10}")
+        print(f"  {'':28}{'p50':>10}{'p99':>10}{'max':>10}{'mean':>10}")
         for name, values in figures.items():
-            print(f"  {name:20}" + "".join(f"{1e6 * x:8.1f}µs" for x in
+            print(f"  {name:28}" + "".join(f"{1e6 * x:8.1f}µs" for x in
                                            (np.median(values), np.quantile(values, 0.99), values.max(), values.mean())))
     print(f"\nload average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at the end")
 

@@ -308,8 +308,9 @@ PoseResult PoseSolver::solve_in(const double* lengths, const Box& region, const 
     return out;
 }
 
-PoseTracker::PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed)
-    : solver_(std::move(solver)), max_speed_(max_speed), max_angular_speed_(max_angular_speed) {
+PoseTracker::PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed,
+                         bool predict)
+    : solver_(std::move(solver)), max_speed_(max_speed), max_angular_speed_(max_angular_speed), predict_(predict) {
     if (!(max_speed_ >= 0.0 && std::isfinite(max_speed_)) || !(max_angular_speed_ >= 0.0 && std::isfinite(max_angular_speed_)))
         throw std::invalid_argument("max_speed and max_angular_speed must be finite numbers >= 0");
     const FKModel& md = solver_->model();
@@ -332,8 +333,10 @@ PoseResult PoseTracker::solve(const double* lengths, double t, const SolverParam
             const double reach = (speed * step + turn * step * Interval(reach_[k])).hi;
             for (int d = 0; d < 3; ++d) region[3 * k + d] = last_box_[3 * k + d] + Interval(-reach, reach);
         }
+        if (predict_ && !params.enclose && have_velocity_) centre_on_prediction(region, dt);
         out = solver_->solve_in(lengths, region, params, workspace_);
         out.tracked = out.status == Status::unique;
+        if (out.tracked && !params.enclose && workspace_.result.at_once) ++at_once_;
         if (!out.tracked && out.status != Status::invalid_input) {  // fall back: the network's box, widened
             PoseResult again = solver_->solve(lengths, params, workspace_);
             again.boxes += out.boxes;
@@ -344,11 +347,29 @@ PoseResult PoseTracker::solve(const double* lengths, double t, const SolverParam
         out = solver_->solve(lengths, params, workspace_);
     }
     if (out.status == Status::unique) {
+        // The velocity of the midpoints since the last certified pose (none across a restart).
+        have_velocity_ = have_last_ && dt > 0.0;
+        for (int j = 0; have_velocity_ && j < int(out.box.size()); ++j) {
+            velocity_[j] = (out.box[j].mid() - last_box_[j].mid()) / dt;
+            have_velocity_ = std::isfinite(velocity_[j]);
+        }
         have_last_ = true;
         last_t_ = t;
         last_box_ = out.box;
     }
     return out;
+}
+
+void PoseTracker::centre_on_prediction(Box& region, double dt) const {
+    // The smallest cube per coordinate centred on the predicted point (clamped into the region)
+    // that holds the region: a superset, so the certificate covers every pose the limits allow.
+    for (std::size_t j = 0; j < region.size(); ++j) {
+        const Interval& t = region[j];
+        const double guess = std::min(std::max(last_box_[j].mid() + velocity_[j] * dt, t.lo), t.hi);
+        const Interval c(guess);
+        const double r = std::max((c - Interval(t.lo)).hi, (Interval(t.hi) - c).hi);
+        region[j] = hull(c + Interval(-r, r), t);
+    }
 }
 
 }  // namespace cdprkit

@@ -1173,7 +1173,8 @@ void solve_interval(const FKModel& md, const double* lengths, const Box& region,
     BranchAndBound search(s.contractor, *s.bisector, s.buffer, s.prover, w.solutions, prove_width, params.accuracy,
                           limits);
     long boxes = 1;  // the fast path decides in one box
-    if (!(params.fast_proof && decide_at_once(s.prover, region, w.solutions))) {
+    const bool at_once = params.fast_proof && decide_at_once(s.prover, region, w.solutions);
+    if (!at_once) {
         search.start(region);
         while (search.next()) {
         }
@@ -1181,6 +1182,7 @@ void solve_interval(const FKModel& md, const double* lengths, const Box& region,
     }
     summarize(md, w.solutions, search.unexplored(), search.stop_reason(), out, w.open);
     out.boxes = boxes;
+    out.at_once = at_once;
     out.fit.clear();
     out.pose_box.clear();
     out.searched = w.solutions.searched();

@@ -109,8 +109,9 @@ class Tracker {
     ~Tracker();
 
     // Lengths at time t (seconds, non-decreasing; going back starts afresh from the network). The
-    // box around the previous unique pose is sized from the elapsed time and the speed limits;
-    // where it does not give unique, the solve falls back to Bundle::solve, so the certificate is
+    // box around the previous unique pose is sized from the elapsed time and the speed limits
+    // (exact lengths: the box searched is the smallest one centred on the predicted pose that
+    // holds it, docs/solvers.md); where it does not give unique, the solve falls back to Bundle::solve, so the certificate is
     // never weaker than the certified method's. With a tolerance the enclose path runs from the
     // middle of that box instead of the network's guess.
     void solve(const double* lengths, double t, Result& out);

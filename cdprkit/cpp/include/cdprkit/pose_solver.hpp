@@ -11,7 +11,10 @@
 //
 // A PoseTracker starts each solve from the previous certified pose instead, in a box that the speed
 // limits allow for the elapsed time; whenever that box fails it falls back to PoseSolver::solve,
-// so its certificate is never weaker than the certified method's.
+// so its certificate is never weaker than the certified method's. With exact lengths the box
+// searched is the smallest cube (per coordinate) around the predicted pose that holds that speed
+// limits' box: the pose then lies near its middle, where the one-box Krawczyk test proves
+// (near an edge it fails and the branch and bound runs).
 #pragma once
 
 #include <cstdint>
@@ -123,20 +126,34 @@ class PoseSolver {
 class PoseTracker {  // cdprkit::Tracker (cdprkit.hpp) is the public wrapper
   public:
     // max_speed: bound of the platform's speed (m/s); max_angular_speed: of its angular speed (rad/s).
-    PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed);
+    // predict: centre the box on the predicted pose (exact lengths; false: the box the limits
+    // allow around the last pose, as before, for comparison).
+    PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed,
+                bool predict = true);
     // Lengths at time t (seconds, non-decreasing between calls; going back starts afresh).
     PoseResult solve(const double* lengths, double t, const SolverParams& params);
-    void reset() { have_last_ = false; }
+    void reset() { have_last_ = have_velocity_ = false; }
     const PoseSolver& solver() const { return *solver_; }
+    // Tracked solves (exact lengths) that the one-box Krawczyk test decided, without the branch
+    // and bound: how often the predicted box did its job.
+    long at_once() const { return at_once_; }
 
   private:
+    void centre_on_prediction(Box& region, double dt) const;  // region := its cube around the prediction
     std::shared_ptr<const PoseSolver> solver_;
     PoseWorkspace workspace_;  // the tracker's own (a tracker is not shared between threads)
     double max_speed_, max_angular_speed_;
+    bool predict_;
     std::vector<double> reach_;  // per reference point: distance from the platform origin (metres)
     bool have_last_ = false;
     double last_t_ = 0.0;
     Box last_box_;               // enclosure of the last certified pose's reference points
+    // Exact lengths: the reference points' velocity between the last two certified poses
+    // (midpoints, m/s), to centre the searched box on the predicted pose. Only a guess: the box
+    // holds the speed limits' box whatever it is.
+    bool have_velocity_ = false;
+    double velocity_[max_unknowns] = {};
+    long at_once_ = 0;
 };
 
 }  // namespace cdprkit

@@ -69,6 +69,7 @@ struct SolveResult {
     std::vector<SolutionBox> solutions;
     long boxes = 0;       // boxes taken from the buffer
     long proofs = 0;      // successful Krawczyk proofs (including rejected mirror/filtered ones)
+    bool at_once = false; // decided by fast_proof's one-box test, without the branch and bound
     // Proven: for every exact length vector within the tolerance at most one pose lies in each
     // solution box (uniqueness domains, or injectivity of all equations on the enclosure).
     bool injective = false;
