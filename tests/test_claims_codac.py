@@ -34,6 +34,7 @@ import ctypes
 import ctypes.util
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -300,6 +301,41 @@ def unique_in(eqs, domain, T, max_boxes=4000):
     return "injectivity" if injective(eqs, Y) else None
 
 
+BOX_SLACK = 1e-12  # m: codac's targets are wider than the solver's (see box_holds_every_solution)
+
+
+def box_holds_every_solution(eqs, domain, box, T, iterations=60, max_boxes=2000):
+    """How codac proves that every solution in `domain` (for every target value in T) lies in `box`:
+    "krawczyk": K(box) inside int box (a zero in the box for every t; with `unique_in`'s at most one
+    in the domain, that is the domain's); "contraction": X = domain narrowed by X <- X n K(X) and every
+    equation's CtcInverse (every zero of X stays in X) until X is inside the box; "contraction, slack":
+    the same inside the box widened by BOX_SLACK (exact lengths: the solver's box is then the hull of
+    a solution set ~1e-9 m wide, and codac's targets are wider than the solver's by its MODEL_SLACK,
+    so its fix point sticks out by up to ~1e-13 m); "paving": codac empties domain minus box; None:
+    not proven (max_boxes ran out)."""
+    B = box_of(box)
+    if krawczyk_proves(eqs, B, T):
+        return "krawczyk"
+    widened = box_of(np.stack([box[:, 0] - BOX_SLACK, box[:, 1] + BOX_SLACK], axis=1))
+    X, ctcs = box_of(domain), contractors(eqs, T)
+    for _ in range(iterations):
+        if X.is_subset(B):
+            return "contraction"
+        before = X.max_diam()
+        K = krawczyk(eqs, X, T, square_rows(eqs, X.mid()))
+        if K is not None:
+            X &= K
+        for ctc in ctcs:
+            ctc.contract(X)
+        if X.is_empty():
+            return None  # no zero at all: then the claim of a solution in it is what is wrong
+        if X.max_diam() > 0.999 * before:
+            break
+    if X.is_subset(widened):
+        return "contraction, slack"
+    return "paving" if empties(ctcs, minus([box_of(domain)], B), max_boxes)[0] == "empty" else None
+
+
 def fits_reference(eqs, reference, T, point):
     """Existence by an explicit point: codac evaluates every equation at `point` and finds each value
     inside its target, and the handedness sign right (f = 4)."""
@@ -363,12 +399,24 @@ def branch_and_bound_problems(geometry, lengths, domains, known=(), region=None,
     return problems, hows
 
 
-def assert_reproven(geometry, lengths, result, known=(), tolerance=0.0, complete_boxes=None):
+def box_problems(geometry, lengths, solutions, tolerance=0.0):
+    """What codac finds wrong with the enclosures: each solution's `box` holds every solution of its
+    `domain` (`box_holds_every_solution`)."""
+    reference, _ = interval_model(geometry)
+    eqs = ReferenceEquations(geometry, reference)
+    T = reference_targets(reference, lengths, tolerance)
+    return [f"box {k} does not hold every solution of its domain" for k, s in enumerate(solutions)
+            if box_holds_every_solution(eqs, s.domain, s.box, T) is None]
+
+
+def assert_reproven(geometry, lengths, result, known=(), tolerance=0.0, complete_boxes=None, check_boxes=True):
     """A solver result's claim re-proven; returns how each domain was proven."""
     assert result.solutions and all(s.proven for s in result.solutions), result.reason
     problems, hows = branch_and_bound_problems(geometry, lengths, [s.domain for s in result.solutions], known,
                                                result.region, tolerance, complete_boxes)
     assert not problems, problems
+    if check_boxes:
+        assert not box_problems(geometry, lengths, result.solutions, tolerance)
     for points in known:  # and the enclosure: exactly one box holds each known solution
         assert sum(inside(s.box, points) for s in result.solutions) == 1
     return hows
@@ -561,7 +609,10 @@ def test_unique_domains_at_the_tolerance_edge_are_reproven():
     for options in (dict(region=local), dict(region=guess, fast_proof=True)):
         result = solve(geometry, edge, tolerance=5e-4, **options)
         assert result.status == "unique", result.reason
-        assert_reproven(geometry, edge, result, [points], 5e-4)
+        # The boxes are not re-proven here: on this sliver codac's contraction leaves the ~1 cm
+        # domain as it is, and paving the domain minus the box ran past 40,000 boxes (14 s). The true
+        # pose is still checked to lie in exactly one box.
+        assert_reproven(geometry, edge, result, [points], 5e-4, check_boxes=False)
 
 
 # ---- `unique` of the enclose path (certified with a tolerance) ------------------------------------------
@@ -717,6 +768,16 @@ def broken_domain_shifted(_):
     return branch_and_bound_problems(geometry, lengths, [domain + (domain[:, 1] - domain[:, 0])[:, None]], known)[0]
 
 
+def broken_box_shifted_inside_its_domain(_):
+    """The enclosure moved by its own width, still inside the domain: it misses the domain's solution."""
+    geometry, lengths, known, result = ipanema3_unique()
+    solution = result.solutions[0]
+    assert not box_problems(geometry, lengths, [solution])  # as returned: holds
+    shifted = solution.box + (solution.box[:, 1] - solution.box[:, 0])[:, None]
+    assert np.all((solution.domain[:, 0] <= shifted[:, 0]) & (shifted[:, 1] <= solution.domain[:, 1]))
+    return box_problems(geometry, lengths, [SimpleNamespace(domain=solution.domain, box=shifted)])
+
+
 def broken_domain_holds_both_mirror_poses(mirror_robot):
     """The hull of the mirror robot's two domains claimed as one uniqueness domain."""
     lengths, known, result = mirror_case(mirror_robot)
@@ -787,6 +848,7 @@ def broken_enclosure_shrunk(bundle):
 
 FAULTS = {
     "unique domain shifted off its solution": broken_domain_shifted,
+    "box shifted off its solution inside the domain": broken_box_shifted_inside_its_domain,
     "one domain holding both mirror poses": broken_domain_holds_both_mirror_poses,
     "multiple with a solution dropped": broken_multiple_reported_as_unique,
     "none checked without the cable that is off": broken_none_with_a_cable_dropped,
