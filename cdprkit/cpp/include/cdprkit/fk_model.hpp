@@ -27,6 +27,7 @@ inline double square(double v) { return v * v; }
 inline Interval square(const Interval& v) { return sqr(v); }
 
 constexpr int max_unknowns = 12;  // 3 f with f <= 4: fixed-size scratch arrays
+static_assert(max_unknowns <= box_capacity, "a Box holds every unknown");
 
 struct FKModel {
     int m = 0;       // cables
@@ -169,14 +170,14 @@ inline FKModel FKModel::build(int m, int f, const double* anchors, const double*
 
 // u_d = sum_k C_ik P_k,d - a_i,d : world position of cable i's platform point minus its anchor.
 template <class T>
-T cable_offset(const FKModel& md, int i, int d, const T* x) {
+CDPRKIT_INLINE T cable_offset(const FKModel& md, int i, int d, const T* x) {
     T u = T(-md.anchors[3 * i + d]);
     for (const auto& t : md.terms[i]) u = u + t.second * x[3 * t.first + d];
     return u;
 }
 
 template <class T>
-T equation_value(const FKModel& md, int e, const T* x) {
+CDPRKIT_INLINE T equation_value(const FKModel& md, int e, const T* x) {
     T s = T(0.0);
     if (e < md.m) {
         for (int d = 0; d < 3; ++d) s = s + square(cable_offset(md, e, d, x));
@@ -189,7 +190,7 @@ T equation_value(const FKModel& md, int e, const T* x) {
 
 // Row e of the Jacobian (n entries, zeros included).
 template <class T>
-void equation_gradient(const FKModel& md, int e, const T* x, T* grad) {
+CDPRKIT_INLINE void equation_gradient(const FKModel& md, int e, const T* x, T* grad) {
     for (int j = 0; j < md.n; ++j) grad[j] = T(0.0);
     if (e < md.m) {
         for (int d = 0; d < 3; ++d) {
@@ -222,10 +223,11 @@ inline Interval orientation(const FKModel& md, const Interval* x) {
 // double-precision C exact for the real platform; they are of the order of 1e-15 m), and the
 // distance of each pair must lie within pair_slack of the platform's ||b_p - b_q|| (pair_slack = 0:
 // exactly the platform's distance, enclosed).
-inline std::vector<Interval> make_targets(const FKModel& md, const double* lengths, double tolerance,
-                                          double pair_slack, double position_bound) {
+// Into T (resized to M: no allocation once it has the capacity).
+inline void make_targets(const FKModel& md, const double* lengths, double tolerance, double pair_slack,
+                         double position_bound, std::vector<Interval>& T) {
     const Interval positive(0.0, std::numeric_limits<double>::infinity());
-    std::vector<Interval> T(md.M);
+    T.resize(md.M);
     for (int i = 0; i < md.m; ++i) {
         Interval eps = Interval(tolerance) + Interval(md.model_error[i]) +
                        Interval(md.affine_defect[i]) * Interval(position_bound);
@@ -241,6 +243,12 @@ inline std::vector<Interval> make_targets(const FKModel& md, const double* lengt
             T[md.m + j] = md.pair_targets[j];
         }
     }
+}
+
+inline std::vector<Interval> make_targets(const FKModel& md, const double* lengths, double tolerance,
+                                          double pair_slack, double position_bound) {
+    std::vector<Interval> T;
+    make_targets(md, lengths, tolerance, pair_slack, position_bound, T);
     return T;
 }
 

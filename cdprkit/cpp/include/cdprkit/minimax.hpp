@@ -18,12 +18,22 @@
 
 namespace cdprkit {
 
+// The tableau and basis of chebyshev_step, kept by the caller: sized on first use, then reused
+// (no allocation per step).
+struct ChebyshevScratch {
+    std::vector<double> T;
+    std::vector<int> basis;
+};
+
 // False when the LP or the active set is (numerically) degenerate: no step then.
-inline bool chebyshev_step(int m, int n, const double* r, const double* A, double* d, double& t) {
+inline bool chebyshev_step(int m, int n, const double* r, const double* A, double* d, double& t,
+                           ChebyshevScratch& scratch) {
     const int rows = n + 1, cols = 2 * m + rows, width = cols + 1;  // structural, artificial, right-hand side
     // rows 0..n: constraints; row rows: phase-1 cost; row rows + 1: phase-2 cost
-    std::vector<double> T(std::size_t(rows + 2) * width, 0.0);
-    std::vector<int> basis(rows);
+    std::vector<double>& T = scratch.T;
+    std::vector<int>& basis = scratch.basis;
+    T.assign(std::size_t(rows + 2) * width, 0.0);
+    basis.assign(rows, 0);
     auto at = [&](int row, int col) -> double& { return T[std::size_t(row) * width + col]; };
     double scale = 1.0;
     for (int i = 0; i < m; ++i) {
@@ -106,6 +116,11 @@ inline bool chebyshev_step(int m, int n, const double* r, const double* A, doubl
         t = std::max(t, std::fabs(v));
     }
     return std::isfinite(t);
+}
+
+inline bool chebyshev_step(int m, int n, const double* r, const double* A, double* d, double& t) {
+    ChebyshevScratch scratch;
+    return chebyshev_step(m, n, r, A, d, t, scratch);
 }
 
 }  // namespace cdprkit
