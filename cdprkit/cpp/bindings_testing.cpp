@@ -189,6 +189,23 @@ void bind_testing(nb::module_& m) {
         },
         nb::arg("model"), nb::arg("box"), "Interval Jacobian (M, 3f, 2) over a box.");
     m.def(
+        "pose_equations",
+        [](const FKModel& md, Matrix box) {
+            Box u = box_argument(box, 6, "pose box");
+            const PoseCables pc = pose_cables(md);
+            std::vector<Interval> g(md.m), J(md.m * 6);
+            pose_equations<Interval>(md, pc, u.data(), g.data(), J.data());
+            std::vector<double> jout;
+            for (const Interval& v : J) {
+                jout.push_back(v.lo);
+                jout.push_back(v.hi);
+            }
+            return nb::make_tuple(box_array(g), make_array(jout, {static_cast<std::size_t>(md.m), 6, 2}));
+        },
+        nb::arg("model"), nb::arg("box"),
+        "Enclosures of the m cable equations g_i (m, 2) and their Jacobian (m, 6, 2) over a pose box "
+        "(position, XYZ angles; 6, 2), as the enclose path evaluates them.");
+    m.def(
         "orientation",
         [](const FKModel& md, Matrix box) {
             Box x = box_argument(box, md.n, "box");

@@ -344,67 +344,106 @@ inline double cos_of(double v) { return std::cos(v); }
 inline Interval sin_of(const Interval& v) { return sin(v); }
 inline Interval cos_of(const Interval& v) { return cos(v); }
 
-// R = Rx(a) Ry(b) Rz(c) and its partial derivatives dR[k] (k = a, b, c), row-major 3 x 3.
+// R = Rx(a) Ry(b) Rz(c) (row-major 3 x 3) from the sines and cosines of the angles, written out:
+// no product with the zeros and ones of the three factors (each would cost an interval product and
+// widen by an ulp). cs: cos a, sin a, cos b, sin b, cos c, sin c.
 template <class T>
-void rotation_with_derivatives(const T* ang, T* R, T (*dR)[9]) {
-    T ca = cos_of(ang[0]), sa = sin_of(ang[0]), cb = cos_of(ang[1]), sb = sin_of(ang[1]);
-    T cc = cos_of(ang[2]), sc = sin_of(ang[2]);
-    const T z(0.0), one(1.0);
-    T X[9] = {one, z, z, z, ca, -sa, z, sa, ca}, Y[9] = {cb, z, sb, z, one, z, -sb, z, cb};
-    T Zm[9] = {cc, -sc, z, sc, cc, z, z, z, one};
-    T dX[9] = {z, z, z, z, -sa, -ca, z, ca, -sa}, dY[9] = {-sb, z, cb, z, z, z, -cb, z, -sb};
-    T dZ[9] = {-sc, -cc, z, cc, -sc, z, z, z, z};
-    auto mul = [](const T* A, const T* B, T* C) {
-        for (int i = 0; i < 3; ++i)
-            for (int j = 0; j < 3; ++j) {
-                T v = A[3 * i] * B[j];
-                for (int k = 1; k < 3; ++k) v = v + A[3 * i + k] * B[3 * k + j];
-                C[3 * i + j] = v;
-            }
-    };
-    T XY[9], YZ[9];
-    mul(X, Y, XY);
-    mul(Y, Zm, YZ);
-    mul(XY, Zm, R);
-    if (!dR) return;
-    mul(dX, YZ, dR[0]);
-    T dXY[9];
-    mul(X, dY, dXY);
-    mul(dXY, Zm, dR[1]);
-    mul(XY, dZ, dR[2]);
+void rotation_from(const T* cs, T* R) {
+    const T &ca = cs[0], &sa = cs[1], &cb = cs[2], &sb = cs[3], &cc = cs[4], &sc = cs[5];
+    const T sa_sb = sa * sb, ca_sb = ca * sb;
+    R[0] = cb * cc;
+    R[1] = -(cb * sc);
+    R[2] = sb;
+    R[3] = ca * sc + sa_sb * cc;
+    R[4] = ca * cc - sa_sb * sc;
+    R[5] = -(sa * cb);
+    R[6] = sa * sc - ca_sb * cc;
+    R[7] = sa * cc + ca_sb * sc;
+    R[8] = ca * cb;
+}
+
+// Two enclosures of one real number: their intersection (in double, the first value).
+inline double tighter(double a, double) { return a; }
+inline Interval tighter(const Interval& a, const Interval& b) { return intersect(a, b); }
+
+// dR/db for R = Rx(a) Ry(b) Rz(c), written out: Rx (dRy/db) Rz (R from rotation_from).
+template <class T>
+void rotation_dy(const T* cs, const T* R, T* D) {
+    const T &ca = cs[0], &sa = cs[1], &sb = cs[3], &cc = cs[4], &sc = cs[5];
+    D[0] = -(sb * cc);
+    D[1] = sb * sc;
+    D[2] = cs[2];
+    D[3] = -(R[5] * cc);  // sa cb cc
+    D[4] = R[5] * sc;     // -sa cb sc
+    D[5] = sa * sb;
+    D[6] = -(R[8] * cc);  // -ca cb cc
+    D[7] = R[8] * sc;     // ca cb sc
+    D[8] = -(ca * sb);
+}
+
+// dR_k q for the three angles: dR/da = [e_x]x R (so (0, -(Rq)_z, (Rq)_y)), dR/db = D (rotation_dy),
+// dR/dc = R [e_z]x (columns R e_y, -R e_x, 0).
+template <class T>
+void rotation_derivatives_times(const T*, const T* R, const T* D, const T* q, const T* Rq, T (*out)[3]) {
+    out[0][0] = T(0.0);
+    out[0][1] = -Rq[2];
+    out[0][2] = Rq[1];
+    for (int d = 0; d < 3; ++d) {
+        out[1][d] = D[3 * d] * q[0] + D[3 * d + 1] * q[1] + D[3 * d + 2] * q[2];
+        out[2][d] = R[3 * d + 1] * q[0] - R[3 * d] * q[1];
+    }
+}
+
+template <class T>
+void sines_cosines(const T* ang, T* cs) {
+    for (int k = 0; k < 3; ++k) {
+        cs[2 * k] = cos_of(ang[k]);
+        cs[2 * k + 1] = sin_of(ang[k]);
+    }
 }
 }  // namespace detail
 
 // g_i(u) for every cable (m values) and, when J is given, the Jacobian dg/du (m x 6, row-major),
-// in double or over a box of poses (Interval): dg/dr = 2 s_i w_i, dg/da_k = 2 w_i . (dR_k q_i),
-// w_i = s_i r + R q_i - a_i.
+// in double or over a box of poses (Interval), in one pass with one rotation (and one dR/db) for
+// all cables: w_i = p_i + R q_i with p_i = s_i r - a_i, dg/dr = 2 s_i w_i, dg/dangle_k =
+// 2 w_i . (dR_k q_i) = 2 n_k . (R q_i x p_i) (dR_k = [n_k]x R, n = e_x, Rx e_y, Rx Ry e_z; the
+// R q_i x R q_i term is zero). Every interval value encloses its real value at every pose of the
+// box, so the results enclose g and its Jacobian there (tests/test_pose_equations.py).
 template <class T>
 void pose_equations(const FKModel& md, const PoseCables& pc, const T* u, T* g, T* J = nullptr) {
     auto val = [](const Interval& v) -> T {
         if constexpr (std::is_same_v<T, double>) return v.mid();
         else return v;
     };
-    T R[9], dR[3][9];
-    detail::rotation_with_derivatives(u + 3, R, J ? dR : nullptr);
+    T cs[6], R[9], dRy[9];
+    detail::sines_cosines(u + 3, cs);
+    detail::rotation_from(cs, R);
+    if (J) detail::rotation_dy(cs, R, dRy);
+    const T two(2.0);
     for (int i = 0; i < md.m; ++i) {
-        T q[3], w[3];
+        T q[3], p[3], Rq[3];
         const T s = val(pc.s[i]);
         for (int d = 0; d < 3; ++d) q[d] = val(pc.q[3 * i + d]);
         for (int d = 0; d < 3; ++d) {
-            T v = s * u[d] - T(md.anchors[3 * i + d]);
-            for (int k = 0; k < 3; ++k) v = v + R[3 * d + k] * q[k];
-            w[d] = v;
+            p[d] = s * u[d] - T(md.anchors[3 * i + d]);
+            Rq[d] = R[3 * d] * q[0] + R[3 * d + 1] * q[1] + R[3 * d + 2] * q[2];
         }
+        const T w[3] = {p[0] + Rq[0], p[1] + Rq[1], p[2] + Rq[2]};
         g[i] = square(w[0]) + square(w[1]) + square(w[2]);
         if (!J) continue;
-        for (int d = 0; d < 3; ++d) J[i * 6 + d] = T(2.0) * s * w[d];
-        for (int a = 0; a < 3; ++a) {
-            T v = T(0.0);
-            for (int d = 0; d < 3; ++d) {
-                T row = dR[a][3 * d] * q[0] + dR[a][3 * d + 1] * q[1] + dR[a][3 * d + 2] * q[2];
-                v = v + w[d] * row;
-            }
-            J[i * 6 + 3 + a] = T(2.0) * v;
+        const T s2 = two * s;
+        for (int d = 0; d < 3; ++d) J[i * 6 + d] = s2 * w[d];
+        // Two forms of the same real number, 2 n_k . (R q x p) and 2 w . (dR_k q): over a box each
+        // loses to dependency differently, so the interval Jacobian is their intersection.
+        const T c[3] = {Rq[1] * p[2] - Rq[2] * p[1], Rq[2] * p[0] - Rq[0] * p[2], Rq[0] * p[1] - Rq[1] * p[0]};
+        T dq[3][3];
+        detail::rotation_derivatives_times(cs, R, dRy, q, Rq, dq);
+        for (int k = 0; k < 3; ++k) {
+            const T b = two * (w[0] * dq[k][0] + w[1] * dq[k][1] + w[2] * dq[k][2]);
+            const T a = k == 0 ? two * c[0]
+                        : k == 1 ? two * (cs[0] * c[1] + cs[1] * c[2])
+                                 : two * (R[2] * c[0] + R[5] * c[1] + R[8] * c[2]);
+            J[i * 6 + 3 + k] = detail::tighter(a, b);
         }
     }
 }
@@ -412,8 +451,9 @@ void pose_equations(const FKModel& md, const PoseCables& pc, const T* u, T* g, T
 // Reference points P_k = r + R b_k (f x 3) of a pose, in double or over a box of poses.
 template <class T>
 void pose_points(const FKModel& md, const T* u, T* P) {
-    T R[9];
-    detail::rotation_with_derivatives<T>(u + 3, R, nullptr);
+    T cs[6], R[9];
+    detail::sines_cosines(u + 3, cs);
+    detail::rotation_from(cs, R);
     for (int k = 0; k < md.f; ++k)
         for (int d = 0; d < 3; ++d) {
             T v = u[d];

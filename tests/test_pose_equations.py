@@ -1,0 +1,74 @@
+"""The enclose path's cable equations over pose boxes (fk_model.hpp, pose_equations): one rotation
+per box, the angle columns of the Jacobian from the rotation axes. Checked against mpmath at 40
+digits, with the Jacobian from the product rule on Rx Ry Rz (the form it replaced): every exact
+value at poses inside a box lies in the enclosure over that box."""
+
+from pathlib import Path
+
+import mpmath
+import numpy as np
+import pytest
+
+import cdprkit
+from cdprkit._core import _testing
+from cdprkit.fk import interval_model
+
+GEOMETRIES = Path(__file__).resolve().parents[1] / "geometries"
+mpmath.mp.dps = 40
+
+
+def rotations(angles):
+    """R = Rx Ry Rz and its derivatives by each angle (mpmath matrices), by the product rule."""
+    a, b, c = (mpmath.mpf(float(v)) for v in angles)
+    ca, sa, cb, sb, cc, sc = mpmath.cos(a), mpmath.sin(a), mpmath.cos(b), mpmath.sin(b), mpmath.cos(c), mpmath.sin(c)
+    X = mpmath.matrix([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+    Y = mpmath.matrix([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
+    Z = mpmath.matrix([[cc, -sc, 0], [sc, cc, 0], [0, 0, 1]])
+    dX = mpmath.matrix([[0, 0, 0], [0, -sa, -ca], [0, ca, -sa]])
+    dY = mpmath.matrix([[-sb, 0, cb], [0, 0, 0], [-cb, 0, -sb]])
+    dZ = mpmath.matrix([[-sc, -cc, 0], [cc, -sc, 0], [0, 0, 0]])
+    return X * Y * Z, [dX * Y * Z, X * dY * Z, X * Y * dZ]
+
+
+def exact(geometry, reference, pose):
+    """g_i = |sum_k C_ik (r + R b_k) - a_i|^2 and its gradient in (r, angles), exactly enough."""
+    R, dR = rotations(pose[3:])
+    r = mpmath.matrix([mpmath.mpf(float(v)) for v in pose[:3]])
+    g, J = [], []
+    for i in range(geometry.num_cables):
+        C = [mpmath.mpf(float(v)) for v in reference.conversion[i]]
+        s = mpmath.fsum(C)
+        q = mpmath.matrix([mpmath.fsum(C[k] * mpmath.mpf(float(reference.points[k][d])) for k in range(len(C)))
+                           for d in range(3)])
+        w = s * r + R * q - mpmath.matrix([mpmath.mpf(float(v)) for v in geometry.anchors[i]])
+        g.append(mpmath.fsum(w[d] ** 2 for d in range(3)))
+        J.append([2 * s * w[d] for d in range(3)] + [2 * mpmath.fsum(w[d] * (D * q)[d] for d in range(3)) for D in dR])
+    return g, J
+
+
+def inside(value, lo, hi):
+    return mpmath.mpf(float(lo)) <= value <= mpmath.mpf(float(hi))
+
+
+@pytest.mark.parametrize("name", ["ipanema3", "segesta"])
+def test_pose_equations_enclose_g_and_jacobian(name):
+    geometry = cdprkit.Geometry.from_yaml(GEOMETRIES / f"{name}.yaml")
+    reference, model = interval_model(geometry)
+    rng = np.random.default_rng(3)
+    positions, angles = cdprkit.sample_poses(geometry.workspace, 6, seed=4)
+    checked = 0
+    for centre in np.hstack([positions, angles]):
+        for half in (np.zeros(6), np.r_[np.full(3, 2e-3), np.full(3, 2e-3)], np.r_[np.full(3, 0.05), np.full(3, 0.1)]):
+            box = np.stack([centre - half, centre + half], axis=1)
+            G, JJ = _testing.pose_equations(model, box)
+            assert G.shape == (geometry.num_cables, 2) and JJ.shape == (geometry.num_cables, 6, 2)
+            if not half.any():  # a point box: thin enclosures
+                assert np.all(G[:, 1] - G[:, 0] <= 1e-12 * (1 + np.abs(G[:, 0])))
+            for t in rng.uniform(0, 1, (3, 6)) if half.any() else [np.full(6, 0.5)]:
+                g, J = exact(geometry, reference, box[:, 0] + t * (box[:, 1] - box[:, 0]))
+                for i in range(geometry.num_cables):
+                    assert inside(g[i], *G[i]), (name, i)
+                    for a in range(6):
+                        assert inside(J[i][a], *JJ[i, a]), (name, i, a)
+                checked += 1
+    assert checked == 6 * 7
