@@ -3,8 +3,8 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cmath>
 #include <deque>
+#include <cmath>
 #include <limits>
 #include <thread>
 
@@ -31,14 +31,10 @@ double misfit(const FKModel& md, const PoseCables& pc, const std::vector<Interva
 // halved until the misfit falls. Where S is a sliver (every length at the edge of its tolerance) its
 // poses fit with a relative margin of about 1e-9 only: least squares misses them, this finds them.
 // Returns the misfit reached.
-double minimax_pose(const FKModel& md, const PoseCables& pc, const std::vector<Interval>& targets, double* u,
-                    MinimaxScratch& scratch) {
+double minimax_pose(const FKModel& md, const PoseCables& pc, const std::vector<Interval>& targets, double* u) {
     const int m = md.m;
-    std::vector<double>&g = scratch.g, &J = scratch.J, &r = scratch.r, &A = scratch.A;
-    g.resize(m);
-    r.resize(m);
-    J.resize(m * pose_dim);
-    A.resize(m * pose_dim);
+    linalg::Scratch<double, 32> g(m), r(m);  // the stack up to 32 cables
+    linalg::Scratch<double, 32 * pose_dim> J(m * pose_dim), A(m * pose_dim);
     double value = misfit(md, pc, targets, u, g.data(), J.data());
     for (int it = 0; it < 30 && std::isfinite(value); ++it) {
         for (int i = 0; i < m; ++i) {
@@ -47,7 +43,7 @@ double minimax_pose(const FKModel& md, const PoseCables& pc, const std::vector<I
             for (int a = 0; a < pose_dim; ++a) A[i * pose_dim + a] = w * J[i * pose_dim + a];
         }
         double d[pose_dim], t, v[pose_dim];
-        if (!chebyshev_step(m, pose_dim, r.data(), A.data(), d, t, scratch.lp)) break;
+        if (!chebyshev_step(m, pose_dim, r.data(), A.data(), d, t)) break;
         bool better = false;
         double lambda = 2.0;
         for (int half = 0; half < 12 && !better; ++half) {
@@ -116,13 +112,9 @@ Prover::Prover(const Problem& pb, const SolverParams& params)
       orient_(pb),
       narrow_(pb.model->M),
       weights_(pb.model->M),
-      in_rows_(pb.model->M) {
+      in_rows_(pb.model->M),
+      cables_(pose_cables(*pb.model)) {  // built here, not on first use: a solve allocates nothing
     around_limit_ = 0.5 * params.prove_size * platform_size(*pb.model);
-    // rigid_witness's data, made here: a solve that first needs it allocates nothing.
-    if (pb.model->m >= pose_dim) {
-        cables_ = pose_cables(*pb.model);
-        minimax_.reserve(pb.model->m, pose_dim);
-    }
 }
 
 bool Prover::newton(double* x, Rows* rows_used) {
@@ -205,10 +197,13 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         for (int i = 0; i < n; ++i) b[i] = Interval(xt[i]) + Interval(-r, r);
         return b;
     };
-    Box K;  // Krawczyk image of the last domain tried
+    Box K, proven;  // Krawczyk images of the last domain tried and of the last one proven
+    double b_radius[max_unknowns];  // the same for every box around xt (b does not depend on it)
     auto proves = [&](const Box& b) {
-        K = krawczyk(pb_, rows, pb_.targets, b, xt, Y);
-        return interior_of(K, b);
+        K = krawczyk(pb_, rows, pb_.targets, b, xt, Y, b_radius);
+        if (!interior_of(K, b)) return false;
+        proven = K;
+        return true;
     };
     // Radii from the box's down to just above the Newton correction, by factors of 4.
     for (int attempt = 0; attempt < 10; ++attempt, rho /= 4.0) {
@@ -221,9 +216,7 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         // neighbouring boxes (no cluster of undecided boxes around the solution).
         for (int grow = 0; grow < 12 && proves(around(4.0 * rho)); ++grow) rho *= 4.0;
         if (proves(around(2.0 * rho))) rho *= 2.0;
-        Box domain = around(rho);
-        proves(domain);  // K of the chosen domain (the last try may have failed)
-        return finish(rows, Y, xt, domain, K, true);
+        return finish(rows, Y, xt, around(rho), proven, true, b_radius);  // proven: K of that domain
     }
     return {};
 }
@@ -236,9 +229,9 @@ Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint
     if (rows_hint) rows = *rows_hint;
     else if (!choose_square_rows(pb_, xt, rows)) return {};
     if (!preconditioner(pb_, rows, xt, Y)) return {};
-    double b_radius[max_unknowns];
+    double b_radius[max_unknowns] = {};  // stays 0 when nothing finite came out (then K proves nothing)
     Box K = krawczyk(pb_, rows, pb_.targets, x, xt, Y, b_radius);
-    if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true);
+    if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true, b_radius);
     // The parametric test cannot hold when a length tolerance spreads the subsystem's zeros (the
     // width of b) over about the box or more; injectivity of all the equations on x still proves
     // at most one pose per length vector. Only for such tolerance-sized boxes (elsewhere branch
@@ -255,13 +248,14 @@ Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint
 namespace {
 // E := E n K(E) (every zero in E stays), each time around the new midpoint, while the widths
 // shrink by 10 % and until `done(E, b_radius)`, at most `iterations` times. b_radius: the radii
-// of the last K's constant term b, below which no K can shrink (the targets' own spread).
+// of the last K's constant term b, below which no K can shrink (the targets' own spread); b_start:
+// those of the K that gave E, if any.
 template <class Done>
 Box refine(const Problem& pb, const Rows& rows, const std::vector<Interval>& targets, Box E, const double* Y,
-           int iterations, Done done) {
+           int iterations, Done done, const double* b_start = nullptr) {
     const int n = pb.model->n;
     double xm[max_unknowns], b_radius[max_unknowns];
-    for (int i = 0; i < n; ++i) b_radius[i] = 0.0;
+    for (int i = 0; i < n; ++i) b_radius[i] = b_start ? b_start[i] : 0.0;
     for (int it = 0; it < iterations && !done(E, b_radius); ++it) {
         double before = sum_width(E);
         for (int i = 0; i < n; ++i) xm[i] = E[i].mid();
@@ -316,9 +310,10 @@ bool Prover::least_squares_targets(const Rows& rows, const double* start, std::v
 bool Prover::rigid_witness(const double* xt, const Box& domain, Box& witness) {
     const FKModel& md = *pb_.model;
     if (md.m < pose_dim) return false;  // the minimax fit needs at least as many cables as pose coordinates
+    if (cables_.s.empty()) cables_ = pose_cables(md);
     double u[pose_dim];
     points_pose(md, xt, u);
-    if (!(minimax_pose(md, cables_, pb_.targets, u, minimax_) <= 1.0)) return false;
+    if (!(minimax_pose(md, cables_, pb_.targets, u) <= 1.0)) return false;
     // The rigid pose's reference points (real numbers, enclosed): a point of S when every equation
     // holds on their enclosure, the pair distances (exact for a rigid pose) and handedness included.
     Interval up[pose_dim];
@@ -334,7 +329,7 @@ bool Prover::rigid_witness(const double* xt, const Box& domain, Box& witness) {
 }
 
 Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const Box& domain, const Box& K,
-                     bool parametric) {
+                     bool parametric, const double* b_radius) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
     Proof out;
@@ -348,7 +343,25 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
             if (b[i].width() > std::max(3.0 * b_radius[i], noise)) return false;
         return true;
     };
-    Box E = refine(pb_, rows, pb_.targets, intersect(domain, K), Y, 40, near_floor);
+    // After a parametric proof, a box B = xt +- (4 b + noise) that Krawczyk maps into its interior
+    // holds the subsystem's zero for every target value (existence in B; uniqueness in the
+    // domain), so the refinement can start from B n K(B), near the floor, instead of from the
+    // whole domain (one Krawczyk step instead of several). Otherwise it starts from the domain.
+    Box start = intersect(domain, K);
+    double b_start[max_unknowns];
+    bool tight = false;
+    if (parametric && b_radius) {
+        Box B(n);
+        for (int i = 0; i < n; ++i) B[i] = Interval(xt[i]) + Interval(-(4.0 * b_radius[i] + 16.0 * noise), 4.0 * b_radius[i] + 16.0 * noise);
+        if (subset_of(B, start)) {
+            double xm[max_unknowns];
+            for (int i = 0; i < n; ++i) xm[i] = B[i].mid();
+            Box KB = krawczyk(pb_, rows, pb_.targets, B, xm, Y, b_start);
+            tight = interior_of(KB, B);
+            if (tight) start = intersect(B, KB);
+        }
+    }
+    Box E = refine(pb_, rows, pb_.targets, start, Y, 40, near_floor, tight ? b_start : nullptr);
     // Existence: a point x_ls that fits every equation as well as possible (weighted least squares,
     // weights 1 / radius of each target) gives narrowed targets N_rows = g_rows(x_ls), inside the
     // targets. After a parametric proof on the domain the subsystem has a zero for N in it, in E;
@@ -980,7 +993,7 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
         // Lengths that some pose fits within the tolerance but the least-squares one does not
         // (thin S: every length near the edge of its tolerance): the pose of smallest largest
         // relative residual, if any, fits.
-        if (minimax_pose(md, cables_, pb_.targets, w, minimax_) <= 1.0) fits = fits_targets(w);
+        if (minimax_pose(md, cables_, pb_.targets, w) <= 1.0) fits = fits_targets(w);
         if (!fits) std::copy(u, u + pose_dim, w);
     }
     // Without a witness in sight the sample is likely inconsistent: every preconditioner then.

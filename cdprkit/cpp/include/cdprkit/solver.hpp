@@ -15,7 +15,6 @@
 #include "cdprkit/contractors.hpp"
 #include "cdprkit/fk_model.hpp"
 #include "cdprkit/interval.hpp"
-#include "cdprkit/minimax.hpp"
 #include "cdprkit/status.hpp"
 
 namespace cdprkit {
@@ -149,23 +148,6 @@ struct Proof {
     Box nominal;  // E0: encloses the subsystem zero for the nominal lengths
 };
 
-// Scratch of the minimax pose fit (solver.cpp, minimax_pose): m residuals and m x 6 Jacobians,
-// and the LP's tableau, sized on first use and reused.
-struct MinimaxScratch {
-    std::vector<double> g, J, r, A;
-    ChebyshevScratch lp;
-    // Capacity for m cables and n pose coordinates (the LP: n + 3 rows of 2m + n + 2), so that even
-    // the first fit allocates nothing.
-    void reserve(int m, int n) {
-        g.reserve(m);
-        r.reserve(m);
-        J.reserve(std::size_t(m) * n);
-        A.reserve(std::size_t(m) * n);
-        lp.T.reserve(std::size_t(n + 3) * (2 * m + n + 2));
-        lp.basis.reserve(n + 1);
-    }
-};
-
 // Existence and uniqueness by Krawczyk with epsilon inflation around a point Newton iterate
 // started at the middle of x. `region` is the search region (the Newton point must lie in it);
 // no proof is attempted when the Newton point lies in one of the `known` domains.
@@ -198,20 +180,20 @@ class Prover {
     // Enclosures and the existence test on a proven uniqueness domain; K = Krawczyk image of it.
     // parametric: K proved the subsystem's uniqueness for every target value (else injectivity of
     // all equations proved at most one pose per length vector, and existence is checked apart).
+    // b_radius (n values, or null): the radii of K's constant term, for a tight start of the refinement.
     Proof finish(const Rows& rows, const double* Y, const double* xt, const Box& domain, const Box& K,
-                 bool parametric);
+                 bool parametric, const double* b_radius = nullptr);
     const Problem& pb_;
     const SolverParams& params_;
     HC4 hc4_;
     FixPoint hc4_fix_;
     OrientationFilter orient_;
     double around_limit_ = 0.0;  // largest half-width prove_around tries
-    PoseCables cables_;          // for rigid_witness (m >= 6), built with the prover
-    MinimaxScratch minimax_;     // rigid_witness's minimax fit
     // Per-equation scratch of finish (M values each), sized once: a proof allocates nothing.
     std::vector<Interval> narrow_;
     std::vector<double> weights_;
     std::vector<char> in_rows_;
+    PoseCables cables_;          // for rigid_witness
 };
 
 // The enclose path (length tolerance): about S, the rigid poses u = (r, XYZ angles) in a searched
@@ -254,7 +236,6 @@ class ToleranceProver {
     std::vector<double> weights_;             // 1 / target radius, per cable
     std::vector<double> inverses_;  // the preconditioners Z (6 x m each, one after the other), set at the fit
     std::size_t count_ = 0;         // how many
-    MinimaxScratch minimax_;        // the minimax witness's
 };
 
 // certified's rule for a length tolerance: the enclose path (it fits the six pose coordinates, so
