@@ -179,6 +179,22 @@ def test_example_with_a_tolerance_solves_like_python(programs, ipanema3_bundle, 
     assert summary.startswith("# allocations:")
 
 
+@pytest.mark.parametrize("track", [False, True])
+def test_solves_with_a_tolerance_after_the_first_make_no_heap_allocation(programs, ipanema3_bundle, track):
+    """Issue 13, point 3, with the noisy logs: Bundle::solve and Tracker::solve on the enclose path
+    (0.2 mm noise at 0.8 mm) allocate nothing per call after the first, the samples with a slipped
+    cable (inconsistent; the tracker falls back to the network's box) included."""
+    t, noisy, limits, tol = noisy_trajectory(ipanema3_bundle, 200, seed=13)
+    table, summary = example_table(programs, ipanema3_bundle.path, noisy, t,
+                                   *(("--track", *limits) if track else ()), "--tolerance", repr(tol))
+    statuses = [row[1] for row in table]
+    assert statuses[30] == statuses[31] == "inconsistent" and statuses.count("unique") == 198
+    if track:
+        assert sum(row[20] == "tracked" for row in table) >= 190
+    count, solves = allocations_after_first(summary)
+    assert (count, solves) == (0, 199)
+
+
 def test_example_refuses_a_bad_tolerance(programs, ipanema3_bundle, tmp_path):
     csv = tmp_path / "one.csv"
     csv.write_text("0," + ",".join(["1.0"] * ipanema3_bundle.geometry.num_cables) + "\n")

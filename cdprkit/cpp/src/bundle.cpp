@@ -485,6 +485,7 @@ struct BundleData {
 struct TrackerData {
     std::shared_ptr<const BundleData> bundle;
     PoseTracker tracker;
+    PoseResult result;  // reused from call to call
     TrackerData(std::shared_ptr<const BundleData> b, double v, double w)
         : bundle(std::move(b)), tracker(bundle->solver, v, w) {}
 };
@@ -580,7 +581,7 @@ Bundle Bundle::load(const std::string& path, const Options& options) {
 }
 
 void Bundle::solve(const double* lengths, Result& out) const {
-    fill(data_->solver->solve(lengths, data_->params), out);
+    fill(data_->solver->solve_buffered(lengths, data_->params), out);
 }
 
 Tracker Bundle::tracker(double max_speed, double max_angular_speed) const {
@@ -603,7 +604,8 @@ Tracker& Tracker::operator=(Tracker&&) noexcept = default;
 Tracker::~Tracker() = default;
 
 void Tracker::solve(const double* lengths, double t, Result& out) {
-    fill(data_->tracker.solve(lengths, t, data_->bundle->params), out);
+    data_->tracker.solve(lengths, t, data_->bundle->params, data_->result);
+    fill(data_->result, out);
 }
 
 void Tracker::reset() { data_->tracker.reset(); }

@@ -138,7 +138,7 @@ bool PoseSolver::reject(const double* lengths, PoseResult& out) const {
         positive = positive && lengths[i] >= 0.0;
     }
     if (finite && positive) return false;
-    out = PoseResult();
+    reset_result(out);
     out.status = Status::invalid_input;
     out.reason = !finite ? "cable lengths must be finite (no NaN or infinity)" : "cable lengths must be >= 0";
     out.max_residual = std::numeric_limits<double>::quiet_NaN();
@@ -163,7 +163,7 @@ PoseWorkspace& PoseSolver::thread_workspace() const {
 
 void PoseSolver::solve_region(const double* lengths, const Box& region, const SolverParams& params,
                               PoseWorkspace& ws, PoseResult& out) const {
-    if (params.enclose) return enclose_region(lengths, region, params, out);
+    if (params.enclose) return enclose_region(lengths, region, params, ws, out);
     SolveResult& r = ws.result;
     solve_interval(model_, lengths, region, params, ws.solve, r);
     out.status = r.status;
@@ -185,11 +185,12 @@ void PoseSolver::solve_region(const double* lengths, const Box& region, const So
 }
 
 void PoseSolver::enclose_region(const double* lengths, const Box& region, const SolverParams& params,
-                                PoseResult& out) const {
+                                PoseWorkspace& ws, PoseResult& out) const {
     // What solve_many's enclose path reads from the compiled batch (fk/certified.py, _compiled).
-    SolveResult r = solve_interval(model_, lengths, region, params);
+    SolveResult& r = ws.result;
+    solve_interval(model_, lengths, region, params, ws.solve, r);
     out.status = r.status;
-    out.reason = std::move(r.reason);
+    out.reason = r.reason;
     out.boxes += r.boxes;
     out.time_s += r.time_s;
     out.enclosed = true;
@@ -256,9 +257,31 @@ PoseResult PoseSolver::solve(const double* lengths, const SolverParams& params) 
     return solve(lengths, params, thread_workspace());
 }
 
+void reset_result(PoseResult& out) {
+    std::string reason = std::move(out.reason);
+    std::vector<double> residuals = std::move(out.residuals);
+    out = PoseResult();
+    reason.clear();
+    residuals.clear();
+    out.reason = std::move(reason);
+    out.residuals = std::move(residuals);
+}
+
 PoseResult PoseSolver::solve(const double* lengths, const SolverParams& params, PoseWorkspace& ws) const {
     PoseResult out;
-    if (reject(lengths, out)) return out;
+    solve(lengths, params, ws, out);
+    return out;
+}
+
+const PoseResult& PoseSolver::solve_buffered(const double* lengths, const SolverParams& params) const {
+    PoseWorkspace& ws = thread_workspace();
+    solve(lengths, params, ws, ws.pose);
+    return ws.pose;
+}
+
+void PoseSolver::solve(const double* lengths, const SolverParams& params, PoseWorkspace& ws, PoseResult& out) const {
+    reset_result(out);
+    if (reject(lengths, out)) return;
     const int n = model_.n;
     const auto start = clock::now();
     double guess[max_unknowns];
@@ -291,7 +314,6 @@ PoseResult PoseSolver::solve(const double* lengths, const SolverParams& params, 
         factor *= widening_;
     }
     finish(lengths, out);
-    return out;
 }
 
 PoseResult PoseSolver::solve_in(const double* lengths, const Box& region, const SolverParams& params) const {
@@ -301,11 +323,17 @@ PoseResult PoseSolver::solve_in(const double* lengths, const Box& region, const 
 PoseResult PoseSolver::solve_in(const double* lengths, const Box& region, const SolverParams& params,
                                 PoseWorkspace& ws) const {
     PoseResult out;
-    if (reject(lengths, out)) return out;
+    solve_in(lengths, region, params, ws, out);
+    return out;
+}
+
+void PoseSolver::solve_in(const double* lengths, const Box& region, const SolverParams& params, PoseWorkspace& ws,
+                          PoseResult& out) const {
+    reset_result(out);
+    if (reject(lengths, out)) return;
     if (region.size() != std::size_t(model_.n)) throw std::invalid_argument("region must have 3f intervals");
     solve_region(lengths, region, params, ws, out);
     finish(lengths, out);
-    return out;
 }
 
 PoseTracker::PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed)
@@ -317,11 +345,17 @@ PoseTracker::PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_sp
         Interval r2 = sqr(Interval(md.body[3 * k])) + sqr(Interval(md.body[3 * k + 1])) + sqr(Interval(md.body[3 * k + 2]));
         reach_.push_back(sqrt(r2).hi);
     }
+    fallback_.residuals.reserve(md.m);  // its first use (a sample after the first) allocates nothing
 }
 
 PoseResult PoseTracker::solve(const double* lengths, double t, const SolverParams& params) {
-    const double dt = t - last_t_;
     PoseResult out;
+    solve(lengths, t, params, out);
+    return out;
+}
+
+void PoseTracker::solve(const double* lengths, double t, const SolverParams& params, PoseResult& out) {
+    const double dt = t - last_t_;
     if (have_last_ && std::isfinite(t) && dt >= 0.0) {
         // Every reference point moves by at most v dt + w dt |b_k| (|(R' - R) b| <= angle |b|);
         // a ball of that radius lies in the cube of that half-width. Rounded outwards.
@@ -332,23 +366,22 @@ PoseResult PoseTracker::solve(const double* lengths, double t, const SolverParam
             const double reach = (speed * step + turn * step * Interval(reach_[k])).hi;
             for (int d = 0; d < 3; ++d) region[3 * k + d] = last_box_[3 * k + d] + Interval(-reach, reach);
         }
-        out = solver_->solve_in(lengths, region, params, workspace_);
+        solver_->solve_in(lengths, region, params, workspace_, out);
         out.tracked = out.status == Status::unique;
         if (!out.tracked && out.status != Status::invalid_input) {  // fall back: the network's box, widened
-            PoseResult again = solver_->solve(lengths, params, workspace_);
-            again.boxes += out.boxes;
-            again.time_s += out.time_s;
-            out = std::move(again);
+            solver_->solve(lengths, params, workspace_, fallback_);
+            fallback_.boxes += out.boxes;
+            fallback_.time_s += out.time_s;
+            std::swap(out, fallback_);  // both keep their buffers
         }
     } else {
-        out = solver_->solve(lengths, params, workspace_);
+        solver_->solve(lengths, params, workspace_, out);
     }
     if (out.status == Status::unique) {
         have_last_ = true;
         last_t_ = t;
         last_box_ = out.box;
     }
-    return out;
 }
 
 }  // namespace cdprkit

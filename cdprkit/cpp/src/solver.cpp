@@ -555,16 +555,18 @@ bool decide_at_once(Prover& prover, const Box& region, SolutionSet& solutions) {
 }
 
 
-SolveResult solve_with_tolerance(const Problem& pb, const Box& region, const SolverParams& params,
-                                 const Limits& limits) {
-    ToleranceProver prover(pb, params);
-    ToleranceProver::Outcome o = prover.run(region);
-    SolveResult result;
+// The enclose path's outcome as a result, into `result` (its vectors keep their capacity).
+void solve_with_tolerance(ToleranceProver& prover, const FKModel& md, const Box& region, const Limits& limits,
+                          SolveResult& result) {
+    const ToleranceProver::Outcome& o = prover.run(region);
     result.boxes = 1;
-    result.fit = std::move(o.fit);
+    result.proofs = 0;
+    result.fit.assign(o.fit.begin(), o.fit.end());
     result.searched = o.searched;
     result.injective = o.injective;
     result.pose_box = o.pose;
+    result.solutions.clear();
+    result.reason.clear();
     if (o.kind == ToleranceProver::Outcome::empty) {
         result.status = Status::inconsistent;
     } else {
@@ -575,13 +577,12 @@ SolveResult solve_with_tolerance(const Problem& pb, const Box& region, const Sol
         if (o.pose.size() == 6)
             for (int d = 0; d < 3; ++d) s.position[d] = o.pose[d];
         else
-            position_enclosure(*pb.model, o.box, s.position);
+            position_enclosure(md, o.box, s.position);
         result.status = s.proven ? Status::unique : Status::undecided;
         if (!s.proven) result.reason = "no witness pose found (the least-squares pose misses the tolerance)";
-        result.solutions.push_back(std::move(s));
+        result.solutions.push_back(s);
     }
     result.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - limits.start).count();
-    return result;
 }
 
 }  // namespace
@@ -761,20 +762,31 @@ const std::vector<std::vector<int>>& pose_subsets(int m) {
 
 ToleranceProver::ToleranceProver(const Problem& pb, const SolverParams& params)
     : pb_(pb), params_(params), cables_(pose_cables(*pb.model)) {
-    const FKModel& md = *pb.model;
-    weights_.resize(md.m);
-    for (int i = 0; i < md.m; ++i) weights_[i] = 1.0 / std::max(pb.targets[i].rad(), 1e-300);
+    const int m = pb.model->m;
+    const std::size_t mn = std::size_t(m) * pose_dim;
+    weights_.resize(m);
+    Scratch& s = scratch_;
+    for (auto* v : {&s.g, &s.gc, &s.rhs, &s.gw}) v->resize(m);
+    s.J.resize(mn);
+    for (auto* v : {&s.rm, &s.rr, &s.gd}) v->resize(m);
+    for (auto* v : {&s.Jm, &s.Jr, &s.W, &s.Jd, &s.WJ}) v->resize(mn);
+    const std::size_t subsets = m > pose_dim && m <= 9 ? pose_subsets(m).size() : 0;
+    inverses_.reserve((2 + subsets) * mn);
+    // The split's queue: every part ever queued in one split of the largest budget run uses.
+    s.parts.reserve(std::size_t(2) * std::max(params.enclose_splits, 1) * 16 + 2);
+    out_.fit.reserve(pb.model->n);
 }
 
 bool ToleranceProver::fit_pose(double* u, const double* scale) const {
     const FKModel& md = *pb_.model;
     const int m = md.m;
-    std::vector<double> g(m), J(m * pose_dim);
+    const double* g = scratch_.gd.data();
+    const double* J = scratch_.Jd.data();
     double H[pose_dim * pose_dim], step[pose_dim];
     int piv[pose_dim];
     double previous = std::numeric_limits<double>::infinity();
     for (int it = 0; it < 12; ++it) {
-        pose_equations<double>(md, cables_, u, g.data(), J.data());
+        pose_equations<double>(md, cables_, u, scratch_.gd.data(), scratch_.Jd.data());
         std::fill(H, H + pose_dim * pose_dim, 0.0);
         std::fill(step, step + pose_dim, 0.0);
         for (int i = 0; i < m; ++i) {
@@ -798,8 +810,9 @@ bool ToleranceProver::fit_pose(double* u, const double* scale) const {
 Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& injective) const {
     const FKModel& md = *pb_.model;
     const int m = md.m, n = pose_dim;
-    std::vector<Interval> g(m), J(m * n), gc(m), rhs(m);
-    std::vector<double> Jm(m * n), Jr(m * n), W(m * n), rm(m), rr(m);
+    Scratch& sc = scratch_;
+    std::vector<Interval>&g = sc.g, &J = sc.J, &gc = sc.gc, &rhs = sc.rhs;
+    std::vector<double>&Jm = sc.Jm, &Jr = sc.Jr, &W = sc.W, &rm = sc.rm, &rr = sc.rr;
     double Am[n * n], Ar[n * n], Bm[n * n], Br[n * n], dm[n], dr[n], qm[n], qr[n], cm[n], cr[n], Wv[64];
     double uc[n];
     injective = false;
@@ -866,7 +879,10 @@ Box ToleranceProver::enclose_split(const Box& Y, const double* fit, std::size_t 
                                    int budget) const {
     // Breadth first, so that the budget refines the whole box evenly; each part is split on its
     // widest coordinate in units of the tolerance's spread. At most `budget` contractions.
-    std::deque<Box> work{Y};
+    std::vector<Box>& work = scratch_.parts;  // a queue: parts [head, size) are still to contract
+    work.clear();
+    work.push_back(Y);
+    std::size_t head = 0;
     Box hull_of;  // of the parts that S may meet
     bool any = false;
     auto keep = [&](const Box& b) {
@@ -874,11 +890,10 @@ Box ToleranceProver::enclose_split(const Box& Y, const double* fit, std::size_t 
         any = true;
     };
     bool injective = false;
-    for (int done = 1; !work.empty(); ++done) {  // done: contractions, this one included
-        Box b = enclose(std::move(work.front()), fit, count, injective);
-        work.pop_front();
+    for (int done = 1; head < work.size(); ++done) {  // done: contractions, this one included
+        Box b = enclose(work[head++], fit, count, injective);
         if (is_empty(b)) continue;
-        if (done + static_cast<int>(work.size()) + 2 > budget) {  // every part left gets its contraction
+        if (done + static_cast<int>(work.size() - head) + 2 > budget) {  // every part left gets its contraction
             keep(b);
             continue;
         }
@@ -893,37 +908,45 @@ Box ToleranceProver::enclose_split(const Box& Y, const double* fit, std::size_t 
     return any ? hull_of : Box(pose_dim, Interval::empty());
 }
 
-ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
+const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
     const FKModel& md = *pb_.model;
     const int m = md.m, n = md.n;
-    Outcome out;
+    Outcome& out = out_;
+    out.kind = Outcome::unknown;
+    out.searched.clear();
+    out.pose.clear();
+    out.box.clear();
+    out.fit.clear();
+    out.injective = false;
+    count_ = 0;
+    for (int i = 0; i < m; ++i) weights_[i] = 1.0 / std::max(pb_.targets[i].rad(), 1e-300);
     // The guess: the middle of the region, as a pose; the fit starts there.
-    std::vector<double> x(n);
+    double x[max_unknowns];
     for (int i = 0; i < n; ++i) x[i] = region[i].mid();
     double guess[pose_dim], u[pose_dim];
-    points_pose(md, x.data(), guess);
+    points_pose(md, x, guess);
     std::copy(guess, guess + pose_dim, u);
-    std::vector<double> J(m * pose_dim), g(m);
+    std::vector<double>&J = scratch_.Jd, &g = scratch_.gd, &WJ = scratch_.WJ;
     bool ok = fit_pose(u);
     if (ok) {
         pose_equations<double>(md, cables_, u, g.data(), J.data());
         // Preconditioners at the fit: weighted least squares first, then each square subset.
-        std::vector<double> WJ(m * pose_dim), H(pose_dim * pose_dim, 0.0), Hinv(pose_dim * pose_dim);
+        double H[pose_dim * pose_dim] = {}, Hinv[pose_dim * pose_dim];
         for (int i = 0; i < m; ++i)
             for (int a = 0; a < pose_dim; ++a) WJ[i * pose_dim + a] = weights_[i] * J[i * pose_dim + a];
         for (int i = 0; i < m; ++i)
             for (int a = 0; a < pose_dim; ++a)
                 for (int b = 0; b < pose_dim; ++b) H[a * pose_dim + b] += WJ[i * pose_dim + a] * WJ[i * pose_dim + b];
-        ok = linalg::inverse(pose_dim, H.data(), Hinv.data(), 1e-300);
+        ok = linalg::inverse(pose_dim, H, Hinv, 1e-300);
         if (ok) {
-            std::vector<double> Z(pose_dim * m, 0.0);
+            inverses_.assign(std::size_t(pose_dim) * m, 0.0);  // keeps its capacity
+            double* Z = inverses_.data();
             for (int a = 0; a < pose_dim; ++a)
                 for (int i = 0; i < m; ++i) {
                     double z = 0.0;
                     for (int b = 0; b < pose_dim; ++b) z += Hinv[a * pose_dim + b] * WJ[i * pose_dim + b];
                     Z[a * m + i] = z * weights_[i];
                 }
-            inverses_.assign(Z.begin(), Z.end());
             count_ = 1;
         }
         // The linearised S's extent on a coordinate is min over left inverses y of sum |y_i| rad_i
@@ -977,7 +1000,7 @@ ToleranceProver::Outcome ToleranceProver::run(const Box& region) {
     double spread[pose_dim] = {0, 0, 0, 0, 0, 0};
     for (int a = 0; a < pose_dim; ++a)
         for (int i = 0; i < m; ++i) spread[a] += std::fabs(inverses_[a * m + i]) * pb_.targets[i].rad();
-    std::vector<Interval> gw(m);
+    std::vector<Interval>& gw = scratch_.gw;
     auto fits_targets = [&](const double* v) {  // a witness once it lies in U
         Interval vp[pose_dim];
         for (int a = 0; a < pose_dim; ++a) vp[a] = Interval(v[a]);
@@ -1121,6 +1144,7 @@ struct SolveWorkspace::Impl {
     SolverParams params;  // the options the strategies read (they keep a reference to it)
     Problem pb;
     std::unique_ptr<Strategies> strategies;
+    std::unique_ptr<ToleranceProver> tolerance;  // the enclose path's prover, bound to pb like the strategies
     SolutionSet solutions{Box()};
     std::vector<Box> open;  // summarize's undecided boxes
 
@@ -1141,6 +1165,7 @@ struct SolveWorkspace::Impl {
         pb.targets.resize(md.M);
         pb.nominal.resize(md.M);
         strategies = std::make_unique<Strategies>(pb, params);
+        tolerance = std::make_unique<ToleranceProver>(pb, params);
         strategies->buffer.reserve(256);  // a reserved pool: most branch-and-bound solves stay within it
     }
 };
@@ -1160,13 +1185,13 @@ void solve_interval(const FKModel& md, const double* lengths, const Box& region,
         out = invalid(bad);
         return;
     }
-    if (params.enclose) {
-        out = solve_with_tolerance(make_problem(md, lengths, region, params), region, params, limits);
-        return;
-    }
     SolveWorkspace::Impl& w = *workspace.impl_;
     w.prepare(md, params);
     fill_problem(md, lengths, region, w.params, w.pb);
+    if (params.enclose) {
+        solve_with_tolerance(*w.tolerance, md, region, limits, out);
+        return;
+    }
     Strategies& s = *w.strategies;
     w.solutions.reset(region);
     const double prove_width = params.prove ? params.prove_size * platform_size(md) : -1.0;

@@ -77,7 +77,11 @@ struct PoseWorkspace {
     SolveWorkspace solve;
     SolveResult result;
     std::vector<double> network;
+    PoseResult pose;  // solve_buffered's result
 };
+
+// out := a fresh result that keeps out's buffers (reason, residuals) for the next solve.
+void reset_result(PoseResult& out);
 
 class PoseSolver {
   public:
@@ -91,10 +95,16 @@ class PoseSolver {
     // Without a workspace: the calling thread's own for this solver (thread-safe).
     PoseResult solve(const double* lengths, const SolverParams& params) const;
     PoseResult solve(const double* lengths, const SolverParams& params, PoseWorkspace& workspace) const;
+    // Into out, whose buffers are reused: no allocation per call after the first (Bundle::solve).
+    void solve(const double* lengths, const SolverParams& params, PoseWorkspace& workspace, PoseResult& out) const;
+    // Into the calling thread's workspace for this solver: valid until that thread's next solve.
+    const PoseResult& solve_buffered(const double* lengths, const SolverParams& params) const;
     // One solve on a given region, no widening (the tracker's first try).
     PoseResult solve_in(const double* lengths, const Box& region, const SolverParams& params) const;
     PoseResult solve_in(const double* lengths, const Box& region, const SolverParams& params,
                         PoseWorkspace& workspace) const;
+    void solve_in(const double* lengths, const Box& region, const SolverParams& params, PoseWorkspace& workspace,
+                  PoseResult& out) const;
 
     const FKModel& model() const { return model_; }
     const Box& workspace() const { return workspace_; }
@@ -108,7 +118,8 @@ class PoseSolver {
     void finish(const double* lengths, PoseResult& out) const;  // pose, residual
     // The enclose path on a region (its middle is the guess), in place of solve_region; its
     // pose, residuals and worst cable are set here (finish leaves them).
-    void enclose_region(const double* lengths, const Box& region, const SolverParams& params, PoseResult& out) const;
+    void enclose_region(const double* lengths, const Box& region, const SolverParams& params, PoseWorkspace& ws,
+                        PoseResult& out) const;
 
     FKModel model_;
     Network network_;
@@ -126,12 +137,15 @@ class PoseTracker {  // cdprkit::Tracker (cdprkit.hpp) is the public wrapper
     PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed);
     // Lengths at time t (seconds, non-decreasing between calls; going back starts afresh).
     PoseResult solve(const double* lengths, double t, const SolverParams& params);
+    // Into out, whose buffers are reused (no allocation per call after the first).
+    void solve(const double* lengths, double t, const SolverParams& params, PoseResult& out);
     void reset() { have_last_ = false; }
     const PoseSolver& solver() const { return *solver_; }
 
   private:
     std::shared_ptr<const PoseSolver> solver_;
     PoseWorkspace workspace_;  // the tracker's own (a tracker is not shared between threads)
+    PoseResult fallback_;      // the network's-box solve after the tracked box failed
     double max_speed_, max_angular_speed_;
     std::vector<double> reach_;  // per reference point: distance from the platform origin (metres)
     bool have_last_ = false;

@@ -218,8 +218,11 @@ class ToleranceProver {
         std::vector<double> fit;      // reference points of the witness, else of the least-squares pose
         bool injective = false;       // at most one pose in `pose` for every exact length vector
     };
+    // pb: bound to its model; its targets are read by run (they may change between runs).
     ToleranceProver(const Problem& pb, const SolverParams& params);
-    Outcome run(const Box& region);
+    // The outcome stays in the prover until the next run: after the first run on a model, a run
+    // allocates nothing (its scratch is sized for the model's cables at construction).
+    const Outcome& run(const Box& region);
 
   private:
     // Weighted Gauss-Newton in pose coordinates, in place; scale: extra weights per cable (or null).
@@ -236,6 +239,14 @@ class ToleranceProver {
     std::vector<double> weights_;             // 1 / target radius, per cable
     std::vector<double> inverses_;  // the preconditioners Z (6 x m each, one after the other), set at the fit
     std::size_t count_ = 0;         // how many
+    // Per-run data (Pinocchio's Data): m values, m x 6 Jacobians, the split's parts.
+    struct Scratch {
+        std::vector<Interval> g, J, gc, rhs, gw;
+        std::vector<double> Jm, Jr, W, rm, rr, gd, Jd, WJ;
+        std::vector<Box> parts;  // enclose_split's queue
+    };
+    mutable Scratch scratch_;
+    Outcome out_;
 };
 
 // certified's rule for a length tolerance: the enclose path (it fits the six pose coordinates, so
@@ -351,11 +362,12 @@ Box pose_region_box(const FKModel& md, const double* pos_lo, const double* pos_h
                     const double* ang_hi, int split);
 
 // What one solve needs besides its inputs, kept from solve to solve (Pinocchio's Data): the
-// problem's targets, the strategy objects, the buffer (a reserved pool of boxes) and the solution
-// set, built on the first solve and rebuilt only when the model or the options they read change.
-// After the first solve a solve allocates nothing on the heap, unless it needs more boxes or
-// solutions than any before it, or gives a reason (undecided, invalid_input), or takes the
-// enclose path. One per thread: not shared between concurrent solves.
+// problem's targets, the strategy objects, the enclose path's ToleranceProver, the buffer (a
+// reserved pool of boxes) and the solution set, built on the first solve and rebuilt only when the
+// model or the options they read change. After the first solve a solve allocates nothing on the
+// heap, with exact lengths or a tolerance, unless it needs more boxes or solutions than any before
+// it, or gives a reason (undecided, invalid_input). One per thread: not shared between concurrent
+// solves.
 class SolveWorkspace {
   public:
     SolveWorkspace();
