@@ -76,6 +76,11 @@ def smoke_box_width(bundle, _tmp):
     assert out.count("half-width") == 2 and "unique 3/3" in out
 
 
+def smoke_sizing(_bundle, _tmp):
+    out = run("bench_sizing.py", "--samples", 1000, "--sizes", "6x2", "--epoch-samples", 1000, "--epoch-cables", 6)
+    assert out.count("est/added") == 2 and "est/measured" in out
+
+
 SMOKE = {
     "bench_box_width.py": smoke_box_width,
     "bench_cpp.py": smoke_cpp,
@@ -84,6 +89,7 @@ SMOKE = {
     "bench_latency.py": smoke_latency,
     "bench_log_io.py": smoke_log_io,
     "bench_noisy.py": smoke_noisy,
+    "bench_sizing.py": smoke_sizing,
     "bench_solve_log.py": smoke_solve_log,
     "bench_tolerance.py": smoke_tolerance,
     "bench_tracker.py": smoke_tracker,

@@ -15,6 +15,7 @@ from cdprkit.apps.bench import bench_region
 from cdprkit.model.sampling import sample_poses
 from cdprkit.train import train_bundle
 from cdprkit.train.params import AUTO, default_pipeline, parse_pipeline
+from cdprkit.train import sizing
 from cdprkit.train.sizing import MAX_MONOMIALS, monomials, polynomial_bytes, polynomial_seconds, size_pipeline
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -57,12 +58,12 @@ def test_default_sizing_fits_every_design_within_the_budget(cables, flat):
 
 def test_sizing_follows_the_design_and_the_budget(ipanema3):
     pipeline, _ = size_pipeline(ipanema3, default_pipeline(), outputs=12)
-    # 8 cables: the settings measured on IPAnema 3 in docs/pipeline.md.
-    assert pipeline.params["train"]["skip_degree"] == 5 and pipeline.params["sample"]["train"] == 200_000
+    # 8 cables: degree 6 (3003 monomials) on what 60 % of the budget affords, as docs/pipeline.md says.
+    assert pipeline.params["train"]["skip_degree"] == 6 and pipeline.params["sample"]["train"] == 136_000
     assert pipeline.params["train"]["hidden"] == [64, 64] and pipeline.params["train"]["epochs"] == 30
     # The design the old fixed degree 5 refused (6188 monomials > 6000): degree 4 now.
     twelve, _ = size_pipeline(design(12), default_pipeline(), outputs=12)
-    assert twelve.params["train"]["skip_degree"] == 4
+    assert twelve.params["train"]["skip_degree"] == 4 and twelve.params["sample"]["train"] == 200_000
     sixteen, _ = size_pipeline(design(16), default_pipeline(), outputs=12)
     assert sixteen.params["train"]["skip_degree"] == 3
     # A smaller budget buys less, never more.
@@ -75,6 +76,36 @@ def test_sizing_follows_the_design_and_the_budget(ipanema3):
     assert resolved.params["sample"]["train"] == 1234 and resolved.params["train"]["skip_degree"] == 1
     quick = cdprkit.train.params.load_pipeline(ROOT / "pipelines" / "quick.yaml")
     assert size_pipeline(ipanema3, quick, outputs=12) == (quick, [])
+
+
+def test_cost_model_errs_long_but_close_to_what_was_measured():
+    # The rates are calibrated on bench_sizing.py's measurements: never below them times the margin (the
+    # budget is a promise), never more than twice them (or the budget buys needlessly small fits).
+    for cables, degree, samples, cpu, peak in sizing.MEASURED_FITS:
+        count = monomials(cables, degree)
+        assert sizing.TIME_MARGIN <= polynomial_seconds(samples, count, 2) / cpu <= 2.0, (cables, degree)
+        assert 1.0 <= polynomial_bytes(count) / peak <= 1.2, (cables, degree)
+    for cables, degree, rows, peak in sizing.MEASURED_EVALUATIONS:
+        assert 1.0 <= sizing.evaluation_bytes(rows, monomials(cables, degree)) / peak <= 1.2, (cables, degree)
+    train = default_pipeline().params["train"]
+    for inputs, width, samples, seconds in sizing.MEASURED_EPOCHS:
+        estimate = sizing.mlp_epoch_seconds(samples, inputs, dict(train, hidden=[width, width]), 12)
+        assert sizing.TIME_MARGIN <= estimate / seconds <= 5.0, (inputs, width)
+
+
+def test_memory_budget_decides_the_degree(ipanema3):
+    # 8 cables at degree 6 needs about 2.9 GB for the fit (measured 2.75 GB): within the default 3 GB,
+    # not within 2.5 GB, where the same time budget gets degree 5 on as many samples as it affords.
+    default, _ = size_pipeline(ipanema3, default_pipeline(), outputs=12)
+    assert polynomial_bytes(monomials(8, 6)) <= default.params["sizing"]["memory_gb"] * 1e9
+    lean, reasons = size_pipeline(ipanema3, parse_pipeline("name: lean\nsizing: {memory_gb: 2.5}\n"), outputs=12)
+    assert lean.params["train"]["skip_degree"] == 5 and lean.params["sample"]["train"] == 200_000
+    assert any("GB peak" in line for line in reasons)
+    # The calibrate stage evaluates the test split in one piece: at degree 6 its 30 % (43,000 poses, 3.8 GB
+    # by the estimate; 4.4 GB peak measured in a run) is cut to what the memory budget holds.
+    test = default.params["sample"]["test"]
+    assert test == 33_000 and sizing.evaluation_bytes(test, monomials(8, 6)) <= 3e9
+    assert lean.params["sample"]["test"] == 60_000  # degree 5: 30 % of 200,000, within the cap
 
 
 def test_features_pilot_picks_plain_lengths_for_a_suspended_design(ipanema3):

@@ -2,10 +2,12 @@
 
 The costs are a model of the work, not a measurement: a least-squares pass over N samples with M
 monomials costs about N (2 M² / FLOPS + M · MONOMIAL_S), and an MLP epoch about N · 6 · parameters /
-TORCH_FLOPS. Both rates were measured on this project's 2-core machine under load (degree 4-6 fits:
-22-31 GFLOP/s; the default pipeline on IPAnema 3 spent 242 s on 3 fits of 190,000 samples x 1287
-monomials) and rounded down, so estimates err long. The choice is deterministic (no timing at run
-time), so a design and a pipeline always resolve to the same values and the same cache keys.
+TORCH_FLOPS. The rates come from `tests/benchmarks/bench_sizing.py` (the fit and an epoch timed at
+several sizes on this project's 2-core machine, CPU time of all threads) and are set so that every
+estimate there is at least 1.3 times the measured CPU time, so estimates err long but not by much
+(the earlier rates, taken as wall-clock under load, overestimated 2.7-3.9 times and kept 8-cable
+designs from a degree-6 fit that runs in about 4 minutes). The choice is deterministic (no timing
+at run time), so a design and a pipeline always resolve to the same values and the same cache keys.
 
 Rules, in order:
 - features (`train.features: auto`): squared lengths or plain lengths, whichever gives the smaller
@@ -18,7 +20,8 @@ Rules, in order:
   least SAMPLES_PER_MONOMIAL training samples per monomial (fewer would over-fit the maximum error);
 - training samples (`sample.train: auto`): as many as that share affords, at most MAX_SAMPLES
   (beyond it the test maximum stopped improving on the designs we measured);
-- test samples (`sample.test: auto`): 30 % of the training samples, within [4,000, 60,000];
+- test samples (`sample.test: auto`): 30 % of the training samples, within [4,000, 60,000], and no
+  more than the memory budget lets the calibrate stage evaluate in one piece (`evaluation_bytes`);
 - MLP (`train.hidden: auto`): two layers of 8 per cable, within [32, 128];
 - epochs (`train.epochs: auto`): what the MLP's share of the budget affords, within [3, 30];
   early stopping ends the MLP phase where it stops lowering the validation maximum, so the
@@ -39,9 +42,27 @@ from ..model.reference_points import choose_reference_points
 from . import stages as st
 from .params import AUTO, Pipeline
 
-FLOPS = 20e9                # dense float64 matrix products, numpy, 2 cores
-MONOMIAL_S = 1e-7           # building / evaluating one monomial of one sample, seconds
-TORCH_FLOPS = 1e9           # small-batch MLP training in torch, one thread (63,000 samples, 12 x 96 x 96 x 12: 3.5 s an epoch)
+# What tests/benchmarks/bench_sizing.py measured on this machine (niced, load average 3-7), which the
+# rates below are calibrated on; tests/test_designs.py keeps every estimate within [TIME_MARGIN, 2] times
+# its measurement (memory: [1, 1.2]; it does not vary with the load). Fits: (cables, degree, samples,
+# CPU seconds of all threads, peak resident bytes the fit added), 2 reweightings and the final pass.
+MEASURED_FITS = (           # the larger CPU time of two runs (they differed by up to 10 %)
+    (8, 4, 40_000, 6.2, 0.54e9),
+    (6, 6, 40_000, 9.2, 0.89e9),
+    (10, 4, 40_000, 9.7, 0.92e9),
+    (8, 5, 40_000, 14.9, 1.19e9),
+    (12, 4, 40_000, 23.4, 1.67e9),
+    (8, 6, 40_000, 58.1, 2.75e9),
+)
+# The numpy network's polynomial term evaluated on rows in one piece, as the calibrate stage evaluates the
+# test split: (cables, degree, rows, peak resident bytes it added).
+MEASURED_EVALUATIONS = ((8, 6, 40_000, 3.30e9), (8, 5, 40_000, 1.40e9), (12, 4, 40_000, 1.90e9), (6, 6, 40_000, 1.04e9))
+# Epochs: (inputs, hidden width, samples (5 % held out), seconds of one epoch, one torch thread; the larger of two runs).
+MEASURED_EPOCHS = ((6, 48, 60_000, 0.24), (8, 64, 60_000, 0.25), (12, 96, 60_000, 0.29))
+TIME_MARGIN = 1.3           # estimates err long by at least this (the load varies)
+FLOPS = 60e9                # dense float64 Gram products, numpy's BLAS on 2 cores (CPU time of both)
+MONOMIAL_S = 6e-8           # building / evaluating one monomial of one sample, seconds
+TORCH_FLOPS = 3e9           # small MLPs: per-batch overhead dominates, so the estimate errs long on wide ones
 POLYNOMIAL_SHARE = 0.6      # of the budget; the rest goes to the MLP
 SAMPLES_PER_MONOMIAL = 30
 MAX_SAMPLES = 200_000
@@ -49,6 +70,11 @@ MIN_SAMPLES = 5_000
 MAX_MONOMIALS = 6000        # as stages.MAX_MONOMIALS: beyond it memory and time outgrow the gain
 MAX_DEGREE = 6
 CHUNK = 20_000              # rows per least-squares chunk (training.least_squares_polynomial)
+# The fit's peak: about 0.10 GB + 5.3 chunk-sized arrays (MEASURED_FITS); these err long by 4-13 %.
+CHUNK_COPIES = 5.5
+FIT_OVERHEAD_BYTES = 0.15e9
+# The evaluation's peak: 3.3-3.5 row x monomial arrays (MEASURED_EVALUATIONS); this errs long by 5-13 %.
+EVALUATION_COPIES = 3.7
 PILOT_TRAIN, PILOT_TEST, PILOT_DEGREE = 6000, 3000, 2
 
 
@@ -63,8 +89,16 @@ def polynomial_seconds(samples: int, count: int, reweightings: int) -> float:
 
 
 def polynomial_bytes(count: int) -> float:
-    """Peak memory of the chunked fit: a design chunk, its weighted copy, the Gram matrix."""
-    return 8.0 * (2 * CHUNK * count + count * count)
+    """Peak memory the chunked fit adds: about CHUNK_COPIES chunk-sized arrays at once (the level-by-level
+    monomial build's gathered columns and product, then the weighted copy), the Gram matrix, and
+    FIT_OVERHEAD_BYTES (BLAS buffers, per-sample residuals)."""
+    return 8.0 * (CHUNK_COPIES * CHUNK * count + count * count) + FIT_OVERHEAD_BYTES
+
+
+def evaluation_bytes(rows: int, count: int) -> float:
+    """Peak memory of the numpy network's polynomial term on `rows` rows at once (the monomial build's
+    gathered columns and product): what the calibrate stage adds when it evaluates the test split."""
+    return 8.0 * EVALUATION_COPIES * rows * count
 
 
 def mlp_parameters(inputs: int, hidden: list[int], outputs: int) -> int:
@@ -151,8 +185,14 @@ def size_pipeline(geometry: Geometry, pipeline: Pipeline, outputs: int) -> tuple
                        f"{polynomial_bytes(count) / 1e9:.2f} GB peak")
 
     if sample["test"] == AUTO:
-        sample["test"] = int(min(60_000, max(4_000, round(0.3 * n, -3))))
-        reasons.append(f"sample.test = {sample['test']}: 30 % of the training poses, within [4000, 60000]")
+        wanted = int(min(60_000, max(4_000, round(0.3 * n, -3))))
+        # An `auto` degree passed the fit's memory check, which leaves room for 29,000 rows or more; the
+        # floor only keeps an explicit degree on a tiny budget from an empty test split.
+        cap = max(1000, int(memory // evaluation_bytes(1, count)) // 1000 * 1000) if degree else wanted
+        sample["test"] = min(wanted, cap)
+        reasons.append(f"sample.test = {sample['test']}: 30 % of the training poses, within [4000, 60000]" + (
+            f", at most {cap} so that evaluating them in one piece ({evaluation_bytes(cap, count) / 1e9:.2f} GB) "
+            f"stays within the {budget['memory_gb']:g} GB memory budget" if cap < wanted else ""))
 
     if train["hidden"] == AUTO:
         width = int(min(128, max(32, 8 * m)))
