@@ -376,8 +376,23 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
             if (!in_rows[e] && !equation_value(md, e, b.data()).subset_of(pb_.targets[e])) return false;
         return md.f != 4 || orientation(md, b.data()).lo > 0.0;
     };
+    // Existence, the cheap way first: the middle of E (next to the subsystem's zero) is a solution
+    // when every equation, evaluated in interval arithmetic at that point, lies in its target and
+    // the handedness holds there; the point is then the witness, with no Krawczyk step. With exact
+    // or consistent lengths it passes (the targets are at least min_tolerance wide, the point's
+    // residuals are rounding noise); otherwise the least-squares witness below decides.
     bool exists = false;
     if (!is_empty(E)) {
+        Box point(n);
+        for (int i = 0; i < n; ++i) point[i] = Interval(E[i].mid());
+        bool fits = subset_of(point, domain) && (md.f != 4 || orientation(md, point.data()).lo > 0.0);
+        for (int e = 0; e < md.M && fits; ++e) fits = equation_value(md, e, point.data()).subset_of(pb_.targets[e]);
+        if (fits) {
+            out.nominal = point;
+            exists = true;
+        }
+    }
+    if (!exists && !is_empty(E)) {
         std::vector<Interval>& narrow = narrow_;
         narrow = pb_.nominal;  // keeps narrow_'s buffer
         double fit[max_unknowns];
