@@ -36,15 +36,25 @@ inline Owned make_array(const std::vector<double>& values, std::initializer_list
     return make_array(values.data(), values.size(), shape);
 }
 
-template <class Intervals>  // a Box, or a vector of M intervals
-Owned box_array(const Intervals& b) {
+template <class Intervals>  // lo, hi of each interval, in order
+std::vector<double> interval_bounds(const Intervals& b) {
     std::vector<double> v;
     v.reserve(2 * b.size());
     for (const Interval& i : b) {
         v.push_back(i.lo);
         v.push_back(i.hi);
     }
-    return make_array(v, {b.size(), 2});
+    return v;
+}
+
+template <class Intervals>  // a Box, or a vector of M intervals: (size, 2)
+Owned box_array(const Intervals& b) {
+    return make_array(interval_bounds(b), {b.size(), 2});
+}
+
+template <class Intervals>  // rows x cols intervals, row-major: (rows, cols, 2)
+Owned interval_matrix_array(const Intervals& b, std::size_t rows, std::size_t cols) {
+    return make_array(interval_bounds(b), {rows, cols, 2});
 }
 
 inline Box array_box(const double* data, std::size_t n) {

@@ -176,16 +176,9 @@ void bind_testing(nb::module_& m) {
         "jacobian",
         [](const FKModel& md, Matrix box) {
             Box x = box_argument(box, md.n, "box");
-            std::vector<Interval> g(md.n);
-            std::vector<double> out;
-            for (int e = 0; e < md.M; ++e) {
-                equation_gradient(md, e, x.data(), g.data());
-                for (const Interval& v : g) {
-                    out.push_back(v.lo);
-                    out.push_back(v.hi);
-                }
-            }
-            return make_array(out, {static_cast<std::size_t>(md.M), static_cast<std::size_t>(md.n), 2});
+            std::vector<Interval> J(std::size_t(md.M) * md.n);
+            for (int e = 0; e < md.M; ++e) equation_gradient(md, e, x.data(), J.data() + std::size_t(e) * md.n);
+            return interval_matrix_array(J, md.M, md.n);
         },
         nb::arg("model"), nb::arg("box"), "Interval Jacobian (M, 3f, 2) over a box.");
     m.def(
@@ -195,12 +188,7 @@ void bind_testing(nb::module_& m) {
             const PoseCables pc = pose_cables(md);
             std::vector<Interval> g(md.m), J(md.m * 6);
             pose_equations<Interval>(md, pc, u.data(), g.data(), J.data());
-            std::vector<double> jout;
-            for (const Interval& v : J) {
-                jout.push_back(v.lo);
-                jout.push_back(v.hi);
-            }
-            return nb::make_tuple(box_array(g), make_array(jout, {static_cast<std::size_t>(md.m), 6, 2}));
+            return nb::make_tuple(box_array(g), interval_matrix_array(J, md.m, 6));
         },
         nb::arg("model"), nb::arg("box"),
         "Enclosures of the m cable equations g_i (m, 2) and their Jacobian (m, 6, 2) over a pose box "

@@ -161,11 +161,11 @@ PoseWorkspace& PoseSolver::thread_workspace() const {
     return *s.workspace;
 }
 
-void PoseSolver::solve_region(const double* lengths, const Box& region, const SolverParams& params,
-                              PoseWorkspace& ws, PoseResult& out) const {
-    if (params.enclose) return enclose_region(lengths, region, params, ws, out);
-    SolveResult& r = ws.result;
-    solve_interval(model_, lengths, region, params, ws.solve, r);
+namespace {
+
+// The status, counts and first solution box of a compiled solve, as both paths report them;
+// returns whether there is a pose.
+bool take_solution(const SolveResult& r, PoseResult& out) {
     out.status = r.status;
     out.reason = r.reason;
     out.boxes += r.boxes;
@@ -173,7 +173,7 @@ void PoseSolver::solve_region(const double* lengths, const Box& region, const So
     out.injective = r.injective;
     const bool with_pose = r.status == Status::unique || r.status == Status::multiple || r.status == Status::undecided;
     out.has_pose = with_pose && !r.solutions.empty();
-    if (!out.has_pose) return;
+    if (!out.has_pose) return false;
     const SolutionBox& s = r.solutions[0];
     out.box = s.box;
     out.enclosure_width = 0.0;
@@ -182,6 +182,16 @@ void PoseSolver::solve_region(const double* lengths, const Box& region, const So
         out.position_box[2 * d + 1] = s.position[d].hi;
         out.enclosure_width = std::max(out.enclosure_width, s.position[d].hi - s.position[d].lo);
     }
+    return true;
+}
+
+}  // namespace
+
+void PoseSolver::solve_region(const double* lengths, const Box& region, const SolverParams& params,
+                              PoseWorkspace& ws, PoseResult& out) const {
+    if (params.enclose) return enclose_region(lengths, region, params, ws, out);
+    solve_interval(model_, lengths, region, params, ws.solve, ws.result);
+    take_solution(ws.result, out);
 }
 
 void PoseSolver::enclose_region(const double* lengths, const Box& region, const SolverParams& params,
@@ -189,27 +199,12 @@ void PoseSolver::enclose_region(const double* lengths, const Box& region, const 
     // What solve_many's enclose path reads from the compiled batch (fk/certified.py, _compiled).
     SolveResult& r = ws.result;
     solve_interval(model_, lengths, region, params, ws.solve, r);
-    out.status = r.status;
-    out.reason = r.reason;
-    out.boxes += r.boxes;
-    out.time_s += r.time_s;
     out.enclosed = true;
-    out.injective = r.injective;
     for (std::size_t a = 0; a < 6; ++a) {
         out.searched[2 * a] = a < r.searched.size() ? r.searched[a].lo : std::numeric_limits<double>::quiet_NaN();
         out.searched[2 * a + 1] = a < r.searched.size() ? r.searched[a].hi : std::numeric_limits<double>::quiet_NaN();
     }
-    const bool with_pose = r.status == Status::unique || r.status == Status::multiple || r.status == Status::undecided;
-    out.has_pose = with_pose && !r.solutions.empty();
-    if (out.has_pose) {
-        const SolutionBox& s = r.solutions[0];
-        out.box = s.box;
-        out.enclosure_width = 0.0;
-        for (int d = 0; d < 3; ++d) {
-            out.position_box[2 * d] = s.position[d].lo;
-            out.position_box[2 * d + 1] = s.position[d].hi;
-            out.enclosure_width = std::max(out.enclosure_width, s.position[d].hi - s.position[d].lo);
-        }
+    if (take_solution(r, out)) {
         const bool angles = r.pose_box.size() == 6 && !is_empty(r.pose_box);
         for (int a = 0; a < 3; ++a) {
             out.angle_box[2 * a] = angles ? r.pose_box[3 + a].lo : std::numeric_limits<double>::quiet_NaN();
