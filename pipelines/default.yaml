@@ -4,7 +4,7 @@
 # Fields set to `auto` are chosen by cdprkit/train/sizing.py from the design (number of cables,
 # reference points) and the `sizing` budget, and `cdprkit train` prints each choice and why. On an
 # 8-cable robot (IPAnema 3) they come out as: a degree-6 polynomial (3003 monomials), 136,000
-# training and 33,000 test poses (the memory cap), a 64 x 64 MLP, 30 epochs; on 10 cables degree 5,
+# training and 41,000 test poses, a 64 x 64 MLP, 30 epochs; on 10 cables degree 5,
 # on 12 cables degree 4 (1820 monomials), on 16 cables degree 3 (docs/pipeline.md, "Sizing").
 #
 # What differs from the paper (pipelines/paper.yaml) and why:

@@ -94,18 +94,20 @@ def test_cost_model_errs_long_but_close_to_what_was_measured():
 
 
 def test_memory_budget_decides_the_degree(ipanema3):
-    # 8 cables at degree 6 needs about 2.9 GB for the fit (measured 2.75 GB): within the default 3 GB,
-    # not within 2.5 GB, where the same time budget gets degree 5 on as many samples as it affords.
+    # 8 cables at degree 6 needs about 1.3 GB for the fit (measured 1.26 GB): within the default 3 GB,
+    # not within 1 GB, where the same time budget gets degree 5 (0.57 GB) on as many samples as it affords.
     default, _ = size_pipeline(ipanema3, default_pipeline(), outputs=12)
     assert polynomial_bytes(monomials(8, 6)) <= default.params["sizing"]["memory_gb"] * 1e9
-    lean, reasons = size_pipeline(ipanema3, parse_pipeline("name: lean\nsizing: {memory_gb: 2.5}\n"), outputs=12)
+    lean, reasons = size_pipeline(ipanema3, parse_pipeline("name: lean\nsizing: {memory_gb: 1.0}\n"), outputs=12)
     assert lean.params["train"]["skip_degree"] == 5 and lean.params["sample"]["train"] == 200_000
     assert any("GB peak" in line for line in reasons)
-    # The calibrate stage evaluates the test split in one piece: at degree 6 its 30 % (43,000 poses, 3.8 GB
-    # by the estimate; 4.4 GB peak measured in a run) is cut to what the memory budget holds.
-    test = default.params["sample"]["test"]
-    assert test == 33_000 and sizing.evaluation_bytes(test, monomials(8, 6)) <= 3e9
-    assert lean.params["sample"]["test"] == 60_000  # degree 5: 30 % of 200,000, within the cap
+    # The calibrate stage evaluates the test split in row chunks, so it no longer caps the split: 30 % of
+    # 136,000 poses (a CaRoCa run with them peaked at 2.05 GB in all, docs/pipeline.md "Peak memory").
+    assert default.params["sample"]["test"] == 41_000 and lean.params["sample"]["test"] == 60_000
+    for cables in range(6, 17):
+        for degree in range(1, 7):
+            count = monomials(cables, degree)
+            assert sizing.evaluation_bytes(10**6, count) == sizing.evaluation_bytes(10**4, count) < polynomial_bytes(count)
 
 
 def test_features_pilot_picks_plain_lengths_for_a_suspended_design(ipanema3):

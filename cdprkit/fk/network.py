@@ -116,16 +116,73 @@ def _monomial_steps(inputs: int, degree: int) -> tuple[tuple[np.ndarray, np.ndar
     return tuple(steps)
 
 
+class MonomialBuffers:
+    """A (rows, M) float64 buffer that the monomial build writes into, and a spare one, reused chunk
+    after chunk.
+
+    The build runs level by level on blocks of ROWS rows and writes each block's last level into
+    the buffer, so besides the buffers only a row block's temporaries live; building each chunk as
+    fresh whole-chunk arrays held about five row x M arrays at the peak (the 8-cable degree-6 fit:
+    2.75 GB). Every entry is the same single product as before, so the values are bit for bit those
+    of a fresh build.
+    """
+
+    ROWS = 256  # rows per block: its temporaries (about 3 x ROWS x M) stay in cache; faster than whole chunks
+
+    def __init__(self, rows: int, inputs: int, degree: int):
+        self.inputs, self.degree = inputs, degree
+        self.steps = _monomial_steps(inputs, degree)
+        count = len(self.steps[-1][0]) if self.steps else inputs + 1
+        self._design, self._spare = np.empty((rows, count)), None
+
+    def build(self, x: np.ndarray) -> np.ndarray:
+        """(N, m) -> (N, M) values of all monomials up to the degree, N at most the buffer's rows: a
+        C-contiguous view of the buffer, valid until the next build."""
+        out = self._design[:len(x)]
+        for start in range(0, len(x), self.ROWS):
+            block = x[start:start + self.ROWS]
+            extended = np.hstack([np.ones((len(block), 1)), block])
+            values, target = extended, out[start:start + self.ROWS]
+            if not self.steps:
+                target[:] = extended
+            for level, (parent, last) in enumerate(self.steps):
+                final = level == len(self.steps) - 1
+                values = np.multiply(values[:, parent], extended[:, last], out=target if final else None)
+        return out
+
+    def spare(self, rows: int) -> np.ndarray:
+        """A second (rows, M) C-contiguous buffer, allocated on first use and kept: scratch for the
+        weighted copy of the design in the weighted least-squares fit."""
+        if self._spare is None:
+            self._spare = np.empty_like(self._design)
+        return self._spare[:rows]
+
+
 def monomial_matrix(x: np.ndarray, degree: int) -> np.ndarray:
     """(N, m) -> (N, M) values of all monomials up to `degree` (column order of `monomials`).
 
     Built level by level (each monomial = a lower one times one factor): one multiply per column.
     """
-    extended = np.hstack([np.ones((len(x), 1)), x])
-    values = extended
-    for parent, last in _monomial_steps(x.shape[1], degree):
-        values = values[:, parent] * extended[:, last]
-    return values
+    x = np.asarray(x, dtype=float)
+    return MonomialBuffers(len(x), x.shape[1], degree).build(x)
+
+
+EVALUATION_CHUNK = 4096  # rows per piece of polynomial_rows (train/sizing.py's memory model reads it)
+
+
+def polynomial_rows(x: np.ndarray, weights: np.ndarray, degree: int, chunk: int = EVALUATION_CHUNK) -> np.ndarray:
+    """monomial_matrix(x, degree) @ weights (weights (..., M, k) broadcast as np.matmul does), built
+    `chunk` rows at a time so the (N, M) matrix never exists whole: memory is bounded by the chunk,
+    not by N. The rows are split into equal parts (no small remainder), and each output row is the
+    same product of the same row and weights as in one piece (tests/test_pipeline_memory.py checks it)."""
+    x = np.asarray(x, dtype=float)
+    parts = max(1, -(-len(x) // chunk))
+    bounds = np.linspace(0, len(x), parts + 1).round().astype(int)
+    buffers = MonomialBuffers(int(np.diff(bounds).max(initial=0)), x.shape[1], degree)
+    out = np.empty((*weights.shape[:-2], len(x), weights.shape[-1]))
+    for start, stop in zip(bounds[:-1], bounds[1:]):
+        out[..., start:stop, :] = np.matmul(buffers.build(x[start:stop]), weights)
+    return out
 
 
 def features(spec: NetworkSpec, lengths) -> np.ndarray:
@@ -205,7 +262,8 @@ class NumpyNetwork:
             if j < last:
                 h = _activation_np(self.spec.activation, h)
         if self.spec.skip_degree:
-            h = h * self.arrays["residual.scale"] + np.matmul(monomial_matrix(x, self.spec.skip_degree), self.arrays["skip.weight"])
+            # in row chunks: a degree-6 term on a whole test split would be several GB at once
+            h = h * self.arrays["residual.scale"] + polynomial_rows(x, self.arrays["skip.weight"], self.spec.skip_degree)
         y = np.concatenate(list(h), axis=-1)  # (N, f*3), group g owns columns [g*k, (g+1)*k)
         y = y * self.arrays["output.std"] + self.arrays["output.mean"]
         points = y.reshape(len(x), self.spec.points, 3)

@@ -20,8 +20,9 @@ Rules, in order:
   least SAMPLES_PER_MONOMIAL training samples per monomial (fewer would over-fit the maximum error);
 - training samples (`sample.train: auto`): as many as that share affords, at most MAX_SAMPLES
   (beyond it the test maximum stopped improving on the designs we measured);
-- test samples (`sample.test: auto`): 30 % of the training samples, within [4,000, 60,000], and no
-  more than the memory budget lets the calibrate stage evaluate in one piece (`evaluation_bytes`);
+- test samples (`sample.test: auto`): 30 % of the training samples, within [4,000, 60,000] (the
+  calibrate stage evaluates them in row chunks, so their number does not raise the peak memory:
+  `evaluation_bytes` stays below the fit's `polynomial_bytes`);
 - MLP (`train.hidden: auto`): two layers of 8 per cable, within [32, 128];
 - epochs (`train.epochs: auto`): what the MLP's share of the budget affords, within [3, 30];
   early stopping ends the MLP phase where it stops lowering the validation maximum, so the
@@ -36,27 +37,31 @@ from math import comb
 
 import numpy as np
 
-from ..fk.network import monomial_matrix
+from ..fk.network import EVALUATION_CHUNK, monomial_matrix
 from ..model.geometry import Geometry
 from ..model.reference_points import choose_reference_points
 from . import stages as st
 from .params import AUTO, Pipeline
 
-# What tests/benchmarks/bench_sizing.py measured on this machine (niced, load average 3-7), which the
+# What tests/benchmarks/bench_sizing.py measured on this machine (niced, load average 9-15), which the
 # rates below are calibrated on; tests/test_designs.py keeps every estimate within [TIME_MARGIN, 2] times
 # its measurement (memory: [1, 1.2]; it does not vary with the load). Fits: (cables, degree, samples,
-# CPU seconds of all threads, peak resident bytes the fit added), 2 reweightings and the final pass.
-MEASURED_FITS = (           # the larger CPU time of two runs (they differed by up to 10 %)
-    (8, 4, 40_000, 6.2, 0.54e9),
-    (6, 6, 40_000, 9.2, 0.89e9),
-    (10, 4, 40_000, 9.7, 0.92e9),
-    (8, 5, 40_000, 14.9, 1.19e9),
-    (12, 4, 40_000, 23.4, 1.67e9),
-    (8, 6, 40_000, 58.1, 2.75e9),
+# CPU seconds of all threads, peak resident bytes the fit added), 2 reweightings and the final pass, with
+# the design matrices in reused buffers (training.least_squares_polynomial). Before the buffers, at load
+# 3-7: 6.2 / 9.2 / 9.7 / 14.9 / 23.4 / 58.1 s and 0.54 / 0.89 / 0.92 / 1.19 / 1.67 / 2.75 GB.
+MEASURED_FITS = (
+    (8, 4, 40_000, 4.6, 0.21e9),
+    (6, 6, 40_000, 9.1, 0.39e9),
+    (10, 4, 40_000, 10.0, 0.42e9),
+    (8, 5, 40_000, 14.5, 0.53e9),
+    (12, 4, 40_000, 26.9, 0.76e9),
+    (8, 6, 40_000, 51.5, 1.26e9),
 )
-# The numpy network's polynomial term evaluated on rows in one piece, as the calibrate stage evaluates the
-# test split: (cables, degree, rows, peak resident bytes it added).
-MEASURED_EVALUATIONS = ((8, 6, 40_000, 3.30e9), (8, 5, 40_000, 1.40e9), (12, 4, 40_000, 1.90e9), (6, 6, 40_000, 1.04e9))
+# The numpy network's polynomial term evaluated on 40,000 rows as the calibrate stage evaluates the test split
+# (in EVALUATION_CHUNK-row pieces): (cables, degree, rows, peak resident bytes it added; the larger of two
+# runs, which differed by up to 40 %: OpenBLAS's work buffers). In one piece it was 3.3 GB at 8 x 6.
+MEASURED_EVALUATIONS = ((8, 6, 40_000, 0.18e9), (8, 5, 40_000, 0.09e9), (12, 4, 40_000, 0.12e9), (6, 6, 40_000, 0.07e9),
+                        (8, 4, 40_000, 0.04e9), (10, 4, 40_000, 0.07e9))
 # Epochs: (inputs, hidden width, samples (5 % held out), seconds of one epoch, one torch thread; the larger of two runs).
 MEASURED_EPOCHS = ((6, 48, 60_000, 0.24), (8, 64, 60_000, 0.25), (12, 96, 60_000, 0.29))
 TIME_MARGIN = 1.3           # estimates err long by at least this (the load varies)
@@ -70,11 +75,14 @@ MIN_SAMPLES = 5_000
 MAX_MONOMIALS = 6000        # as stages.MAX_MONOMIALS: beyond it memory and time outgrow the gain
 MAX_DEGREE = 6
 CHUNK = 20_000              # rows per least-squares chunk (training.least_squares_polynomial)
-# The fit's peak: about 0.10 GB + 5.3 chunk-sized arrays (MEASURED_FITS); these err long by 4-13 %.
-CHUNK_COPIES = 5.5
-FIT_OVERHEAD_BYTES = 0.15e9
-# The evaluation's peak: 3.3-3.5 row x monomial arrays (MEASURED_EVALUATIONS); this errs long by 5-13 %.
-EVALUATION_COPIES = 3.7
+# The fit's peak: about 2.4 chunk-sized arrays, the Gram matrix and a little more (MEASURED_FITS); these err
+# long by 4-15 %. (Fresh arrays for every level and the weighted copy held about 5.3 chunk-sized arrays.)
+CHUNK_COPIES = 2.5
+FIT_OVERHEAD_BYTES = 0.04e9
+# The evaluation's peak: about 1.7 chunk x monomial arrays and BLAS buffers (MEASURED_EVALUATIONS); this errs
+# long by 4-15 %.
+EVALUATION_COPIES = 1.9
+EVALUATION_OVERHEAD_BYTES = 0.015e9
 PILOT_TRAIN, PILOT_TEST, PILOT_DEGREE = 6000, 3000, 2
 
 
@@ -89,16 +97,17 @@ def polynomial_seconds(samples: int, count: int, reweightings: int) -> float:
 
 
 def polynomial_bytes(count: int) -> float:
-    """Peak memory the chunked fit adds: about CHUNK_COPIES chunk-sized arrays at once (the level-by-level
-    monomial build's gathered columns and product, then the weighted copy), the Gram matrix, and
+    """Peak memory the chunked fit adds: about CHUNK_COPIES chunk-sized arrays at once (the design-matrix
+    buffer and its weighted copy, and a row block of the build's temporaries), the Gram matrix, and
     FIT_OVERHEAD_BYTES (BLAS buffers, per-sample residuals)."""
     return 8.0 * (CHUNK_COPIES * CHUNK * count + count * count) + FIT_OVERHEAD_BYTES
 
 
 def evaluation_bytes(rows: int, count: int) -> float:
-    """Peak memory of the numpy network's polynomial term on `rows` rows at once (the monomial build's
-    gathered columns and product): what the calibrate stage adds when it evaluates the test split."""
-    return 8.0 * EVALUATION_COPIES * rows * count
+    """Peak memory of the numpy network's polynomial term on `rows` rows (`fk.network.polynomial_rows`:
+    EVALUATION_CHUNK rows at a time): what the calibrate stage adds when it evaluates the test split.
+    Bounded by the chunk, so below the fit's `polynomial_bytes` for any number of rows."""
+    return 8.0 * EVALUATION_COPIES * min(rows, EVALUATION_CHUNK) * count + EVALUATION_OVERHEAD_BYTES
 
 
 def mlp_parameters(inputs: int, hidden: list[int], outputs: int) -> int:
@@ -185,14 +194,9 @@ def size_pipeline(geometry: Geometry, pipeline: Pipeline, outputs: int) -> tuple
                        f"{polynomial_bytes(count) / 1e9:.2f} GB peak")
 
     if sample["test"] == AUTO:
-        wanted = int(min(60_000, max(4_000, round(0.3 * n, -3))))
-        # An `auto` degree passed the fit's memory check, which leaves room for 29,000 rows or more; the
-        # floor only keeps an explicit degree on a tiny budget from an empty test split.
-        cap = max(1000, int(memory // evaluation_bytes(1, count)) // 1000 * 1000) if degree else wanted
-        sample["test"] = min(wanted, cap)
-        reasons.append(f"sample.test = {sample['test']}: 30 % of the training poses, within [4000, 60000]" + (
-            f", at most {cap} so that evaluating them in one piece ({evaluation_bytes(cap, count) / 1e9:.2f} GB) "
-            f"stays within the {budget['memory_gb']:g} GB memory budget" if cap < wanted else ""))
+        # No memory cap: the calibrate stage evaluates the split in row chunks (evaluation_bytes).
+        sample["test"] = int(min(60_000, max(4_000, round(0.3 * n, -3))))
+        reasons.append(f"sample.test = {sample['test']}: 30 % of the training poses, within [4000, 60000]")
 
     if train["hidden"] == AUTO:
         width = int(min(128, max(32, 8 * m)))

@@ -61,7 +61,9 @@ def _ik_numbers(g: Geometry) -> dict:
 STAGES = (
     Stage("sample", 1, (), _ik_numbers),
     Stage("conversion", 1, (), lambda g: {"platform": g.platform_points.tolist()}),
-    Stage("train", 3, ("sample", "conversion"), lambda g: None),
+    # train 4: the fit's design matrices built in reused buffers (less memory); BLAS results can depend on
+    # an array's address, so the coefficients may differ from format 3's in the last bits
+    Stage("train", 4, ("sample", "conversion"), lambda g: None),
     # The second pass reads the budget, and retrains with the train section on (more) samples.
     Stage("refine", 2, ("sample", "conversion", "train"), _ik_numbers, ("sizing", "train", "sample")),
     Stage("calibrate", 4, ("sample", "conversion", "refine"), lambda g: None),

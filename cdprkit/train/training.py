@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..fk.network import NetworkSpec, NumpyNetwork, features, monomial_matrix
+from ..fk.network import MonomialBuffers, NetworkSpec, NumpyNetwork, features
 from .torch_network import torch_model, torch_state_arrays
 
 
@@ -55,19 +55,27 @@ def _loss(predicted, target, power: float):
 
 def _chunked_polynomial(x: np.ndarray, coeffs: np.ndarray, degree: int, chunk: int = 20_000) -> np.ndarray:
     out = np.empty((len(x), coeffs.shape[1]))
+    buffers = MonomialBuffers(min(chunk, len(x)), x.shape[1], degree)
     for start in range(0, len(x), chunk):
-        out[start:start + chunk] = monomial_matrix(x[start:start + chunk], degree) @ coeffs
+        out[start:start + chunk] = buffers.build(x[start:start + chunk]) @ coeffs
     return out
 
 
 def least_squares_polynomial(
     x: np.ndarray, y: np.ndarray, degree: int, weights: np.ndarray | None = None, chunk: int = 20_000
 ) -> np.ndarray:
-    """Coefficients (M, outputs) of the (weighted) least-squares polynomial fit, by chunked normal equations."""
+    """Coefficients (M, outputs) of the (weighted) least-squares polynomial fit, by chunked normal equations.
+
+    The chunks' design matrices are built in two reused buffers (`MonomialBuffers`), the weighted
+    copy in the spare one: the same numbers and the same products as fresh arrays, in about 2
+    chunk-sized arrays instead of 5.
+    """
     gram, rhs = 0.0, 0.0
+    buffers = MonomialBuffers(min(chunk, len(x)), x.shape[1], degree)
     for start in range(0, len(x), chunk):
-        design = monomial_matrix(x[start:start + chunk], degree)
-        weighted = design if weights is None else design * weights[start:start + chunk, None]
+        design = buffers.build(x[start:start + chunk])
+        weighted = design if weights is None else np.multiply(
+            design, weights[start:start + chunk, None], out=buffers.spare(len(design)))
         gram = gram + weighted.T @ design
         rhs = rhs + weighted.T @ y[start:start + chunk]
     ridge = 1e-10 * np.trace(gram) / len(gram)  # only guards against exactly singular designs

@@ -5,8 +5,8 @@
 For a few (cables, degree) sizes it runs the default pipeline's minimax polynomial fit
 (`training.minimax_polynomial`, 2 Lawson reweightings, then the final evaluation pass as
 `train_network` makes it) on seeded random inputs, each in a fresh child process; the numpy
-network's polynomial term on as many rows in one piece (as the calibrate stage evaluates the test
-split); and one MLP epoch of `train_network` (one torch thread, as `cdprkit train --threads 1`).
+network's polynomial term on as many rows (`polynomial_rows`, as the calibrate stage evaluates the
+test split: in row chunks, so its memory should not grow with the rows); and one MLP epoch of `train_network` (one torch thread, as `cdprkit train --threads 1`).
 It prints the wall-clock, the CPU time (all threads), the peak resident memory each added, and the
 ratios estimate / measured of `polynomial_seconds`, `polynomial_bytes`, `evaluation_bytes` and
 `mlp_epoch_seconds`: a ratio >= 1 means the model errs long. The measurements that calibrate
@@ -49,15 +49,15 @@ def _one_fit(cables: int, degree: int, samples: int) -> dict:
 
 
 def _one_evaluation(cables: int, degree: int, samples: int) -> dict:
-    """Peak memory of the numpy network's polynomial term on `samples` rows in one piece, as the
-    calibrate stage evaluates the test split (`NumpyNetwork.__call__`)."""
-    from cdprkit.fk.network import monomial_matrix
+    """Peak memory of the numpy network's polynomial term on `samples` rows, as the calibrate stage
+    evaluates the test split (`NumpyNetwork.__call__` -> `polynomial_rows`)."""
+    from cdprkit.fk.network import polynomial_rows
     from cdprkit.train.sizing import monomials
 
     x = np.random.default_rng(0).uniform(-1, 1, (samples, cables))
-    weights = np.zeros((monomials(cables, degree), OUTPUTS))
+    weights = np.zeros((1, monomials(cables, degree), OUTPUTS))
     before = _peak_bytes()
-    monomial_matrix(x, degree) @ weights
+    polynomial_rows(x, weights, degree)
     return {"added_bytes": _peak_bytes() - before}
 
 
@@ -119,7 +119,7 @@ def main() -> None:
         print(f"{m:6d} {d:6d} {count:9d} | {r['wall']:6.1f} {r['cpu']:6.1f} {est:6.1f} {est / max(r['cpu'], 1e-9):7.2f} "
               f"{est / max(r['wall'], 1e-9):8.2f} | {r['added_bytes'] / 1e9:8.2f} {est_bytes / 1e9:7.2f} "
               f"{est_bytes / max(r['added_bytes'], 1):9.2f}   (load {os.getloadavg()[0]:.1f})")
-    print(f"numpy network's polynomial term on {n} rows in one piece (the calibrate stage's test split)")
+    print(f"numpy network's polynomial term on {n} rows (the calibrate stage's test split, in row chunks)")
     for size in args.sizes.split(","):
         m, d = (int(v) for v in size.split("x"))
         count = sizing.monomials(m, d)
