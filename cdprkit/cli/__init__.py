@@ -6,6 +6,7 @@ import click
 
 from ..util.version import __version__
 from .bench import bench
+from .cache import cache
 from .check import check
 from .ik import ik
 from .info import info
@@ -25,6 +26,7 @@ cli.add_command(check)
 cli.add_command(ik)
 cli.add_command(train)
 cli.add_command(retrain)
+cli.add_command(cache)
 cli.add_command(info)
 cli.add_command(simulate)
 cli.add_command(solve)

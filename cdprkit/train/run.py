@@ -29,7 +29,7 @@ from . import stages as st
 from ..util.atomic import atomic_dir
 from ..util.hashing import key_of
 from ..util.version import __version__
-from .cache import Cache
+from .cache import Cache, find_bundles
 from .params import Pipeline, default_pipeline, load_pipeline
 from .sizing import size_pipeline
 
@@ -187,60 +187,62 @@ def train_bundle(
         return result
     result.note = why
 
-    folders: dict[str, Path] = {}
+    # the shared lock: `cdprkit cache prune` removes nothing while this run reads and writes entries
+    with cache.in_use():
+        folders: dict[str, Path] = {}
 
-    def stage(name: str, produce) -> None:
-        key = keys[name]
-        found = cache.lookup(name, key)
-        if found is not None:
-            folders[name] = found
-            result.stages.append(StageReport(name, key, "cached"))
-            return
-        echo(f"{name}: running (key {key[:12]})")
+        def stage(name: str, produce) -> None:
+            key = keys[name]
+            found = cache.lookup(name, key)
+            if found is not None:
+                folders[name] = found
+                result.stages.append(StageReport(name, key, "cached"))
+                return
+            echo(f"{name}: running (key {key[:12]})")
+            start = time.perf_counter()
+            folders[name] = cache.write(name, key, produce, payloads[name])
+            result.stages.append(StageReport(name, key, "ran", time.perf_counter() - start))
+
+        def produce_sample(tmp: Path):
+            st.write_samples(tmp, st.sample(geometry, pipeline.section("sample")))
+
+        def produce_conversion(tmp: Path):
+            st.write_reference(tmp, st.conversion(geometry))
+
+        def produce_train(tmp: Path):
+            samples = st.read_samples(folders["sample"])
+            reference = st.read_reference(folders["conversion"])
+            st.write_training(tmp, st.train(samples, reference, pipeline.section("train"), progress=progress, threads=threads))
+
+        def produce_refine(tmp: Path):
+            from .refine import refine  # trains again: torch, like the train stage
+
+            samples = st.read_samples(folders["sample"])
+            reference = st.read_reference(folders["conversion"])
+            sections = {name: pipeline.section(name) for name in ("refine", "sizing", "train", "sample")}
+            retrained, record = refine(geometry, samples, reference, st.read_network(folders["train"]),
+                                       st.read_history(folders["train"]), sections, progress=progress, threads=threads)
+            st.write_refined(tmp, folders["train"], retrained, record)
+
+        def produce_calibrate(tmp: Path):
+            samples = st.read_samples(folders["sample"])
+            reference = st.read_reference(folders["conversion"])
+            network = st.read_network(folders["refine"])
+            report = st.calibrate(samples, reference, network, st.read_history(folders["refine"]), pipeline.section("calibrate"))
+            st.write_report(tmp, report, f"{geometry.name}, pipeline '{pipeline.name}': {network.spec.describe()}")
+
+        stage("sample", produce_sample)
+        stage("conversion", produce_conversion)
+        stage("train", produce_train)
+        stage("refine", produce_refine)
+        result.refine = st.read_refine(folders["refine"])["reason"]
+        echo(f"refine: {result.refine}")
+        stage("calibrate", produce_calibrate)
+
+        echo("bundle: writing")
         start = time.perf_counter()
-        folders[name] = cache.write(name, key, produce, payloads[name])
-        result.stages.append(StageReport(name, key, "ran", time.perf_counter() - start))
-
-    def produce_sample(tmp: Path):
-        st.write_samples(tmp, st.sample(geometry, pipeline.section("sample")))
-
-    def produce_conversion(tmp: Path):
-        st.write_reference(tmp, st.conversion(geometry))
-
-    def produce_train(tmp: Path):
-        samples = st.read_samples(folders["sample"])
-        reference = st.read_reference(folders["conversion"])
-        st.write_training(tmp, st.train(samples, reference, pipeline.section("train"), progress=progress, threads=threads))
-
-    def produce_refine(tmp: Path):
-        from .refine import refine  # trains again: torch, like the train stage
-
-        samples = st.read_samples(folders["sample"])
-        reference = st.read_reference(folders["conversion"])
-        sections = {name: pipeline.section(name) for name in ("refine", "sizing", "train", "sample")}
-        retrained, record = refine(geometry, samples, reference, st.read_network(folders["train"]),
-                                   st.read_history(folders["train"]), sections, progress=progress, threads=threads)
-        st.write_refined(tmp, folders["train"], retrained, record)
-
-    def produce_calibrate(tmp: Path):
-        samples = st.read_samples(folders["sample"])
-        reference = st.read_reference(folders["conversion"])
-        network = st.read_network(folders["refine"])
-        report = st.calibrate(samples, reference, network, st.read_history(folders["refine"]), pipeline.section("calibrate"))
-        st.write_report(tmp, report, f"{geometry.name}, pipeline '{pipeline.name}': {network.spec.describe()}")
-
-    stage("sample", produce_sample)
-    stage("conversion", produce_conversion)
-    stage("train", produce_train)
-    stage("refine", produce_refine)
-    result.refine = st.read_refine(folders["refine"])["reason"]
-    echo(f"refine: {result.refine}")
-    stage("calibrate", produce_calibrate)
-
-    echo("bundle: writing")
-    start = time.perf_counter()
-    result.manifest = write_bundle(output, geometry, text, pipeline, keys, folders, cache)
-    result.stages.append(StageReport("bundle", keys["bundle"], "ran", time.perf_counter() - start))
+        result.manifest = write_bundle(output, geometry, text, pipeline, keys, folders, cache)
+        result.stages.append(StageReport("bundle", keys["bundle"], "ran", time.perf_counter() - start))
     return result
 
 
@@ -335,17 +337,6 @@ def _relative(path, output: Path) -> str | None:
 class RetrainResult:
     results: list[RunResult] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
-
-
-def find_bundles(folder: Path) -> list[Path]:
-    """Bundle folders (holding a manifest.json) under folder, skipping hidden folders such as .cache."""
-    found = []
-    for root, dirs, files in os.walk(folder):
-        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
-        if MANIFEST in files:
-            found.append(Path(root))
-            dirs[:] = []
-    return found
 
 
 def retrain(
