@@ -120,3 +120,93 @@ def test_an_exact_zero_matrix_gives_an_exact_zero_product():
     """Point zeros have radius 0: no subnormal radius creeps in (it slowed every product down)."""
     out = _testing.midrad_product(np.ones((3, 3)), np.zeros((3, 3, 2)))
     assert np.all(np.abs(out) <= 1e-300)
+
+
+# ---- one-row forms: the Krawczyk test's Jacobian and the existence check's values ---------------
+
+def exact_sum_of_squares_range(box):
+    lo = hi = Fraction(0)
+    for a, b in box:
+        a, b = Fraction(a), Fraction(b)
+        lo += 0 if a <= 0 <= b else min(a * a, b * b)
+        hi += max(a * a, b * b)
+    return lo, hi
+
+
+@pytest.mark.parametrize("mode", MODES)
+@EXAMPLES
+@given(data=st.data(), k=st.integers(1, 5))
+def test_affine_scale_and_sum_of_squares_enclose_the_exact_range(mode, data, k):
+    c = np.array([data.draw(magnitudes) for _ in range(k)], dtype=float)
+    x = np.array([data.draw(interval()) for _ in range(k)], dtype=float).reshape(k, 2)
+    offset = data.draw(magnitudes)
+    with rounding(mode):
+        affine = _testing.midrad_form("affine", c, x, offset)
+        scaled = _testing.midrad_form("scale", c[:1], x[:1], offset)
+        squares = _testing.midrad_form("sum_squares", c, x, 0.0)
+    terms = [exact_product_range((c[j], c[j]), x[j]) for j in range(k)]
+    assert encloses(affine, Fraction(offset) + sum(t[0] for t in terms), Fraction(offset) + sum(t[1] for t in terms))
+    assert encloses(scaled, *exact_product_range((offset, offset), x[0]))
+    if np.all(np.abs(x) < 1e150):  # squares of three stay finite
+        assert encloses(squares, *exact_sum_of_squares_range(x))
+
+
+def test_the_krawczyk_jacobian_and_values_enclose_the_interval_ones_closely():
+    """equation_gradient_midrad / equation_value_midrad against the interval-arithmetic
+    equation_gradient / equation_value on IPAnema 3 boxes around poses: each Jacobian entry contains
+    the exact gradient at the box's corners and random points (Fraction), and is at most 1e-13 times
+    its magnitude wider than the interval one (the same range; the a priori rounding bound is a few
+    ulps wider at a point). The values (used at points only: the existence check) contain the exact
+    value at the point and are at most 1e-13 times their magnitude wider there."""
+    from pathlib import Path
+
+    import cdprkit
+    from cdprkit.fk import interval_model
+
+    geometry = cdprkit.Geometry.from_yaml(Path(__file__).resolve().parent.parent / "geometries" / "ipanema3.yaml")
+    reference, model = interval_model(geometry)
+    C, anchors = reference.conversion, geometry.anchors
+    m, f = C.shape
+    pairs = [(p, q) for p in range(f) for q in range(p + 1, f)]
+    positions, angles = cdprkit.sample_poses(geometry.workspace, 6, seed=5)
+    rng = np.random.default_rng(2)
+
+    def exact_gradient(x):  # (M, 3f) Fractions at a point of doubles
+        X = [[Fraction(float(v)) for v in x[3 * k:3 * k + 3]] for k in range(f)]
+        rows = []
+        for i in range(m):
+            u = [sum(Fraction(float(C[i, k])) * X[k][d] for k in range(f)) - Fraction(float(anchors[i, d])) for d in range(3)]
+            rows.append([2 * Fraction(float(C[i, k])) * u[d] for k in range(f) for d in range(3)])
+        for p, q in pairs:
+            row = [Fraction(0)] * (3 * f)
+            for d in range(3):
+                row[3 * p + d] = 2 * (X[p][d] - X[q][d])
+                row[3 * q + d] = -2 * (X[p][d] - X[q][d])
+            rows.append(row)
+        return rows
+
+    for p, a, half in zip(positions, angles, (0.0, 1e-9, 1e-6, 1e-3, 0.1, 0.3)):
+        points = cdprkit.pose_to_points(reference, p, cdprkit.rotation_xyz(a)).ravel()
+        box = np.stack([points - half, points + 2 * half], axis=1)
+        J, J_interval = _testing.jacobian_midrad(model, box), _testing.jacobian(model, box)
+        g, g_interval = _testing.equations_midrad(model, box), _testing.equations(model, box)
+        width, width_interval = J[..., 1] - J[..., 0], J_interval[..., 1] - J_interval[..., 0]
+        assert np.all(width <= width_interval * (1 + 1e-12) + 1e-13 * np.maximum(1.0, np.abs(J_interval).max(axis=-1)))
+        if half == 0.0:
+            excess = (g[:, 1] - g[:, 0]) - (g_interval[:, 1] - g_interval[:, 0])
+            assert np.all(excess <= 1e-13 * np.maximum(1.0, np.abs(g_interval).max(axis=-1)))
+            for e, row in enumerate(exact_gradient(points)):
+                value = sum(v * v for v in row) / 8 if e >= m else None  # pairs: the row is (2u, -2u)
+                if value is not None:
+                    assert Fraction(float(g[e, 0])) <= value <= Fraction(float(g[e, 1])), e
+            for i in range(m):  # cables: |u|^2 from the exact offset
+                X = [Fraction(float(v)) for v in points]
+                u = [sum(Fraction(float(C[i, k])) * X[3 * k + d] for k in range(f)) - Fraction(float(anchors[i, d]))
+                     for d in range(3)]
+                assert Fraction(float(g[i, 0])) <= sum(v * v for v in u) <= Fraction(float(g[i, 1])), i
+        corners = [box[:, 0], box[:, 1]] + [box[:, 0] + rng.uniform(0, 1, len(box)) * (box[:, 1] - box[:, 0]) for _ in range(3)]
+        for x in corners:
+            x = np.clip(x, box[:, 0], box[:, 1])
+            for e, row in enumerate(exact_gradient(x)):
+                for j, v in enumerate(row):
+                    assert Fraction(float(J[e, j, 0])) <= v <= Fraction(float(J[e, j, 1])), (half, e, j)

@@ -125,6 +125,23 @@ Owned midrad_times_vector(Tensor3 A, Matrix v, const std::string& kernel) {
     return make_array(out, {n, 2});
 }
 
+// One-row midpoint-radius forms (interval.hpp): affine, scale and sum_squares, as [lo, hi].
+Owned midrad_form(const std::string& form, Vector c, Matrix x, double offset) {
+    const std::size_t k = x.shape(0);
+    if (x.shape(1) != 2 || (form == "affine" && c.shape(0) != k) || k + 1 > std::size_t(midrad::max_sum_bound))
+        throw std::invalid_argument("need x (k, 2) with k < 16, and c (k,) for affine");
+    std::vector<double> xm(k), xr(k);
+    for (std::size_t j = 0; j < k; ++j) midrad::split(Interval(x.data()[2 * j], x.data()[2 * j + 1]), xm[j], xr[j]);
+    const midrad::SumBound& b = midrad::sum_bound(int(k) + 1);
+    double m = 0.0, r = 0.0;
+    if (form == "affine") midrad::affine(int(k), c.data(), xm.data(), xr.data(), offset, b, m, r);
+    else if (form == "scale" && k == 1) midrad::scale(offset, xm[0], xr[0], m, r);  // offset times x
+    else if (form == "sum_squares") midrad::sum_squares(int(k), xm.data(), xr.data(), b, m, r);
+    else throw std::invalid_argument("form must be 'affine', 'scale' (one interval) or 'sum_squares'");
+    const Interval v = midrad::join(m, r);
+    return make_array(std::vector<double>{v.lo, v.hi}, {2});
+}
+
 }  // namespace
 
 void bind_testing(nb::module_& m) {
@@ -132,6 +149,9 @@ void bind_testing(nb::module_& m) {
     m.def("interval_op", &interval_op, nb::arg("op"), nb::arg("a"), nb::arg("b"),
           "Elementwise interval operation on (N, 2) arrays: add, sub, mul, div, scale, neg, sqr, sqrt, "
           "sin, cos, sqr_backward, intersect, hull. Empty results are [inf, -inf].");
+    m.def("midrad_form", &midrad_form, nb::arg("form"), nb::arg("c"), nb::arg("x"), nb::arg("offset"),
+          "One-row midpoint-radius enclosure [lo, hi]: 'affine' offset + c . x, 'scale' offset * x[0], "
+          "'sum_squares' sum x_j^2, over intervals x (k, 2).");
     m.def("midrad_product", &midrad_product, nb::arg("Y"), nb::arg("M"), nb::arg("kernel") = "auto",
           "Enclosure (n, p, 2) of Y M for a point matrix Y (n, k) and an interval matrix M (k, p, 2), "
           "computed in midpoint-radius form.");
@@ -181,6 +201,38 @@ void bind_testing(nb::module_& m) {
             return interval_matrix_array(J, md.M, md.n);
         },
         nb::arg("model"), nb::arg("box"), "Interval Jacobian (M, 3f, 2) over a box.");
+    m.def(
+        "jacobian_midrad",
+        [](const FKModel& md, Matrix box) {
+            Box x = box_argument(box, md.n, "box");
+            double xm[max_unknowns], xr[max_unknowns], gm[max_unknowns], gr[max_unknowns];
+            for (int j = 0; j < md.n; ++j) midrad::split(x[j], xm[j], xr[j]);
+            std::vector<Interval> J(std::size_t(md.M) * md.n);
+            for (int e = 0; e < md.M; ++e) {
+                equation_gradient_midrad(md, e, xm, xr, equation_sum_bound(md), gm, gr);
+                for (int j = 0; j < md.n; ++j) J[std::size_t(e) * md.n + j] = midrad::join(gm[j], gr[j]);
+            }
+            return interval_matrix_array(J, md.M, md.n);
+        },
+        nb::arg("model"), nb::arg("box"),
+        "Interval Jacobian (M, 3f, 2) over a box, as the Krawczyk test computes it (midpoint-radius form).");
+    m.def(
+        "equations_midrad",
+        [](const FKModel& md, Matrix box) {
+            Box x = box_argument(box, md.n, "box");
+            double xm[max_unknowns], xr[max_unknowns];
+            for (int j = 0; j < md.n; ++j) midrad::split(x[j], xm[j], xr[j]);
+            std::vector<Interval> out(md.M);
+            for (int e = 0; e < md.M; ++e) {
+                double gm, gr;
+                equation_value_midrad(md, e, xm, xr, equation_sum_bound(md), gm, gr);
+                out[e] = midrad::join(gm, gr);
+            }
+            return box_array(out);
+        },
+        nb::arg("model"), nb::arg("box"),
+        "Enclosures (M, 2) of the equation values over a box in midpoint-radius form (the existence "
+        "check's point test).");
     m.def(
         "pose_equations",
         [](const FKModel& md, Matrix box) {

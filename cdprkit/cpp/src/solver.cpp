@@ -182,13 +182,12 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
     Rows rows;
     if (!choose_square_rows(pb_, xt, rows)) return {};
     if (!preconditioner(pb_, rows, xt, Y)) return {};
-    // The inflated box must at least hold the Newton correction -Y F(xt) for every target value.
-    Interval A[max_unknowns * max_unknowns], b[max_unknowns];
-    Box point(n);
-    for (int i = 0; i < n; ++i) point[i] = Interval(xt[i]);
-    linearise(pb_, rows, pb_.targets, point, xt, Y, A, b);
+    // The inflated box must at least hold the Newton correction -Y F(xt) for every target value:
+    // b, the Krawczyk operator's constant term, the same for every box around xt.
+    KrawczykConstant bc;
+    if (!krawczyk_constant(pb_, rows, pb_.targets, xt, Y, bc)) return {};  // no test could prove
     double correction = 0.0;
-    for (int i = 0; i < n; ++i) correction = std::max(correction, b[i].mag());
+    for (int i = 0; i < n; ++i) correction = std::max(correction, midrad::join(bc.m[i], bc.r[i]).mag());
     double scale = 1.0 + linalg::norm_inf(n, xt);
     double rho_min = 2.0 * correction + 1e-13 * scale;
     double rho = std::max(radius, 4.0 * rho_min);
@@ -198,9 +197,8 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         return b;
     };
     Box K, proven;  // Krawczyk images of the last domain tried and of the last one proven
-    double b_radius[max_unknowns];  // the same for every box around xt (b does not depend on it)
     auto proves = [&](const Box& b) {
-        K = krawczyk(pb_, rows, pb_.targets, b, xt, Y, b_radius);
+        K = krawczyk(pb_, rows, b, xt, Y, bc);
         if (!interior_of(K, b)) return false;
         proven = K;
         return true;
@@ -216,7 +214,7 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         // neighbouring boxes (no cluster of undecided boxes around the solution).
         for (int grow = 0; grow < 12 && proves(around(4.0 * rho)); ++grow) rho *= 4.0;
         if (proves(around(2.0 * rho))) rho *= 2.0;
-        return finish(rows, Y, xt, around(rho), proven, true, b_radius);  // proven: K of that domain
+        return finish(rows, Y, xt, around(rho), proven, true, &bc);  // proven: K of that domain
     }
     return {};
 }
@@ -229,9 +227,13 @@ Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint
     if (rows_hint) rows = *rows_hint;
     else if (!choose_square_rows(pb_, xt, rows)) return {};
     if (!preconditioner(pb_, rows, xt, Y)) return {};
+    KrawczykConstant bc;  // b at xt: computed once, for this test and the refinement's first one
+    krawczyk_constant(pb_, rows, pb_.targets, xt, Y, bc);
+    bool linearised = false;
+    Box K = krawczyk(pb_, rows, x, xt, Y, bc, &linearised);
+    if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true, &bc);
     double b_radius[max_unknowns] = {};  // stays 0 when nothing finite came out (then K proves nothing)
-    Box K = krawczyk(pb_, rows, pb_.targets, x, xt, Y, b_radius);
-    if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true, b_radius);
+    if (linearised) std::copy(bc.r, bc.r + n, b_radius);
     // The parametric test cannot hold when a length tolerance spreads the subsystem's zeros (the
     // width of b) over about the box or more; injectivity of all the equations on x still proves
     // at most one pose per length vector. Only for such tolerance-sized boxes (elsewhere branch
@@ -329,7 +331,7 @@ bool Prover::rigid_witness(const double* xt, const Box& domain, Box& witness) {
 }
 
 Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const Box& domain, const Box& K,
-                     bool parametric, const double* b_radius) {
+                     bool parametric, const KrawczykConstant* b) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
     Proof out;
@@ -347,21 +349,19 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     // holds the subsystem's zero for every target value (existence in B; uniqueness in the
     // domain), so the refinement can start from B n K(B), near the floor, instead of from the
     // whole domain (one Krawczyk step instead of several). Otherwise it starts from the domain.
+    // K(B) is taken around xt (in B) with the domain test's b: no new evaluation of the equations.
     Box start = intersect(domain, K);
-    double b_start[max_unknowns];
     bool tight = false;
-    if (parametric && b_radius) {
+    if (parametric && b && b->finite) {
         Box B(n);
-        for (int i = 0; i < n; ++i) B[i] = Interval(xt[i]) + Interval(-(4.0 * b_radius[i] + 16.0 * noise), 4.0 * b_radius[i] + 16.0 * noise);
+        for (int i = 0; i < n; ++i) B[i] = Interval(xt[i]) + Interval(-(4.0 * b->r[i] + 16.0 * noise), 4.0 * b->r[i] + 16.0 * noise);
         if (subset_of(B, start)) {
-            double xm[max_unknowns];
-            for (int i = 0; i < n; ++i) xm[i] = B[i].mid();
-            Box KB = krawczyk(pb_, rows, pb_.targets, B, xm, Y, b_start);
+            Box KB = krawczyk(pb_, rows, B, xt, Y, *b);
             tight = interior_of(KB, B);
             if (tight) start = intersect(B, KB);
         }
     }
-    Box E = refine(pb_, rows, pb_.targets, start, Y, 40, near_floor, tight ? b_start : nullptr);
+    Box E = refine(pb_, rows, pb_.targets, start, Y, 40, near_floor, tight ? b->r : nullptr);
     // Existence: a point x_ls that fits every equation as well as possible (weighted least squares,
     // weights 1 / radius of each target) gives narrowed targets N_rows = g_rows(x_ls), inside the
     // targets. After a parametric proof on the domain the subsystem has a zero for N in it, in E;
@@ -384,9 +384,17 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     bool exists = false;
     if (!is_empty(E)) {
         Box point(n);
-        for (int i = 0; i < n; ++i) point[i] = Interval(E[i].mid());
+        double xm[max_unknowns], zero[max_unknowns] = {};
+        for (int i = 0; i < n; ++i) point[i] = Interval(xm[i] = E[i].mid());
         bool fits = subset_of(point, domain) && (md.f != 4 || orientation(md, point.data()).lo > 0.0);
-        for (int e = 0; e < md.M && fits; ++e) fits = equation_value(md, e, point.data()).subset_of(pb_.targets[e]);
+        // Each value in midpoint-radius form first (cheaper); interval arithmetic where that misses.
+        const midrad::SumBound& bound = equation_sum_bound(md);
+        for (int e = 0; e < md.M && fits; ++e) {
+            double gm, gr;
+            equation_value_midrad(md, e, xm, zero, bound, gm, gr);
+            fits = midrad::join(gm, gr).subset_of(pb_.targets[e]) ||
+                   equation_value(md, e, point.data()).subset_of(pb_.targets[e]);
+        }
         if (fits) {
             out.nominal = point;
             exists = true;

@@ -181,6 +181,43 @@ inline bool preconditioner(const Problem& pb, const Rows& rows, const double* xt
     return linalg::inverse(n, A, Y);
 }
 
+// The constant term of the preconditioned linearisation at xt: b = -Y (g_rows(xt) - T_rows) in
+// m +- r (n values each). It does not depend on the box, so one serves every Krawczyk test around
+// the same xt. finite: whether it is usable (else no test with it proves or contracts anything).
+struct KrawczykConstant {
+    double m[max_unknowns], r[max_unknowns];
+    bool finite = false;
+};
+
+inline bool krawczyk_constant(const Problem& pb, const Rows& rows, const std::vector<Interval>& targets,
+                              const double* xt, const double* Y, KrawczykConstant& b) {
+    const FKModel& md = *pb.model;
+    const int n = md.n;
+    Interval xp[max_unknowns];
+    double Fm[max_unknowns], Fr[max_unknowns], W[max_unknowns];
+    for (int j = 0; j < n; ++j) xp[j] = Interval(xt[j]);
+    for (int r = 0; r < n; ++r) midrad::split(equation_value(md, rows[r], xp) - targets[rows[r]], Fm[r], Fr[r]);
+    midrad::point_times(n, n, 1, Y, Fm, Fr, b.m, b.r, W);
+    for (int i = 0; i < n; ++i) b.m[i] = -b.m[i];
+    b.finite = midrad::finite(n, b.m) && midrad::finite(n, b.r);
+    return b.finite;
+}
+
+// A = Y J_rows(X) in Am +- Ar (n x n), the interval Jacobian in midpoint-radius form straight from
+// the box (equation_gradient_midrad). False when something is not finite.
+inline bool preconditioned_jacobian(const Problem& pb, const Rows& rows, const Box& X, const double* Y, double* Am,
+                                    double* Ar) {
+    const FKModel& md = *pb.model;
+    const int n = md.n;
+    double xm[max_unknowns], xr[max_unknowns];
+    double Jm[max_unknowns * max_unknowns], Jr[max_unknowns * max_unknowns], W[max_unknowns * max_unknowns];
+    for (int j = 0; j < n; ++j) midrad::split(X[j], xm[j], xr[j]);
+    const midrad::SumBound& bound = equation_sum_bound(md);
+    for (int r = 0; r < n; ++r) equation_gradient_midrad(md, rows[r], xm, xr, bound, Jm + r * n, Jr + r * n);
+    midrad::point_times(n, n, n, Y, Jm, Jr, Am, Ar, W);
+    return midrad::finite(n * n, Am) && midrad::finite(n * n, Ar);
+}
+
 // Preconditioned linearisation of the subsystem on box X around xt in X, in midpoint-radius form:
 //   A = Y J_rows(X) in Am +- Ar (n x n), b = -Y (g_rows(xt) - T_rows) in bm +- br (n).
 // Every zero x in X of g_rows - t (t in T) satisfies A (x - xt) contains b. Returns false when
@@ -188,21 +225,12 @@ inline bool preconditioner(const Problem& pb, const Rows& rows, const double* xt
 inline bool linearise_midrad(const Problem& pb, const Rows& rows, const std::vector<Interval>& targets,
                              const Box& X, const double* xt, const double* Y, double* Am, double* Ar, double* bm,
                              double* br) {
-    const FKModel& md = *pb.model;
-    const int n = md.n;
-    Interval J[max_unknowns * max_unknowns], xp[max_unknowns];
-    double Jm[max_unknowns * max_unknowns], Jr[max_unknowns * max_unknowns], Fm[max_unknowns], Fr[max_unknowns];
-    for (int j = 0; j < n; ++j) xp[j] = Interval(xt[j]);
-    for (int r = 0; r < n; ++r) {
-        equation_gradient(md, rows[r], X.data(), J + r * n);
-        midrad::split(equation_value(md, rows[r], xp) - targets[rows[r]], Fm[r], Fr[r]);
-    }
-    for (int i = 0; i < n * n; ++i) midrad::split(J[i], Jm[i], Jr[i]);
-    double W[max_unknowns * max_unknowns];
-    midrad::point_times(n, n, n, Y, Jm, Jr, Am, Ar, W);
-    midrad::point_times(n, n, 1, Y, Fm, Fr, bm, br, W);
-    for (int i = 0; i < n; ++i) bm[i] = -bm[i];
-    return midrad::finite(n * n, Am) && midrad::finite(n * n, Ar) && midrad::finite(n, bm) && midrad::finite(n, br);
+    const int n = pb.model->n;
+    KrawczykConstant b;
+    const bool ok = preconditioned_jacobian(pb, rows, X, Y, Am, Ar) & krawczyk_constant(pb, rows, targets, xt, Y, b);
+    std::copy(b.m, b.m + n, bm);
+    std::copy(b.r, b.r + n, br);
+    return ok;
 }
 
 // The same linearisation as intervals (for Gauss-Seidel): A (n x n) and b (n).
@@ -221,27 +249,41 @@ inline bool linearise(const Problem& pb, const Rows& rows, const std::vector<Int
     return true;
 }
 
-// Krawczyk operator K(X) = xt + b + (I - A)(X - xt), with A, b from the linearisation.
+// Krawczyk operator K(X) = xt + b + (I - A)(X - xt), with A, b from the linearisation (b given,
+// computed at the same xt, with the same rows, targets and Y).
 // If K(X) lies in the interior of X, the subsystem has exactly one zero in X for every value of
 // the targets (parametric Krawczyk); in any case every zero in X lies in K(X). Nothing finite to
-// compute: K is the whole space (no proof, no contraction).
-// b_radius (optional, n values): the radii of b, below which no K(X) can shrink (the spread that
-// the width of the targets alone causes).
-inline Box krawczyk(const Problem& pb, const Rows& rows, const std::vector<Interval>& targets,
-                    const Box& X, const double* xt, const double* Y, double* b_radius = nullptr) {
+// compute: K is the whole space (no proof, no contraction). linearised (optional): whether A and b
+// were finite.
+inline Box krawczyk(const Problem& pb, const Rows& rows, const Box& X, const double* xt, const double* Y,
+                    const KrawczykConstant& b, bool* linearised = nullptr) {
     const int n = pb.model->n;
-    double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns], bm[max_unknowns], br[max_unknowns];
+    double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns];
     double Bm[max_unknowns * max_unknowns], Br[max_unknowns * max_unknowns];
     double dm[max_unknowns], dr[max_unknowns], km[max_unknowns], kr[max_unknowns];
     Box K(n, Interval::entire());
-    if (!linearise_midrad(pb, rows, targets, X, xt, Y, Am, Ar, bm, br)) return K;
-    if (b_radius) std::copy(br, br + n, b_radius);
+    const bool ok = preconditioned_jacobian(pb, rows, X, Y, Am, Ar) && b.finite;
+    if (linearised) *linearised = ok;
+    if (!ok) return K;
     midrad::identity_minus(n, Am, Ar, Bm, Br);
     for (int j = 0; j < n; ++j) midrad::split(X[j] - Interval(xt[j]), dm[j], dr[j]);
     if (!midrad::finite(n, dm) || !midrad::finite(n, dr)) return K;
     midrad::times_vector(n, n, Bm, Br, dm, dr, km, kr);
     for (int i = 0; i < n; ++i)
-        K[i] = (Interval(xt[i]) + midrad::join(bm[i], br[i])) + midrad::join(km[i], kr[i]);
+        K[i] = (Interval(xt[i]) + midrad::join(b.m[i], b.r[i])) + midrad::join(km[i], kr[i]);
+    return K;
+}
+
+// The same with b computed here. b_radius (optional, n values): the radii of b, below which no
+// K(X) can shrink (the spread that the width of the targets alone causes); set when A and b are
+// finite.
+inline Box krawczyk(const Problem& pb, const Rows& rows, const std::vector<Interval>& targets,
+                    const Box& X, const double* xt, const double* Y, double* b_radius = nullptr) {
+    KrawczykConstant b;
+    krawczyk_constant(pb, rows, targets, xt, Y, b);
+    bool linearised = false;
+    Box K = krawczyk(pb, rows, X, xt, Y, b, &linearised);
+    if (b_radius && linearised) std::copy(b.r, b.r + pb.model->n, b_radius);
     return K;
 }
 

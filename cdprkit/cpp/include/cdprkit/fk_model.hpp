@@ -207,6 +207,67 @@ CDPRKIT_INLINE void equation_gradient(const FKModel& md, int e, const T* x, T* g
     }
 }
 
+// ---- the same in midpoint-radius form (the Krawczyk test's hot path) -----------------------------
+//
+// The distance equations are quadratic, so their gradient is affine in x: over a box xm +- xr each
+// entry of row e is an exact factor (2 C_ik, or +-2) times one affine form of the box (u_d, the
+// offset of cable e or of the pair), enclosed by midrad::affine and midrad::scale (interval.hpp,
+// where their rounding is bounded). The same ranges as equation_gradient over the box, without
+// interval arithmetic's per-operation rounding, branches and the splitting of each entry after.
+
+// The bounds equation_gradient_midrad and equation_value_midrad need for md (sums of at most
+// f + 1 terms, and of 3 squares).
+inline const midrad::SumBound& equation_sum_bound(const FKModel& md) { return midrad::sum_bound(std::max(md.f + 1, 3)); }
+
+// u_d of equation e (cable offset, or P_p - P_q for a pair) over xm +- xr, into um +- ur.
+CDPRKIT_INLINE void equation_offset_midrad(const FKModel& md, int e, int d, const double* xm, const double* xr,
+                                           const midrad::SumBound& b, double& um, double& ur) {
+    double c[4], vm[4], vr[4];
+    int count = 0;
+    double offset = 0.0;
+    if (e < md.m) {
+        for (const auto& t : md.terms[e]) {  // at most f <= 4 terms
+            c[count] = t.second;
+            vm[count] = xm[3 * t.first + d];
+            vr[count++] = xr[3 * t.first + d];
+        }
+        offset = -md.anchors[3 * e + d];
+    } else {
+        const auto& pq = md.pairs[e - md.m];
+        c[0] = 1.0, c[1] = -1.0;
+        vm[0] = xm[3 * pq[0] + d], vm[1] = xm[3 * pq[1] + d];
+        vr[0] = xr[3 * pq[0] + d], vr[1] = xr[3 * pq[1] + d];
+        count = 2;
+    }
+    midrad::affine(count, c, vm, vr, offset, b, um, ur);
+}
+
+// Row e of the Jacobian (n entries, zeros included) over the box xm +- xr: gm +- gr.
+CDPRKIT_INLINE void equation_gradient_midrad(const FKModel& md, int e, const double* xm, const double* xr,
+                                             const midrad::SumBound& b, double* gm, double* gr) {
+    for (int j = 0; j < md.n; ++j) gm[j] = gr[j] = 0.0;
+    for (int d = 0; d < 3; ++d) {
+        double um, ur;
+        equation_offset_midrad(md, e, d, xm, xr, b, um, ur);
+        if (e < md.m) {
+            for (const auto& t : md.terms[e])
+                midrad::scale(2.0 * t.second, um, ur, gm[3 * t.first + d], gr[3 * t.first + d]);
+        } else {
+            const auto& pq = md.pairs[e - md.m];
+            midrad::scale(2.0, um, ur, gm[3 * pq[0] + d], gr[3 * pq[0] + d]);
+            midrad::scale(-2.0, um, ur, gm[3 * pq[1] + d], gr[3 * pq[1] + d]);
+        }
+    }
+}
+
+// g_e over xm +- xr (at a point: xr = 0): gm +- gr.
+CDPRKIT_INLINE void equation_value_midrad(const FKModel& md, int e, const double* xm, const double* xr,
+                                          const midrad::SumBound& b, double& gm, double& gr) {
+    double um[3], ur[3];
+    for (int d = 0; d < 3; ++d) equation_offset_midrad(md, e, d, xm, xr, b, um[d], ur[d]);
+    midrad::sum_squares(3, um, ur, b, gm, gr);
+}
+
 // h * det[P2 - P1, P3 - P1, P4 - P1] over a box (f = 4).
 inline Interval orientation(const FKModel& md, const Interval* x) {
     Interval c[3][3];

@@ -52,6 +52,17 @@ CDPRKIT_INLINE double next_up(double x) {
 
 CDPRKIT_INLINE double next_down(double x) { return -next_up(-x); }
 
+// next_up for a bound that is >= 0 or NaN (a radius), without branches: the double above |x|
+// (denorm_min for 0). +inf gives NaN, which every user of a radius treats as "not finite" anyway.
+CDPRKIT_INLINE double next_up_radius(double x) {
+    x = std::fabs(x);  // -0 to +0
+    std::uint64_t bits;
+    std::memcpy(&bits, &x, sizeof bits);
+    bits += 1;
+    std::memcpy(&x, &bits, sizeof bits);
+    return x;
+}
+
 }  // namespace rounding
 
 struct Interval {
@@ -431,6 +442,68 @@ inline void times_vector(int n, int k, const double* __restrict Am, const double
                          const double* __restrict vm, const double* __restrict vr, double* __restrict om,
                          double* __restrict orad) {
     times_vector_body(n, k, Am, Ar, vm, vr, om, orad);
+}
+
+// Bounds for the sums below of at most k terms (gamma and the safety factor; any k at least the
+// actual count is sound, gamma being increasing). sum_bound(k): computed once for small k.
+struct SumBound {
+    explicit SumBound(int terms = 1) : k(terms), g(gamma(terms)), factor(safety(terms)) {}
+    int k;
+    double g, factor;
+};
+constexpr int max_sum_bound = 16;
+inline const SumBound& sum_bound(int k) {
+    static const struct Table {
+        SumBound b[max_sum_bound + 1];
+        Table() {
+            for (int i = 0; i <= max_sum_bound; ++i) b[i] = SumBound(i);
+        }
+    } table;
+    return table.b[k];  // 0 <= k <= max_sum_bound
+}
+// radius_up for the one-row sums below (a non-negative computed sum), branch-free.
+CDPRKIT_INLINE double radius_up_row(double computed, const SumBound& b) {
+    return rounding::next_up_radius(rounding::next_up_radius(computed + (2 * b.k + 8) * smallest_normal) * b.factor);
+}
+
+// m +- r contains offset + sum_j c_j x_j for every x_j in xm_j +- xr_j (j < count, count + 1 <= b.k):
+// the sums of point_times for one row, the offset a term with coefficient 1 and radius 0. c and
+// offset are exact doubles. An affine function of a box is enclosed this way without the
+// dependency or the per-operation rounding of interval arithmetic.
+CDPRKIT_INLINE void affine(int count, const double* c, const double* xm, const double* xr, double offset,
+                           const SumBound& b, double& m, double& r) {
+    double sum = offset, spread = 0.0, size = std::fabs(offset);
+    for (int j = 0; j < count; ++j) {
+        const double ac = std::fabs(c[j]);
+        sum += c[j] * xm[j];
+        spread += ac * xr[j];
+        size += ac * std::fabs(xm[j]);
+    }
+    m = sum;
+    r = radius_up_row(spread + b.g * size, b);
+}
+
+// om +- orad contains s * x for every x in m +- r (s a double). One rounding of s m, at most one ulp
+// of the result in any rounding mode (bounded by twice that), plus the underflow error; each bound
+// is rounded up (next_up of a computed sum or product is at least the exact one in every mode).
+CDPRKIT_INLINE void scale(double s, double m, double r, double& om, double& orad) {
+    om = s * m;
+    orad = rounding::next_up_radius(rounding::next_up_radius(std::fabs(s) * r) +
+                                    rounding::next_up_radius(2.0 * unit_roundoff * std::fabs(om) + smallest_normal));
+}
+
+// m +- r contains sum_d x_d^2 for every x_d in xm_d +- xr_d (d < count <= b.k): x^2 = xm^2 + 2 xm e +
+// e^2 with |e| <= xr, so the spread is sum (2 |xm| xr + xr^2), and the midpoint's rounding is bounded
+// as a dot product's (each spread term has three roundings, within the safety factor's k + 8).
+CDPRKIT_INLINE void sum_squares(int count, const double* xm, const double* xr, const SumBound& b, double& m,
+                                double& r) {
+    double sum = 0.0, spread = 0.0;
+    for (int d = 0; d < count; ++d) {
+        sum += xm[d] * xm[d];
+        spread += 2.0 * std::fabs(xm[d]) * xr[d] + xr[d] * xr[d];
+    }
+    m = sum;
+    r = radius_up_row(spread + b.g * sum, b);
 }
 
 // Om +- Or contains I - A for every A in Am +- Ar (n x n).

@@ -181,9 +181,9 @@ class Prover {
     // Enclosures and the existence test on a proven uniqueness domain; K = Krawczyk image of it.
     // parametric: K proved the subsystem's uniqueness for every target value (else injectivity of
     // all equations proved at most one pose per length vector, and existence is checked apart).
-    // b_radius (n values, or null): the radii of K's constant term, for a tight start of the refinement.
+    // b (or null): K's constant term at xt, for a tight start of the refinement.
     Proof finish(const Rows& rows, const double* Y, const double* xt, const Box& domain, const Box& K,
-                 bool parametric, const double* b_radius = nullptr);
+                 bool parametric, const KrawczykConstant* b = nullptr);
     const Problem& pb_;
     const SolverParams& params_;
     HC4 hc4_;
