@@ -324,8 +324,10 @@ inline double gamma(int k) {
 }
 // Safety factor for a radius made of sums of k non-negative terms of a few roundings each.
 inline double safety(int k) { return rounding::next_up(1.0 + 2.0 * gamma(k + 8)); }
-inline double radius_up(double computed, int k, double factor) {
-    return rounding::next_up(rounding::next_up(computed + (2 * k + 8) * smallest_normal) * factor);
+// (Branch-free: a radius is >= 0, and a non-finite one, +inf or NaN, means "no enclosure" to every
+// caller.)
+CDPRKIT_INLINE double radius_up(double computed, int k, double factor) {
+    return rounding::next_up_radius(rounding::next_up_radius(computed + (2 * k + 8) * smallest_normal) * factor);
 }
 
 // x is contained in m +- r.

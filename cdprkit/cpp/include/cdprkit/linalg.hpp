@@ -34,6 +34,17 @@ class Scratch {
 // caller's), so the hot paths allocate nothing here.
 constexpr int stack_dim = 12;
 
+// The largest |a_i| over count values, NaN ignored (as std::max(s, |a_i|) in a loop gives), with
+// four independent running maxima instead of one chain of dependent comparisons.
+inline double max_abs(int count, const double* a) {
+    double s[4] = {0.0, 0.0, 0.0, 0.0};
+    int i = 0;
+    for (; i + 4 <= count; i += 4)
+        for (int k = 0; k < 4; ++k) s[k] = std::max(s[k], std::fabs(a[i + k]));
+    for (; i < count; ++i) s[0] = std::max(s[0], std::fabs(a[i]));
+    return std::max(std::max(s[0], s[1]), std::max(s[2], s[3]));
+}
+
 // Inverse of the n x n matrix A by Gauss-Jordan elimination with partial pivoting. Returns false
 // when a pivot is (relatively) negligible: the matrix is numerically singular.
 inline bool inverse(int n, const double* A, double* inv, double rel_tol = 1e-13) {
@@ -47,8 +58,7 @@ inline bool inverse(int n, const double* A, double* inv, double rel_tol = 1e-13)
     std::copy(A, A + n * n, a);
     std::fill(inv, inv + n * n, 0.0);
     for (int i = 0; i < n; ++i) inv[i * n + i] = 1.0;
-    double scale = 0.0;
-    for (int i = 0; i < n * n; ++i) scale = std::max(scale, std::fabs(a[i]));
+    const double scale = max_abs(n * n, a);
     if (!(scale > 0.0) || !std::isfinite(scale)) return false;
     for (int col = 0; col < n; ++col) {
         int piv = col;
@@ -102,6 +112,7 @@ inline double norm_inf(int n, const double* x) {
     for (int i = 0; i < n; ++i) s = std::max(s, std::fabs(x[i]));
     return s;
 }
+
 
 // Choose n well-conditioned rows of the M x n matrix J: first every row in `forced` (in order),
 // then greedily the row whose normalised direction has the largest component orthogonal to the
@@ -159,8 +170,7 @@ bool select_rows(int M, int n, const double* J, const RowList& forced, RowList& 
 // LU factorisation with partial pivoting of the n x n matrix A (in place), for Newton steps.
 // Returns false when a pivot is (relatively) negligible.
 inline bool lu_factor(int n, double* A, int* piv, double rel_tol = 1e-13) {
-    double scale = 0.0;
-    for (int i = 0; i < n * n; ++i) scale = std::max(scale, std::fabs(A[i]));
+    const double scale = max_abs(n * n, A);
     if (!(scale > 0.0) || !std::isfinite(scale)) return false;
     for (int c = 0; c < n; ++c) {
         int p = c;
