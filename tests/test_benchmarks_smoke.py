@@ -81,6 +81,13 @@ def smoke_sizing(_bundle, _tmp):
     assert out.count("est/added") == 2 and "est/measured" in out
 
 
+def smoke_proof_steps(bundle, _tmp):
+    if not (shutil.which("g++") or shutil.which("c++")):
+        pytest.skip("no C++ compiler")
+    out = run("bench_proof_steps.py", bundle.path, "--poses", 5, "--passes", 1, "--rounds", 1, timeout=600)
+    assert "solve_interval (whole)" in out and "Krawczyk test on the box" in out
+
+
 SMOKE = {
     "bench_box_width.py": smoke_box_width,
     "bench_cpp.py": smoke_cpp,
@@ -89,6 +96,7 @@ SMOKE = {
     "bench_latency.py": smoke_latency,
     "bench_log_io.py": smoke_log_io,
     "bench_noisy.py": smoke_noisy,
+    "bench_proof_steps.py": smoke_proof_steps,
     "bench_sizing.py": smoke_sizing,
     "bench_solve_log.py": smoke_solve_log,
     "bench_tolerance.py": smoke_tolerance,

@@ -1,0 +1,106 @@
+"""The certified one-box proof step by step (issue 13, point 4), this checkout next to a baseline
+source tree, in one run.
+
+    python tests/benchmarks/bench_proof_steps.py BUNDLE [--baseline SRC] [--poses 1000] [--passes 10]
+        [--rounds 2]
+
+The poses are `cdprkit bench`'s (the paper's test region scaled to the robot, seed 0), each with the
+network's guess and the calibrated box around it, as `solve_many` builds them. proof_steps.cpp is
+compiled once against this checkout's src/solver.cpp and once against SRC's (for example a copy of
+main: `git archive main | tar -x -C /tmp/main-src`), with the library's IEEE flags, and the two
+programs run alternately, `--rounds` times each. Each figure is thread CPU time in microseconds a
+pose, the best of `--passes` passes over the poses (other jobs' time slices drop out, their cache
+effects stay). The last lines say whether the two builds gave the same statuses and position
+enclosures, bit for bit. Needs g++ (or $CXX).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+import cdprkit
+from cdprkit.apps.bench import bench_region, machine
+from cdprkit.fk.interval import interval_model
+from cdprkit.model.rotations import rotation_xyz
+from cdprkit.model.sampling import sample_poses
+
+ROOT = Path(__file__).resolve().parents[2]
+FLAGS = ["-O3", "-DNDEBUG", "-std=c++17", "-fno-fast-math", "-ffp-contract=off", "-fno-math-errno"]
+
+
+def write_poses(bundle, poses: int, path: Path) -> None:
+    geometry = bundle.geometry
+    reference, _ = interval_model(geometry)
+    positions, angles = sample_poses(bench_region(geometry.workspace), poses, 0)
+    lengths = geometry.inverse_kinematics(positions, rotation_xyz(angles))
+    points = bundle.predict_points(lengths)
+    centre = points.reshape(len(lengths), -1)
+    half = bundle.bound_for(points).reshape(centre.shape)
+    lines = [f"{geometry.num_cables} {reference.points.shape[0]} {reference.handedness} "
+             f"{float(geometry.cable_length_tolerance)!r} {len(lengths)}"]
+    for values in (geometry.anchors, geometry.platform_points, reference.conversion, reference.points):
+        lines.append(" ".join(repr(float(v)) for v in np.ravel(values)))
+    for k in range(len(lengths)):
+        lines.append(" ".join(repr(float(v)) for v in np.concatenate([lengths[k], centre[k] - half[k], centre[k] + half[k]])))
+    path.write_text("\n".join(lines) + "\n")
+
+
+def build(source: Path, out: Path) -> Path:
+    compiler = os.environ.get("CXX") or shutil.which("g++") or "c++"
+    solver = source / "cdprkit" / "cpp" / "src" / "solver.cpp"
+    command = [compiler, *FLAGS, f"-I{source / 'cdprkit' / 'cpp' / 'include'}", f'-DSOLVER_CPP="{solver}"',
+               str(ROOT / "tests" / "benchmarks" / "proof_steps.cpp"), "-o", str(out), "-lpthread"]
+    subprocess.run(command, check=True, capture_output=True)
+    return out
+
+
+def run(program: Path, data: Path, passes: int, out: Path) -> dict[str, float]:
+    text = subprocess.run([str(program), str(data), str(passes), str(out)], check=True, capture_output=True,
+                          text=True).stdout
+    return {line[:34].strip(): float(line[34:]) for line in text.splitlines() if line.strip()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("bundle")
+    parser.add_argument("--baseline", type=Path, help="another source tree (its cdprkit/cpp) to compare with")
+    parser.add_argument("--poses", type=int, default=1000)
+    parser.add_argument("--passes", type=int, default=10)
+    parser.add_argument("--rounds", type=int, default=2)
+    args = parser.parse_args()
+    bundle = cdprkit.load_bundle(args.bundle)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        write_poses(bundle, args.poses, tmp / "poses.txt")
+        builds = {"this checkout": build(ROOT, tmp / "this")}
+        if args.baseline:
+            builds = {"baseline": build(args.baseline.resolve(), tmp / "baseline"), **builds}
+        times: dict[str, list[dict[str, float]]] = {name: [] for name in builds}
+        for _ in range(args.rounds):
+            for name, program in builds.items():
+                times[name].append(run(program, tmp / "poses.txt", args.passes, tmp / f"{name}.txt"))
+        print(f"{args.poses} poses of `cdprkit bench` on {bundle.name}; {machine()}; load average "
+              f"{os.getloadavg()[0]:.1f}")
+        print("thread CPU µs a pose, best of", args.passes, "passes; rounds alternate:", ", ".join(
+            f"{name} {', '.join(str(r + 1) for r in range(args.rounds))}" for name in builds))
+        steps = list(next(iter(times.values()))[0])
+        print(f"{'step':34} " + " ".join(f"{name + ' ' + str(r + 1):>16}" for name in builds for r in range(args.rounds)))
+        for step in steps:
+            print(f"{step:34} " + " ".join(f"{t[step]:16.2f}" for name in builds for t in times[name]))
+        if args.baseline:
+            whole = "solve_interval (whole)"
+            ratio = min(t[whole] for t in times["this checkout"]) / min(t[whole] for t in times["baseline"])
+            print(f"whole solve, this checkout / baseline (best rounds): {ratio:.2f}")
+            same = (tmp / "baseline.txt").read_text() == (tmp / "this checkout.txt").read_text()
+            print("statuses and position enclosures bit for bit the same:", "yes" if same else "NO")
+
+
+if __name__ == "__main__":
+    main()
