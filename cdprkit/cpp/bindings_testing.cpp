@@ -194,6 +194,22 @@ void bind_testing(nb::module_& m) {
         "Enclosures of the m cable equations g_i (m, 2) and their Jacobian (m, 6, 2) over a pose box "
         "(position, XYZ angles; 6, 2), as the enclose path evaluates them.");
     m.def(
+        "tolerance_preconditioners",
+        [](const FKModel& md, Vector lengths, double tolerance, Matrix region) {
+            Problem pb = make_problem(md, lengths, tolerance);
+            SolverParams params;
+            params.enclose = true;
+            ToleranceProver prover(pb, params);
+            const ToleranceProver::Outcome& o = prover.run(box_argument(region, md.n, "region"));
+            const std::size_t count = prover.preconditioner_count();
+            const double* u = prover.fit_coordinates();
+            return nb::make_tuple(make_array(prover.preconditioners().data(), count * 6 * md.m, {count, 6, std::size_t(md.m)}),
+                                  make_array(u, 6, {6}), int(o.kind));
+        },
+        nb::arg("model"), nb::arg("lengths"), nb::arg("tolerance"), nb::arg("region"),
+        "One run of the enclose path's prover on a region (3f, 2): its preconditioners (count, 6, m), "
+        "its least-squares pose (6,) and the outcome (0 witness, 1 empty, 2 unknown).");
+    m.def(
         "orientation",
         [](const FKModel& md, Matrix box) {
             Box x = box_argument(box, md.n, "box");

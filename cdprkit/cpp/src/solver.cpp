@@ -786,6 +786,7 @@ ToleranceProver::ToleranceProver(const Problem& pb, const SolverParams& params)
     s.J.resize(mn);
     for (auto* v : {&s.rm, &s.rr, &s.gd}) v->resize(m);
     for (auto* v : {&s.Jm, &s.Jr, &s.W, &s.Jd, &s.WJ}) v->resize(mn);
+    s.P.resize(std::size_t(m) * m);
     const std::size_t subsets = m > pose_dim && m <= 9 ? pose_subsets(m).size() : 0;
     inverses_.reserve((2 + subsets) * mn);
     // The split's queue: every part ever queued in one split of the largest budget run uses.
@@ -924,6 +925,84 @@ Box ToleranceProver::enclose_split(const Box& Y, const double* fit, std::size_t 
     return any ? hull_of : Box(pose_dim, Interval::empty());
 }
 
+void ToleranceProver::null_projector() {
+    // P = I - Z^T J^T for the least-squares left inverse Z (Z J = I): J^T P = 0, so every
+    // column of P lies in the left null space of J, and z + P v is a left inverse for any v.
+    const int m = pb_.model->m;
+    const double* Z = inverses_.data();
+    const double* J = scratch_.Jd.data();
+    std::vector<double>& P = scratch_.P;
+    for (int i = 0; i < m; ++i)
+        for (int j = 0; j < m; ++j) {
+            double s = i == j ? 1.0 : 0.0;
+            for (int a = 0; a < pose_dim; ++a) s -= Z[a * m + i] * J[j * pose_dim + a];
+            P[i * m + j] = s;
+        }
+}
+
+bool ToleranceProver::left_out(const int* rows, int* C, double* inv) const {
+    // The left inverse whose entries vanish outside the six cables `rows` (the inverse of their
+    // square Jacobian, spread over m columns) is y = z - P_{:,C} (P_CC)^{-1} z_C for each row z
+    // of the least-squares left inverse, C the k = m - 6 <= 3 cables left out: a k x k inverse
+    // per subset instead of a 6 x 6 one. P_CC is singular exactly when those six rows are.
+    const int m = pb_.model->m, k = m - pose_dim;
+    const std::vector<double>& P = scratch_.P;
+    for (int i = 0, r = 0, c = 0; i < m; ++i) {
+        if (r < pose_dim && rows[r] == i) ++r;
+        else C[c++] = i;
+    }
+    if (k == 1) {
+        const double p = P[C[0] * m + C[0]];
+        inv[0] = 1.0 / p;
+        return p != 0.0 && std::isfinite(inv[0]);
+    }
+    if (k == 2) {  // closed form, with the relative pivot test of linalg::inverse
+        const double a = P[C[0] * m + C[0]], b = P[C[0] * m + C[1]], c = P[C[1] * m + C[0]], d = P[C[1] * m + C[1]];
+        const double scale = std::max(std::max(std::fabs(a), std::fabs(b)), std::max(std::fabs(c), std::fabs(d)));
+        const double det = a * d - b * c;
+        if (!(std::fabs(det) > 1e-13 * scale * scale) || !std::isfinite(det)) return false;
+        inv[0] = d / det, inv[1] = -b / det, inv[2] = -c / det, inv[3] = a / det;
+        return true;
+    }
+    double Pcc[9];
+    for (int p = 0; p < k; ++p)
+        for (int q = 0; q < k; ++q) Pcc[p * k + q] = P[C[p] * m + C[q]];
+    return linalg::inverse(k, Pcc, inv);
+}
+
+void ToleranceProver::subset_row(int a, const int* C, const double* inv, double* y) const {
+    const int m = pb_.model->m, k = m - pose_dim;
+    const double* z = inverses_.data() + a * m;
+    const double* P = scratch_.P.data();
+    double coef[3];
+    for (int p = 0; p < k; ++p) {
+        coef[p] = 0.0;
+        for (int q = 0; q < k; ++q) coef[p] += inv[p * k + q] * z[C[q]];
+    }
+    for (int i = 0; i < m; ++i) {
+        double v = z[i];
+        for (int p = 0; p < k; ++p) v -= P[i * m + C[p]] * coef[p];
+        y[i] = v;
+    }
+    for (int p = 0; p < k; ++p) y[C[p]] = 0.0;
+}
+
+void ToleranceProver::add_subset_preconditioners() {
+    const int m = pb_.model->m;
+    if (count_ != 2 || m <= pose_dim || m > 9) return;  // none, or added already
+    const std::size_t size = pose_dim * m;
+    for (const std::vector<int>& rows : pose_subsets(m)) {
+        int C[3];
+        double inv[9];
+        if (!left_out(rows.data(), C, inv)) continue;
+        inverses_.resize((count_ + 1) * size);  // within the capacity reserved at construction
+        double* Z = inverses_.data() + count_ * size;
+        for (int a = 0; a < pose_dim; ++a) subset_row(a, C, inv, Z + a * m);
+        if (std::all_of(Z, Z + size, [](double v) { return std::isfinite(v); })) ++count_;
+    }
+    inverses_.resize(count_ * size);
+}
+
 const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
     const FKModel& md = *pb_.model;
     const int m = md.m, n = md.n;
@@ -944,6 +1023,7 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
     std::copy(guess, guess + pose_dim, u);
     std::vector<double>&J = scratch_.Jd, &g = scratch_.gd, &WJ = scratch_.WJ;
     bool ok = fit_pose(u);
+    std::copy(u, u + pose_dim, u_);
     if (ok) {
         pose_equations<double>(md, cables_, u, g.data(), J.data());
         // Preconditioners at the fit: weighted least squares first, then each square subset.
@@ -968,39 +1048,36 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
         // The linearised S's extent on a coordinate is min over left inverses y of sum |y_i| rad_i
         // (linear programming duality), attained on square subsets: try them all when few.
         // Each row of a left inverse only has to satisfy y J = e_a, so the rows with the smallest
-        // sum |y_i| rad_i over all subsets make one preconditioner (second); the subsets follow,
-        // for the inconsistency proof (an outlier cable is left out by some of them).
+        // sum |y_i| rad_i over all subsets make one preconditioner (second); the subsets
+        // themselves are added only for the inconsistency proof (an outlier cable is left out by
+        // some of them), when the least-squares pose misses the tolerance (below).
         if (ok && m > pose_dim && m <= 9) {
-            const std::vector<std::vector<int>>& sets = pose_subsets(m);
             const std::size_t size = pose_dim * m;
-            inverses_.resize((2 + sets.size()) * size, 0.0);
+            inverses_.resize(2 * size);
             std::copy(inverses_.begin(), inverses_.begin() + size, inverses_.begin() + size);  // best := LS
+            null_projector();
             double* best = inverses_.data() + size;
-            double score[pose_dim];
+            double score[pose_dim], rad[9], y[9];
+            for (int i = 0; i < m; ++i) rad[i] = pb_.targets[i].rad();
             for (int a = 0; a < pose_dim; ++a) {
                 score[a] = 0.0;
-                for (int i = 0; i < m; ++i) score[a] += std::fabs(best[a * m + i]) * pb_.targets[i].rad();
+                for (int i = 0; i < m; ++i) score[a] += std::fabs(best[a * m + i]) * rad[i];
             }
-            count_ = 2;
-            for (const std::vector<int>& rows : sets) {
-                double A[pose_dim * pose_dim], Ainv[pose_dim * pose_dim];
-                for (int r = 0; r < pose_dim; ++r)
-                    for (int b = 0; b < pose_dim; ++b) A[r * pose_dim + b] = J[rows[r] * pose_dim + b];
-                if (!linalg::inverse(pose_dim, A, Ainv)) continue;
-                double* Z = inverses_.data() + count_ * size;
+            for (const std::vector<int>& rows : pose_subsets(m)) {
+                int C[3];
+                double inv[9];
+                if (!left_out(rows.data(), C, inv)) continue;
                 for (int a = 0; a < pose_dim; ++a) {
+                    subset_row(a, C, inv, y);
                     double sc = 0.0;
-                    for (int r = 0; r < pose_dim; ++r) {
-                        Z[a * m + rows[r]] = Ainv[a * pose_dim + r];
-                        sc += std::fabs(Ainv[a * pose_dim + r]) * pb_.targets[rows[r]].rad();
-                    }
-                    if (sc < score[a]) {
+                    for (int i = 0; i < m; ++i) sc += std::fabs(y[i]) * rad[i];
+                    if (sc < score[a]) {  // never for a score that is not finite
                         score[a] = sc;
-                        std::copy(Z + a * m, Z + (a + 1) * m, best + a * m);
+                        std::copy(y, y + m, best + a * m);
                     }
                 }
-                ++count_;
             }
+            count_ = 2;
         }
     }
     if (!ok || count_ == 0) {  // nothing proven: the region itself encloses S
@@ -1025,28 +1102,42 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
             if (!gw[i].subset_of(pb_.targets[i])) return false;
         return true;
     };
-    double w[pose_dim];  // the witness candidate: the fit, or the minimax fit
-    std::copy(u, u + pose_dim, w);
-    bool fits = fits_targets(w);
-    if (!fits) {
-        // Lengths that some pose fits within the tolerance but the least-squares one does not
-        // (thin S: every length near the edge of its tolerance): the pose of smallest largest
-        // relative residual, if any, fits.
-        if (minimax_pose(md, cables_, pb_.targets, w) <= 1.0) fits = fits_targets(w);
-        if (!fits) std::copy(u, u + pose_dim, w);
-    }
-    // Without a witness in sight the sample is likely inconsistent: every preconditioner then.
-    const std::size_t count = fits ? std::min<std::size_t>(2, count_) : count_;
-    Box Y;
-    double grow = params_.growth;
-    for (int attempt = 0; attempt < (fits ? 4 : 2); ++attempt, grow *= 2.0) {
+    auto searched = [&](double grow) {  // U: around the fit, holding the guess
         Box U(pose_dim);
         for (int a = 0; a < pose_dim; ++a) {
             const double half = std::fabs(u[a] - guess[a]) + grow * spread[a];
             U[a] = Interval(u[a]) + Interval(-half, half);
         }
-        out.searched = U;
-        Y = enclose(U, u, count, out.injective);
+        return U;
+    };
+    double w[pose_dim];  // the witness candidate: the fit, or the minimax fit
+    std::copy(u, u + pose_dim, w);
+    bool fits = fits_targets(w);
+    Box Y;
+    bool first_done = false;  // Y, out.searched and out.injective hold the first attempt's
+    if (!fits) {
+        // Without a witness in sight the sample is likely inconsistent: every preconditioner
+        // then, the square subsets too. When they empty U no pose of it fits, so no minimax
+        // fit could be a witness: skip it (what an outlier costs, twice in a tracker's fallback).
+        add_subset_preconditioners();
+        out.searched = searched(params_.growth);
+        Y = enclose(out.searched, u, count_, out.injective);
+        first_done = true;
+        // Lengths that some pose fits within the tolerance but the least-squares one does not
+        // (thin S: every length near the edge of its tolerance): the pose of smallest largest
+        // relative residual, if any, fits.
+        if (!is_empty(Y) && minimax_pose(md, cables_, pb_.targets, w) <= 1.0) fits = fits_targets(w);
+        if (!fits) std::copy(u, u + pose_dim, w);
+        first_done = !fits;  // with a witness the attempts below use two preconditioners
+    }
+    const std::size_t count = fits ? std::min<std::size_t>(2, count_) : count_;
+    double grow = params_.growth;
+    for (int attempt = 0; attempt < (fits ? 4 : 2); ++attempt, grow *= 2.0) {
+        if (!(attempt == 0 && first_done)) {
+            out.searched = searched(grow);
+            Y = enclose(out.searched, u, count, out.injective);
+        }
+        const Box& U = out.searched;
         // The mean-value form loses over wide boxes (large tolerances, S curved): while the
         // enclosure still touches U, the hull of the parts of a split of it that survive the
         // same contraction, 4 and 16 times finer, before U is grown (growing only widens J(U)).

@@ -224,6 +224,12 @@ class ToleranceProver {
     // The outcome stays in the prover until the next run: after the first run on a model, a run
     // allocates nothing (its scratch is sized for the model's cables at construction).
     const Outcome& run(const Box& region);
+    // The last run's preconditioners (preconditioner_count() of 6 x m, row-major: least squares,
+    // the best rows, then the square subsets where the inconsistency proof needed them) and its
+    // least-squares pose (6 coordinates): for the tests.
+    const std::vector<double>& preconditioners() const { return inverses_; }
+    std::size_t preconditioner_count() const { return count_; }
+    const double* fit_coordinates() const { return u_; }
 
   private:
     // Weighted Gauss-Newton in pose coordinates, in place; scale: extra weights per cable (or null).
@@ -234,16 +240,24 @@ class ToleranceProver {
     // The hull of the parts of Y that `enclose` does not empty, Y split breadth first (each part on
     // its widest coordinate in units of `unit`) with at most `budget` contractions in all.
     Box enclose_split(const Box& Y, const double* u0, std::size_t count, const double* unit, int budget) const;
+    // Square-subset left inverses from the least-squares one (set first) and the projector onto
+    // the left null space of J at the fit (null_projector, into scratch P).
+    void null_projector();
+    // C := the cables a subset leaves out, inv := (P_CC)^{-1}; false when the subset is singular.
+    bool left_out(const int* rows, int* C, double* inv) const;
+    void subset_row(int a, const int* C, const double* inv, double* y) const;  // row a of its left inverse
+    void add_subset_preconditioners();  // every valid subset's, after LS and the best rows
     const Problem& pb_;
     const SolverParams& params_;
     PoseCables cables_;
     std::vector<double> weights_;             // 1 / target radius, per cable
     std::vector<double> inverses_;  // the preconditioners Z (6 x m each, one after the other), set at the fit
     std::size_t count_ = 0;         // how many
+    double u_[6] = {};              // the least-squares pose of the last run
     // Per-run data (Pinocchio's Data): m values, m x 6 Jacobians, the split's parts.
     struct Scratch {
         std::vector<Interval> g, J, gc, rhs, gw;
-        std::vector<double> Jm, Jr, W, rm, rr, gd, Jd, WJ;
+        std::vector<double> Jm, Jr, W, rm, rr, gd, Jd, WJ, P;
         std::vector<Box> parts;  // enclose_split's queue
     };
     mutable Scratch scratch_;
