@@ -833,7 +833,7 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
     double Am[n * n], Ar[n * n], Bm[n * n], Br[n * n], dm[n], dr[n], qm[n], qr[n], cm[n], cr[n], Wv[64];
     double uc[n];
     injective = false;
-    bool on_fit = false;  // gc holds g at the fit
+    bool on_fit = sc.gc_at_fit;  // gc holds g at the fit (run's witness check may have left it)
     for (int it = 0; it < 12; ++it) {
         const double before = sum_width(Y);
         // Centre: the fit while it lies in Y (the mean-value form needs it there), else the middle.
@@ -843,7 +843,7 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
             Interval up[n];
             for (int a = 0; a < n; ++a) up[a] = Interval(uc[a]);
             pose_equations<Interval>(md, cables_, up, gc.data());
-            on_fit = fit_inside;
+            on_fit = sc.gc_at_fit = fit_inside;
         }
         pose_equations<Interval>(md, cables_, Y.data(), g.data(), J.data());
         for (int i = 0; i < m; ++i)  // the equations themselves over Y
@@ -1014,6 +1014,7 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
     out.fit.clear();
     out.injective = false;
     count_ = 0;
+    scratch_.gc_at_fit = false;
     for (int i = 0; i < m; ++i) weights_[i] = 1.0 / std::max(pb_.targets[i].rad(), 1e-300);
     // The guess: the middle of the region, as a pose; the fit starts there.
     double x[max_unknowns];
@@ -1113,6 +1114,9 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
     double w[pose_dim];  // the witness candidate: the fit, or the minimax fit
     std::copy(u, u + pose_dim, w);
     bool fits = fits_targets(w);
+    // That was g at the fit, the first centre of every contraction below: computed once.
+    std::copy(gw.begin(), gw.end(), scratch_.gc.begin());
+    scratch_.gc_at_fit = true;
     Box Y;
     bool first_done = false;  // Y, out.searched and out.injective hold the first attempt's
     if (!fits) {

@@ -259,6 +259,7 @@ class ToleranceProver {
         std::vector<Interval> g, J, gc, rhs, gw;
         std::vector<double> Jm, Jr, W, rm, rr, gd, Jd, WJ, P;
         std::vector<Box> parts;  // enclose_split's queue
+        bool gc_at_fit = false;  // gc holds g at this run's fit (u0)
     };
     mutable Scratch scratch_;
     Outcome out_;
