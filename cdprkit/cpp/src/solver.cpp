@@ -893,13 +893,13 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
 }
 
 Box ToleranceProver::enclose_split(const Box& Y, const double* fit, std::size_t count, const double* unit,
-                                   int budget) const {
+                                   int budget, const Box* U) const {
     // Breadth first, so that the budget refines the whole box evenly; each part is split on its
     // widest coordinate in units of the tolerance's spread. At most `budget` contractions.
     std::vector<Box>& work = scratch_.parts;  // a queue: parts [head, size) are still to contract
     work.clear();
     work.push_back(Y);
-    std::size_t head = 0;
+    std::size_t head = 0, level_end = 1;  // parts [.., level_end) are one level of the split
     Box hull_of;  // of the parts that S may meet
     bool any = false;
     auto keep = [&](const Box& b) {
@@ -909,18 +909,30 @@ Box ToleranceProver::enclose_split(const Box& Y, const double* fit, std::size_t 
     bool injective = false;
     for (int done = 1; head < work.size(); ++done) {  // done: contractions, this one included
         Box b = enclose(work[head++], fit, count, injective);
-        if (is_empty(b)) continue;
-        if (done + static_cast<int>(work.size() - head) + 2 > budget) {  // every part left gets its contraction
-            keep(b);
-            continue;
+        if (!is_empty(b)) {
+            if (done + static_cast<int>(work.size() - head) + 2 > budget) {  // every part left gets its contraction
+                keep(b);
+            } else {
+                int a = 0;
+                for (int c = 1; c < pose_dim; ++c)
+                    if (b[c].width() * unit[a] > b[a].width() * unit[c]) a = c;
+                Box left = b, right = std::move(b);
+                left[a].hi = right[a].lo = left[a].mid();
+                work.push_back(std::move(left));
+                work.push_back(std::move(right));
+            }
         }
-        int a = 0;
-        for (int c = 1; c < pose_dim; ++c)
-            if (b[c].width() * unit[a] > b[a].width() * unit[c]) a = c;
-        Box left = b, right = std::move(b);
-        left[a].hi = right[a].lo = left[a].mid();
-        work.push_back(std::move(left));
-        work.push_back(std::move(right));
+        if (head == level_end && head < work.size()) {
+            // A level done: every pose of S in Y lies in a part kept or queued (the halves of the
+            // parts just contracted), so their hull is an enclosure already. Once it lies inside
+            // U the split has done its job (S does not reach U's boundary): stop there.
+            if (U) {
+                Box level = any ? hull_of : work[head];
+                for (std::size_t j = head; j < work.size(); ++j) level = hull(level, work[j]);
+                if (interior_of(level, *U)) return level;
+            }
+            level_end = work.size();
+        }
     }
     return any ? hull_of : Box(pose_dim, Interval::empty());
 }
@@ -1148,7 +1160,7 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
         if (!is_empty(Y) && !interior_of(Y, U) && params_.enclose_splits > 0) {
             for (int budget = params_.enclose_splits, k = 0; k < 3 && !is_empty(Y) && !interior_of(Y, U);
                  ++k, budget *= 4)
-                Y = enclose_split(Y, u, count, spread, budget);
+                Y = enclose_split(Y, u, count, spread, budget, &U);
             if (!is_empty(Y)) {
                 bool inj = false;  // injectivity on the hull (and one more contraction of it)
                 Y = enclose(Y, u, count, inj);

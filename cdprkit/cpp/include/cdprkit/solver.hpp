@@ -238,8 +238,10 @@ class ToleranceProver {
     // count: how many of the preconditioners to use.
     Box enclose(Box Y, const double* u0, std::size_t count, bool& injective) const;
     // The hull of the parts of Y that `enclose` does not empty, Y split breadth first (each part on
-    // its widest coordinate in units of `unit`) with at most `budget` contractions in all.
-    Box enclose_split(const Box& Y, const double* u0, std::size_t count, const double* unit, int budget) const;
+    // its widest coordinate in units of `unit`) with at most `budget` contractions in all; with U,
+    // it stops after the first level whose hull lies in the interior of U.
+    Box enclose_split(const Box& Y, const double* u0, std::size_t count, const double* unit, int budget,
+                      const Box* U = nullptr) const;
     // Square-subset left inverses from the least-squares one (set first) and the projector onto
     // the left null space of J at the fit (null_projector, into scratch P).
     void null_projector();
