@@ -182,13 +182,12 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
     Rows rows;
     if (!choose_square_rows(pb_, xt, rows)) return {};
     if (!preconditioner(pb_, rows, xt, Y)) return {};
-    // The inflated box must at least hold the Newton correction -Y F(xt) for every target value.
-    Interval A[max_unknowns * max_unknowns], b[max_unknowns];
-    Box point(n);
-    for (int i = 0; i < n; ++i) point[i] = Interval(xt[i]);
-    linearise(pb_, rows, pb_.targets, point, xt, Y, A, b);
+    // The inflated box must at least hold the Newton correction -Y F(xt) for every target value:
+    // b, the Krawczyk operator's constant term, the same for every box around xt.
+    KrawczykConstant bc;
+    if (!krawczyk_constant(pb_, rows, pb_.targets, xt, Y, bc)) return {};  // no test could prove
     double correction = 0.0;
-    for (int i = 0; i < n; ++i) correction = std::max(correction, b[i].mag());
+    for (int i = 0; i < n; ++i) correction = std::max(correction, midrad::join(bc.m[i], bc.r[i]).mag());
     double scale = 1.0 + linalg::norm_inf(n, xt);
     double rho_min = 2.0 * correction + 1e-13 * scale;
     double rho = std::max(radius, 4.0 * rho_min);
@@ -198,9 +197,8 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         return b;
     };
     Box K, proven;  // Krawczyk images of the last domain tried and of the last one proven
-    double b_radius[max_unknowns];  // the same for every box around xt (b does not depend on it)
     auto proves = [&](const Box& b) {
-        K = krawczyk(pb_, rows, pb_.targets, b, xt, Y, b_radius);
+        K = krawczyk(pb_, rows, b, xt, Y, bc);
         if (!interior_of(K, b)) return false;
         proven = K;
         return true;
@@ -216,7 +214,7 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         // neighbouring boxes (no cluster of undecided boxes around the solution).
         for (int grow = 0; grow < 12 && proves(around(4.0 * rho)); ++grow) rho *= 4.0;
         if (proves(around(2.0 * rho))) rho *= 2.0;
-        return finish(rows, Y, xt, around(rho), proven, true, b_radius);  // proven: K of that domain
+        return finish(rows, Y, xt, around(rho), proven, true, &bc);  // proven: K of that domain
     }
     return {};
 }
@@ -229,9 +227,13 @@ Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint
     if (rows_hint) rows = *rows_hint;
     else if (!choose_square_rows(pb_, xt, rows)) return {};
     if (!preconditioner(pb_, rows, xt, Y)) return {};
+    KrawczykConstant bc;  // b at xt: computed once, for this test and the refinement's first one
+    krawczyk_constant(pb_, rows, pb_.targets, xt, Y, bc);
+    bool linearised = false;
+    Box K = krawczyk(pb_, rows, x, xt, Y, bc, &linearised);
+    if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true, &bc);
     double b_radius[max_unknowns] = {};  // stays 0 when nothing finite came out (then K proves nothing)
-    Box K = krawczyk(pb_, rows, pb_.targets, x, xt, Y, b_radius);
-    if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true, b_radius);
+    if (linearised) std::copy(bc.r, bc.r + n, b_radius);
     // The parametric test cannot hold when a length tolerance spreads the subsystem's zeros (the
     // width of b) over about the box or more; injectivity of all the equations on x still proves
     // at most one pose per length vector. Only for such tolerance-sized boxes (elsewhere branch
@@ -329,7 +331,7 @@ bool Prover::rigid_witness(const double* xt, const Box& domain, Box& witness) {
 }
 
 Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const Box& domain, const Box& K,
-                     bool parametric, const double* b_radius) {
+                     bool parametric, const KrawczykConstant* b) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
     Proof out;
@@ -347,21 +349,19 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     // holds the subsystem's zero for every target value (existence in B; uniqueness in the
     // domain), so the refinement can start from B n K(B), near the floor, instead of from the
     // whole domain (one Krawczyk step instead of several). Otherwise it starts from the domain.
+    // K(B) is taken around xt (in B) with the domain test's b: no new evaluation of the equations.
     Box start = intersect(domain, K);
-    double b_start[max_unknowns];
     bool tight = false;
-    if (parametric && b_radius) {
+    if (parametric && b && b->finite) {
         Box B(n);
-        for (int i = 0; i < n; ++i) B[i] = Interval(xt[i]) + Interval(-(4.0 * b_radius[i] + 16.0 * noise), 4.0 * b_radius[i] + 16.0 * noise);
+        for (int i = 0; i < n; ++i) B[i] = Interval(xt[i]) + Interval(-(4.0 * b->r[i] + 16.0 * noise), 4.0 * b->r[i] + 16.0 * noise);
         if (subset_of(B, start)) {
-            double xm[max_unknowns];
-            for (int i = 0; i < n; ++i) xm[i] = B[i].mid();
-            Box KB = krawczyk(pb_, rows, pb_.targets, B, xm, Y, b_start);
+            Box KB = krawczyk(pb_, rows, B, xt, Y, *b);
             tight = interior_of(KB, B);
             if (tight) start = intersect(B, KB);
         }
     }
-    Box E = refine(pb_, rows, pb_.targets, start, Y, 40, near_floor, tight ? b_start : nullptr);
+    Box E = refine(pb_, rows, pb_.targets, start, Y, 40, near_floor, tight ? b->r : nullptr);
     // Existence: a point x_ls that fits every equation as well as possible (weighted least squares,
     // weights 1 / radius of each target) gives narrowed targets N_rows = g_rows(x_ls), inside the
     // targets. After a parametric proof on the domain the subsystem has a zero for N in it, in E;
@@ -384,9 +384,17 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     bool exists = false;
     if (!is_empty(E)) {
         Box point(n);
-        for (int i = 0; i < n; ++i) point[i] = Interval(E[i].mid());
+        double xm[max_unknowns], zero[max_unknowns] = {};
+        for (int i = 0; i < n; ++i) point[i] = Interval(xm[i] = E[i].mid());
         bool fits = subset_of(point, domain) && (md.f != 4 || orientation(md, point.data()).lo > 0.0);
-        for (int e = 0; e < md.M && fits; ++e) fits = equation_value(md, e, point.data()).subset_of(pb_.targets[e]);
+        // Each value in midpoint-radius form first (cheaper); interval arithmetic where that misses.
+        const midrad::SumBound& bound = equation_sum_bound(md);
+        for (int e = 0; e < md.M && fits; ++e) {
+            double gm, gr;
+            equation_value_midrad(md, e, xm, zero, bound, gm, gr);
+            fits = midrad::join(gm, gr).subset_of(pb_.targets[e]) ||
+                   equation_value(md, e, point.data()).subset_of(pb_.targets[e]);
+        }
         if (fits) {
             out.nominal = point;
             exists = true;
@@ -786,6 +794,7 @@ ToleranceProver::ToleranceProver(const Problem& pb, const SolverParams& params)
     s.J.resize(mn);
     for (auto* v : {&s.rm, &s.rr, &s.gd}) v->resize(m);
     for (auto* v : {&s.Jm, &s.Jr, &s.W, &s.Jd, &s.WJ}) v->resize(mn);
+    s.P.resize(std::size_t(m) * m);
     const std::size_t subsets = m > pose_dim && m <= 9 ? pose_subsets(m).size() : 0;
     inverses_.reserve((2 + subsets) * mn);
     // The split's queue: every part ever queued in one split of the largest budget run uses.
@@ -832,7 +841,7 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
     double Am[n * n], Ar[n * n], Bm[n * n], Br[n * n], dm[n], dr[n], qm[n], qr[n], cm[n], cr[n], Wv[64];
     double uc[n];
     injective = false;
-    bool on_fit = false;  // gc holds g at the fit
+    bool on_fit = sc.gc_at_fit;  // gc holds g at the fit (run's witness check may have left it)
     for (int it = 0; it < 12; ++it) {
         const double before = sum_width(Y);
         // Centre: the fit while it lies in Y (the mean-value form needs it there), else the middle.
@@ -842,7 +851,7 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
             Interval up[n];
             for (int a = 0; a < n; ++a) up[a] = Interval(uc[a]);
             pose_equations<Interval>(md, cables_, up, gc.data());
-            on_fit = fit_inside;
+            on_fit = sc.gc_at_fit = fit_inside;
         }
         pose_equations<Interval>(md, cables_, Y.data(), g.data(), J.data());
         for (int i = 0; i < m; ++i)  // the equations themselves over Y
@@ -892,13 +901,13 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
 }
 
 Box ToleranceProver::enclose_split(const Box& Y, const double* fit, std::size_t count, const double* unit,
-                                   int budget) const {
+                                   int budget, const Box* U) const {
     // Breadth first, so that the budget refines the whole box evenly; each part is split on its
     // widest coordinate in units of the tolerance's spread. At most `budget` contractions.
     std::vector<Box>& work = scratch_.parts;  // a queue: parts [head, size) are still to contract
     work.clear();
     work.push_back(Y);
-    std::size_t head = 0;
+    std::size_t head = 0, level_end = 1;  // parts [.., level_end) are one level of the split
     Box hull_of;  // of the parts that S may meet
     bool any = false;
     auto keep = [&](const Box& b) {
@@ -908,20 +917,110 @@ Box ToleranceProver::enclose_split(const Box& Y, const double* fit, std::size_t 
     bool injective = false;
     for (int done = 1; head < work.size(); ++done) {  // done: contractions, this one included
         Box b = enclose(work[head++], fit, count, injective);
-        if (is_empty(b)) continue;
-        if (done + static_cast<int>(work.size() - head) + 2 > budget) {  // every part left gets its contraction
-            keep(b);
-            continue;
+        if (!is_empty(b)) {
+            if (done + static_cast<int>(work.size() - head) + 2 > budget) {  // every part left gets its contraction
+                keep(b);
+            } else {
+                int a = 0;
+                for (int c = 1; c < pose_dim; ++c)
+                    if (b[c].width() * unit[a] > b[a].width() * unit[c]) a = c;
+                Box left = b, right = std::move(b);
+                left[a].hi = right[a].lo = left[a].mid();
+                work.push_back(std::move(left));
+                work.push_back(std::move(right));
+            }
         }
-        int a = 0;
-        for (int c = 1; c < pose_dim; ++c)
-            if (b[c].width() * unit[a] > b[a].width() * unit[c]) a = c;
-        Box left = b, right = std::move(b);
-        left[a].hi = right[a].lo = left[a].mid();
-        work.push_back(std::move(left));
-        work.push_back(std::move(right));
+        if (head == level_end && head < work.size()) {
+            // A level done: every pose of S in Y lies in a part kept or queued (the halves of the
+            // parts just contracted), so their hull is an enclosure already. Once it lies inside
+            // U the split has done its job (S does not reach U's boundary): stop there.
+            if (U) {
+                Box level = any ? hull_of : work[head];
+                for (std::size_t j = head; j < work.size(); ++j) level = hull(level, work[j]);
+                if (interior_of(level, *U)) return level;
+            }
+            level_end = work.size();
+        }
     }
     return any ? hull_of : Box(pose_dim, Interval::empty());
+}
+
+void ToleranceProver::null_projector() {
+    // P = I - Z^T J^T for the least-squares left inverse Z (Z J = I): J^T P = 0, so every
+    // column of P lies in the left null space of J, and z + P v is a left inverse for any v.
+    const int m = pb_.model->m;
+    const double* Z = inverses_.data();
+    const double* J = scratch_.Jd.data();
+    std::vector<double>& P = scratch_.P;
+    for (int i = 0; i < m; ++i)
+        for (int j = 0; j < m; ++j) {
+            double s = i == j ? 1.0 : 0.0;
+            for (int a = 0; a < pose_dim; ++a) s -= Z[a * m + i] * J[j * pose_dim + a];
+            P[i * m + j] = s;
+        }
+}
+
+bool ToleranceProver::left_out(const int* rows, int* C, double* inv) const {
+    // The left inverse whose entries vanish outside the six cables `rows` (the inverse of their
+    // square Jacobian, spread over m columns) is y = z - P_{:,C} (P_CC)^{-1} z_C for each row z
+    // of the least-squares left inverse, C the k = m - 6 <= 3 cables left out: a k x k inverse
+    // per subset instead of a 6 x 6 one. P_CC is singular exactly when those six rows are.
+    const int m = pb_.model->m, k = m - pose_dim;
+    const std::vector<double>& P = scratch_.P;
+    for (int i = 0, r = 0, c = 0; i < m; ++i) {
+        if (r < pose_dim && rows[r] == i) ++r;
+        else C[c++] = i;
+    }
+    if (k == 1) {
+        const double p = P[C[0] * m + C[0]];
+        inv[0] = 1.0 / p;
+        return p != 0.0 && std::isfinite(inv[0]);
+    }
+    if (k == 2) {  // closed form, with the relative pivot test of linalg::inverse
+        const double a = P[C[0] * m + C[0]], b = P[C[0] * m + C[1]], c = P[C[1] * m + C[0]], d = P[C[1] * m + C[1]];
+        const double scale = std::max(std::max(std::fabs(a), std::fabs(b)), std::max(std::fabs(c), std::fabs(d)));
+        const double det = a * d - b * c;
+        if (!(std::fabs(det) > 1e-13 * scale * scale) || !std::isfinite(det)) return false;
+        inv[0] = d / det, inv[1] = -b / det, inv[2] = -c / det, inv[3] = a / det;
+        return true;
+    }
+    double Pcc[9];
+    for (int p = 0; p < k; ++p)
+        for (int q = 0; q < k; ++q) Pcc[p * k + q] = P[C[p] * m + C[q]];
+    return linalg::inverse(k, Pcc, inv);
+}
+
+void ToleranceProver::subset_row(int a, const int* C, const double* inv, double* y) const {
+    const int m = pb_.model->m, k = m - pose_dim;
+    const double* z = inverses_.data() + a * m;
+    const double* P = scratch_.P.data();
+    double coef[3];
+    for (int p = 0; p < k; ++p) {
+        coef[p] = 0.0;
+        for (int q = 0; q < k; ++q) coef[p] += inv[p * k + q] * z[C[q]];
+    }
+    for (int i = 0; i < m; ++i) {
+        double v = z[i];
+        for (int p = 0; p < k; ++p) v -= P[i * m + C[p]] * coef[p];
+        y[i] = v;
+    }
+    for (int p = 0; p < k; ++p) y[C[p]] = 0.0;
+}
+
+void ToleranceProver::add_subset_preconditioners() {
+    const int m = pb_.model->m;
+    if (count_ != 2 || m <= pose_dim || m > 9) return;  // none, or added already
+    const std::size_t size = pose_dim * m;
+    for (const std::vector<int>& rows : pose_subsets(m)) {
+        int C[3];
+        double inv[9];
+        if (!left_out(rows.data(), C, inv)) continue;
+        inverses_.resize((count_ + 1) * size);  // within the capacity reserved at construction
+        double* Z = inverses_.data() + count_ * size;
+        for (int a = 0; a < pose_dim; ++a) subset_row(a, C, inv, Z + a * m);
+        if (std::all_of(Z, Z + size, [](double v) { return std::isfinite(v); })) ++count_;
+    }
+    inverses_.resize(count_ * size);
 }
 
 const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
@@ -935,6 +1034,7 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
     out.fit.clear();
     out.injective = false;
     count_ = 0;
+    scratch_.gc_at_fit = false;
     for (int i = 0; i < m; ++i) weights_[i] = 1.0 / std::max(pb_.targets[i].rad(), 1e-300);
     // The guess: the middle of the region, as a pose; the fit starts there.
     double x[max_unknowns];
@@ -944,6 +1044,7 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
     std::copy(guess, guess + pose_dim, u);
     std::vector<double>&J = scratch_.Jd, &g = scratch_.gd, &WJ = scratch_.WJ;
     bool ok = fit_pose(u);
+    std::copy(u, u + pose_dim, u_);
     if (ok) {
         pose_equations<double>(md, cables_, u, g.data(), J.data());
         // Preconditioners at the fit: weighted least squares first, then each square subset.
@@ -968,39 +1069,36 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
         // The linearised S's extent on a coordinate is min over left inverses y of sum |y_i| rad_i
         // (linear programming duality), attained on square subsets: try them all when few.
         // Each row of a left inverse only has to satisfy y J = e_a, so the rows with the smallest
-        // sum |y_i| rad_i over all subsets make one preconditioner (second); the subsets follow,
-        // for the inconsistency proof (an outlier cable is left out by some of them).
+        // sum |y_i| rad_i over all subsets make one preconditioner (second); the subsets
+        // themselves are added only for the inconsistency proof (an outlier cable is left out by
+        // some of them), when the least-squares pose misses the tolerance (below).
         if (ok && m > pose_dim && m <= 9) {
-            const std::vector<std::vector<int>>& sets = pose_subsets(m);
             const std::size_t size = pose_dim * m;
-            inverses_.resize((2 + sets.size()) * size, 0.0);
+            inverses_.resize(2 * size);
             std::copy(inverses_.begin(), inverses_.begin() + size, inverses_.begin() + size);  // best := LS
+            null_projector();
             double* best = inverses_.data() + size;
-            double score[pose_dim];
+            double score[pose_dim], rad[9], y[9];
+            for (int i = 0; i < m; ++i) rad[i] = pb_.targets[i].rad();
             for (int a = 0; a < pose_dim; ++a) {
                 score[a] = 0.0;
-                for (int i = 0; i < m; ++i) score[a] += std::fabs(best[a * m + i]) * pb_.targets[i].rad();
+                for (int i = 0; i < m; ++i) score[a] += std::fabs(best[a * m + i]) * rad[i];
             }
-            count_ = 2;
-            for (const std::vector<int>& rows : sets) {
-                double A[pose_dim * pose_dim], Ainv[pose_dim * pose_dim];
-                for (int r = 0; r < pose_dim; ++r)
-                    for (int b = 0; b < pose_dim; ++b) A[r * pose_dim + b] = J[rows[r] * pose_dim + b];
-                if (!linalg::inverse(pose_dim, A, Ainv)) continue;
-                double* Z = inverses_.data() + count_ * size;
+            for (const std::vector<int>& rows : pose_subsets(m)) {
+                int C[3];
+                double inv[9];
+                if (!left_out(rows.data(), C, inv)) continue;
                 for (int a = 0; a < pose_dim; ++a) {
+                    subset_row(a, C, inv, y);
                     double sc = 0.0;
-                    for (int r = 0; r < pose_dim; ++r) {
-                        Z[a * m + rows[r]] = Ainv[a * pose_dim + r];
-                        sc += std::fabs(Ainv[a * pose_dim + r]) * pb_.targets[rows[r]].rad();
-                    }
-                    if (sc < score[a]) {
+                    for (int i = 0; i < m; ++i) sc += std::fabs(y[i]) * rad[i];
+                    if (sc < score[a]) {  // never for a score that is not finite
                         score[a] = sc;
-                        std::copy(Z + a * m, Z + (a + 1) * m, best + a * m);
+                        std::copy(y, y + m, best + a * m);
                     }
                 }
-                ++count_;
             }
+            count_ = 2;
         }
     }
     if (!ok || count_ == 0) {  // nothing proven: the region itself encloses S
@@ -1025,35 +1123,52 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
             if (!gw[i].subset_of(pb_.targets[i])) return false;
         return true;
     };
-    double w[pose_dim];  // the witness candidate: the fit, or the minimax fit
-    std::copy(u, u + pose_dim, w);
-    bool fits = fits_targets(w);
-    if (!fits) {
-        // Lengths that some pose fits within the tolerance but the least-squares one does not
-        // (thin S: every length near the edge of its tolerance): the pose of smallest largest
-        // relative residual, if any, fits.
-        if (minimax_pose(md, cables_, pb_.targets, w) <= 1.0) fits = fits_targets(w);
-        if (!fits) std::copy(u, u + pose_dim, w);
-    }
-    // Without a witness in sight the sample is likely inconsistent: every preconditioner then.
-    const std::size_t count = fits ? std::min<std::size_t>(2, count_) : count_;
-    Box Y;
-    double grow = params_.growth;
-    for (int attempt = 0; attempt < (fits ? 4 : 2); ++attempt, grow *= 2.0) {
+    auto searched = [&](double grow) {  // U: around the fit, holding the guess
         Box U(pose_dim);
         for (int a = 0; a < pose_dim; ++a) {
             const double half = std::fabs(u[a] - guess[a]) + grow * spread[a];
             U[a] = Interval(u[a]) + Interval(-half, half);
         }
-        out.searched = U;
-        Y = enclose(U, u, count, out.injective);
+        return U;
+    };
+    double w[pose_dim];  // the witness candidate: the fit, or the minimax fit
+    std::copy(u, u + pose_dim, w);
+    bool fits = fits_targets(w);
+    // That was g at the fit, the first centre of every contraction below: computed once.
+    std::copy(gw.begin(), gw.end(), scratch_.gc.begin());
+    scratch_.gc_at_fit = true;
+    Box Y;
+    bool first_done = false;  // Y, out.searched and out.injective hold the first attempt's
+    if (!fits) {
+        // Without a witness in sight the sample is likely inconsistent: every preconditioner
+        // then, the square subsets too. When they empty U no pose of it fits, so no minimax
+        // fit could be a witness: skip it (what an outlier costs, twice in a tracker's fallback).
+        add_subset_preconditioners();
+        out.searched = searched(params_.growth);
+        Y = enclose(out.searched, u, count_, out.injective);
+        first_done = true;
+        // Lengths that some pose fits within the tolerance but the least-squares one does not
+        // (thin S: every length near the edge of its tolerance): the pose of smallest largest
+        // relative residual, if any, fits.
+        if (!is_empty(Y) && minimax_pose(md, cables_, pb_.targets, w) <= 1.0) fits = fits_targets(w);
+        if (!fits) std::copy(u, u + pose_dim, w);
+        first_done = !fits;  // with a witness the attempts below use two preconditioners
+    }
+    const std::size_t count = fits ? std::min<std::size_t>(2, count_) : count_;
+    double grow = params_.growth;
+    for (int attempt = 0; attempt < (fits ? 4 : 2); ++attempt, grow *= 2.0) {
+        if (!(attempt == 0 && first_done)) {
+            out.searched = searched(grow);
+            Y = enclose(out.searched, u, count, out.injective);
+        }
+        const Box& U = out.searched;
         // The mean-value form loses over wide boxes (large tolerances, S curved): while the
         // enclosure still touches U, the hull of the parts of a split of it that survive the
         // same contraction, 4 and 16 times finer, before U is grown (growing only widens J(U)).
         if (!is_empty(Y) && !interior_of(Y, U) && params_.enclose_splits > 0) {
             for (int budget = params_.enclose_splits, k = 0; k < 3 && !is_empty(Y) && !interior_of(Y, U);
                  ++k, budget *= 4)
-                Y = enclose_split(Y, u, count, spread, budget);
+                Y = enclose_split(Y, u, count, spread, budget, &U);
             if (!is_empty(Y)) {
                 bool inj = false;  // injectivity on the hull (and one more contraction of it)
                 Y = enclose(Y, u, count, inj);
