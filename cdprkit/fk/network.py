@@ -173,8 +173,9 @@ EVALUATION_CHUNK = 4096  # rows per piece of polynomial_rows (train/sizing.py's 
 def polynomial_rows(x: np.ndarray, weights: np.ndarray, degree: int, chunk: int = EVALUATION_CHUNK) -> np.ndarray:
     """monomial_matrix(x, degree) @ weights (weights (..., M, k) broadcast as np.matmul does), built
     `chunk` rows at a time so the (N, M) matrix never exists whole: memory is bounded by the chunk,
-    not by N. The rows are split into equal parts (no small remainder), and each output row is the
-    same product of the same row and weights as in one piece (tests/test_pipeline_memory.py checks it)."""
+    not by N. The rows are split into equal parts (no small remainder); each output row comes from the
+    same row and weights as in one piece, equal to rounding (BLAS may order a sum by the array's
+    address; the trained bundles' calibration reports came out identical; tests/test_pipeline_memory.py)."""
     x = np.asarray(x, dtype=float)
     parts = max(1, -(-len(x) // chunk))
     bounds = np.linspace(0, len(x), parts + 1).round().astype(int)
