@@ -88,8 +88,8 @@ def main() -> None:
                 times[name].append(run(program, tmp / "poses.txt", args.passes, tmp / f"{name}.txt"))
         print(f"{args.poses} poses of `cdprkit bench` on {bundle.name}; {machine()}; load average "
               f"{os.getloadavg()[0]:.1f}")
-        print("thread CPU µs a pose, best of", args.passes, "passes; rounds alternate:", ", ".join(
-            f"{name} {', '.join(str(r + 1) for r in range(args.rounds))}" for name in builds))
+        print(f"thread CPU µs a pose, best of {args.passes} passes; the builds run in turn, round by round "
+              f"({' / '.join(builds)})")
         steps = list(next(iter(times.values()))[0])
         print(f"{'step':34} " + " ".join(f"{name + ' ' + str(r + 1):>16}" for name in builds for r in range(args.rounds)))
         for step in steps:
