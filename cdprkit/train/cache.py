@@ -68,7 +68,7 @@ class Cache:
         parent = self.root / stage
         parent.mkdir(parents=True, exist_ok=True)
         for stale in parent.glob(f".tmp-{key[:16]}-*"):  # left by an interrupted run
-            if time.time() - stale.stat().st_mtime > 60:
+            if time.time() - stale.stat().st_mtime > STALE_TMP_SECONDS:  # a live run of the same key may still be producing a younger one
                 shutil.rmtree(stale, ignore_errors=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{key[:16]}-", dir=parent))
         try:
