@@ -81,7 +81,8 @@ class Tracker:
     `unique` means exactly one pose in the box that was searched. With exact lengths and `predict`
     that box is the smallest cube around the pose predicted from the last two certified ones that
     holds the limits' box (docs/solvers.md); `at_once` counts the tracked solves it decided in one
-    Krawczyk test.
+    Krawczyk test. With a tolerance that box only gives the enclose path its start: the box it
+    searches is its own U around the fitted pose, as in `certified`.
     """
 
     def __init__(self, solver: PoseSolver, max_speed: float, max_angular_speed: float, params: _core.SolverParams,
