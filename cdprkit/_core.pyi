@@ -52,6 +52,7 @@ class SolverParams:
     max_boxes: int
     max_time_s: float
     fast_proof: bool
+    widen: bool  # proven domains grown over wide boxes by injectivity (H-matrix test)
     enclose: bool  # length tolerance: witness and enclosure in pose coordinates, no branching
     growth: float  # enclose: the pose box's reach beyond the fit, in spreads
     enclose_ratio: float  # enclose: contract again while the box keeps less than this
@@ -170,6 +171,14 @@ class _Testing(types.ModuleType):
         self, model: IntervalModel, lengths: NDArray[np.float64], tolerance: float, box: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], bool, list[int]]: ...
     def injective(self, model: IntervalModel, box: NDArray[np.float64], point: NDArray[np.float64]) -> bool: ...
+    def comparison_positive(
+        self, Am: NDArray[np.float64], Ar: NDArray[np.float64], u: NDArray[np.float64]
+    ) -> bool: ...
+    def h_matrix(self, A: NDArray[np.float64]) -> bool: ...
+    def subsystem_injective(
+        self, model: IntervalModel, lengths: NDArray[np.float64], tolerance: float, box: NDArray[np.float64],
+        point: NDArray[np.float64],
+    ) -> tuple[bool, list[int]]: ...
     def chebyshev_step(
         self, r: NDArray[np.float64], A: NDArray[np.float64]
     ) -> tuple[bool, NDArray[np.float64], float]: ...

@@ -282,12 +282,57 @@ def injective(eqs, Y):
     return max(sum(B[i, j].mag() for j in range(eqs.n)) for i in range(eqs.n)) < 1.0
 
 
-def unique_in(eqs, domain, T, max_boxes=4000):
+def regular_on(eqs, Y, rows):
+    """The square subsystem `rows` is injective on Y: A = P J_rows(Y) (codac's interval Jacobian, P the
+    inverse of its midpoint) has a comparison matrix <A> (mig on the diagonal, -mag off it) with
+    <A> u > 0 for a u > 0 (numpy's solution of <A> u = 1), checked in codac's intervals. Then every
+    matrix in A is nonsingular (an H-matrix), and two points of the box Y with equal subsystem
+    values would differ by a null vector of one of them (mean value theorem, row by row)."""
+    J = eqs.diff(Y, rows)
+    P = np.linalg.inv(to_numpy(J.mid()))
+    A = Matrix(P.tolist()) * J
+    n = eqs.n
+    C = np.array([[A[i, j].mig() if i == j else -A[i, j].mag() for j in range(n)] for i in range(n)])
+    try:
+        u = np.linalg.solve(C, np.ones(n))
+    except np.linalg.LinAlgError:
+        return False
+    if not np.all(u > 0):
+        return False
+    for i in range(n):
+        row = Interval(A[i, i].mig()) * Interval(float(u[i]))
+        for j in range(n):
+            if j != i:
+                row -= Interval(A[i, j].mag()) * Interval(float(u[j]))
+        if not row.lb() > 0:
+            return False
+    return True
+
+
+def wide_unique(eqs, Y, T, near):
+    """Krawczyk on a small sub-box B of Y around `near` (a zero of the subsystem in B for every t in
+    T) and the same subsystem injective on all of Y (`regular_on`): exactly one zero in Y for every
+    t, without K(Y) inside Y."""
+    lo, hi = np.array([Y[i].lb() for i in range(eqs.n)]), np.array([Y[i].ub() for i in range(eqs.n)])
+    radius = 0.5 * (hi - lo)
+    centre = np.clip(near, lo, hi)
+    for k in range(1, 16):
+        B = box_of(np.stack([np.maximum(centre - radius / 2 ** k, lo), np.minimum(centre + radius / 2 ** k, hi)], axis=1))
+        rows = square_rows(eqs, B.mid())
+        K = krawczyk(eqs, B, T, rows)
+        if K is not None and K.is_strict_interior_subset(B):
+            return regular_on(eqs, Y, rows)
+    return False
+
+
+def unique_in(eqs, domain, T, max_boxes=4000, near=None):
     """How codac proves that the claimed uniqueness domain holds at most one solution for every
-    length vector within the targets (and, for the first two, exactly one zero of a square
+    length vector within the targets (and, for the first three, exactly one zero of a square
     subsystem for every target value): "krawczyk" on all of the domain; "split": Krawczyk on a
     sub-box around the middle of the domain, and CtcInverse on every equation empties the rest
-    (for when overestimation defeats Krawczyk on the whole domain); "injectivity"; None."""
+    (for when overestimation defeats Krawczyk on the whole domain); "wide": Krawczyk on a sub-box
+    around `near` (the claimed enclosure's middle, else the domain's) and the subsystem injective on
+    the whole domain (`wide_unique`); "injectivity"; None."""
     Y = box_of(domain)
     if krawczyk_proves(eqs, Y, T):
         return "krawczyk"
@@ -298,6 +343,8 @@ def unique_in(eqs, domain, T, max_boxes=4000):
             if empties(contractors(eqs, T), minus([Y], X), max_boxes)[0] == "empty":
                 return "split"
             break
+    if wide_unique(eqs, Y, T, centre if near is None else near):
+        return "wide"
     return "injectivity" if injective(eqs, Y) else None
 
 
@@ -366,18 +413,20 @@ def points_of(reference, position, angles):
     return cdprkit.pose_to_points(reference, position, cdprkit.rotation_xyz(angles)).ravel()
 
 
-def branch_and_bound_problems(geometry, lengths, domains, known=(), region=None, tolerance=0.0, complete_boxes=None):
+def branch_and_bound_problems(geometry, lengths, domains, known=(), region=None, tolerance=0.0, complete_boxes=None,
+                              boxes=None):
     """What codac finds wrong with a branch-and-bound `unique` / `multiple` claim (an empty list: the
     claim is re-proven): each domain holds at most one solution for every length vector within the
     targets (`unique_in`), the domains are disjoint, each known solution (reference points) fits
     the targets and lies in exactly one domain, and, with a region and a box budget, no solution
-    lies in the region outside the domains (codac empties it). `hows` collects the proofs used."""
+    lies in the region outside the domains (codac empties it). `hows` collects the proofs used.
+    boxes: the claimed enclosures, as hints where to look for the zero (`unique_in`'s "wide")."""
     reference, _ = interval_model(geometry)
     eqs = ReferenceEquations(geometry, reference)
     T = reference_targets(reference, lengths, tolerance)
     problems, hows = [], []
     for k, domain in enumerate(domains):
-        how = unique_in(eqs, domain, T)
+        how = unique_in(eqs, domain, T, near=None if boxes is None else boxes[k].mean(axis=1))
         hows.append(how)
         if how is None:
             problems.append(f"domain {k}: codac proves no uniqueness there")
@@ -413,7 +462,8 @@ def assert_reproven(geometry, lengths, result, known=(), tolerance=0.0, complete
     """A solver result's claim re-proven; returns how each domain was proven."""
     assert result.solutions and all(s.proven for s in result.solutions), result.reason
     problems, hows = branch_and_bound_problems(geometry, lengths, [s.domain for s in result.solutions], known,
-                                               result.region, tolerance, complete_boxes)
+                                               result.region, tolerance, complete_boxes,
+                                               boxes=[s.box for s in result.solutions])
     assert not problems, problems
     if check_boxes:
         assert not box_problems(geometry, lengths, result.solutions, tolerance)
@@ -470,7 +520,9 @@ def test_whole_region_unique_domains_are_reproven_on_every_shipped_shape():
                 result = solve(geometry, lengths, region=space if region else None, tolerance=tolerance)
                 assert result.status == "unique", (name, tolerance, result.reason)
                 hows += assert_reproven(geometry, lengths, result, [points_of(reference, p, a)], tolerance)
-    assert "krawczyk" in hows, hows
+    # Domains widened by injectivity (Prover::widen) are re-proven the "wide" way, the others by
+    # Krawczyk on the whole domain or on a part of it.
+    assert "wide" in hows and ("krawczyk" in hows or "split" in hows), hows
 
 
 @pytest.mark.parametrize("name", ["nist-robocrane", "ipanema1"])
@@ -527,7 +579,7 @@ def test_mirror_solutions_each_pose_in_exactly_one_domain_and_reproven(mirror_ro
     its whole workspace ran past 6,000 boxes: FAST below is the complete `multiple` case.)"""
     lengths, known, result = mirror_case(mirror_robot)
     assert result.status == "multiple" and len(result.solutions) == 2, result.reason
-    assert assert_reproven(mirror_robot, lengths, result, known) == ["krawczyk"] * 2
+    assert all(how in ("krawczyk", "wide") for how in assert_reproven(mirror_robot, lengths, result, known))
 
 
 def fast_case():
@@ -567,6 +619,28 @@ def test_injectivity_behind_a_tolerance_proof_is_reproven():
         assert np.max(domain[:, 1] - domain[:, 0]) > 2 * 7e-4  # wider than a parametric proof could use
 
 
+def test_wide_fast_path_domains_are_reproven():
+    """The certified fast path on FAST with boxes of +-0.5 m around the pose, the pose off their middle
+    by up to 0.3 m (a network guess that far off): Krawczyk on the whole box fails, the wide-box
+    proof decides it in one box (its domain holds the box, or the box's contraction), and codac
+    re-proves the returned domain (its "wide" way: Krawczyk
+    on a sub-box around the enclosure, and its own H-matrix test over the domain), the box, and the
+    true pose as a witness inside both."""
+    geometry = load("fast-telescope")
+    reference, _ = interval_model(geometry)
+    positions, angles = cdprkit.sample_poses(geometry.workspace.scaled(0.9, 0.9), 8, seed=5)
+    offsets = np.random.default_rng(6).uniform(-0.3, 0.3, (8, 3 * reference.count))
+    hows = []
+    for p, a, offset in zip(positions, angles, offsets):
+        lengths = geometry.inverse_kinematics_xyz(p, a)
+        truth = points_of(reference, p, a)
+        region = np.stack([truth + offset - 0.5, truth + offset + 0.5], axis=1)
+        result = solve(geometry, lengths, region=region, fast_proof=True)
+        assert result.status == "unique" and result.boxes == 1, result.reason
+        hows += assert_reproven(geometry, lengths, result, [truth])
+    assert "wide" in hows, hows
+
+
 def ipanema3_unique():
     geometry = load("ipanema3")
     reference, _ = interval_model(geometry)
@@ -577,7 +651,7 @@ def ipanema3_unique():
 
 
 def test_a_domain_too_wide_for_krawczyk_is_still_reproven_by_splitting():
-    """The split proof itself: a true claim on a domain grown x8 (no other solution is that near), on
+    """The split proof itself: a true claim on a domain grown x4 (no other solution is that near), on
     which codac's Krawczyk fails for overestimation, is proven by Krawczyk on a sub-box and
     CtcInverse emptying the rest. (So a domain reported too wide is not by itself a false claim;
     one that takes in a second solution is, see the faults below.)"""
@@ -585,7 +659,8 @@ def test_a_domain_too_wide_for_krawczyk_is_still_reproven_by_splitting():
     reference, _ = interval_model(geometry)
     eqs = ReferenceEquations(geometry, reference)
     domain = result.solutions[0].domain
-    centre, half = domain.mean(axis=1), 4 * (domain[:, 1] - domain[:, 0])
+    # Centred on the solution (the returned domain, widened by injectivity, is not), grown x4.
+    centre, half = known[0], 2 * (domain[:, 1] - domain[:, 0])
     wide = np.stack([centre - half, centre + half], axis=1)
     T = reference_targets(reference, lengths, 0.0)
     assert not krawczyk_proves(eqs, box_of(wide), T)

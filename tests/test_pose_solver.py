@@ -116,24 +116,28 @@ def straight_line(bundle, speed, n, reverse_at):
 def test_tracker_proves_poses_near_the_edge_of_its_box_in_one_test(ipanema3_bundle):
     """On this stretch of bench_tracker.py's trajectory (seed 0, 0.69-0.76 s, its limits) the new
     pose lies near the edge of the box the limits allow around the last one: there the one-box
-    Krawczyk test fails and the branch and bound runs (predict=False, the box before). Centred on
-    the predicted pose, the box, which still holds the limits' box, is decided by that one test."""
+    Krawczyk test fails and, without the wide-domain proof (widen=False), the branch and bound runs
+    (predict=False, the box before). Centred on the predicted pose, the box, which still holds the
+    limits' box, is decided by that one test; with the wide-domain proof (the default) the box
+    around the last pose is decided at once as well (Krawczyk near the pose, injectivity over the
+    rest of the box)."""
     geometry = ipanema3_bundle.geometry
     t = np.arange(690, 760) * 1e-3
     positions, angles = Trajectory.random(geometry.workspace, seed=0).at(t)
     lengths = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
     counts = {}
-    for predict in (False, True):
-        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict)
+    for predict, widen in ((False, False), (True, False), (False, True)):
+        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict, widen=widen)
         for k in range(len(t)):
             result = tracker.solve(lengths[k], t[k])
             assert result.status == "unique", result.reason
             lo, hi = result.position_box[:, 0], result.position_box[:, 1]
             assert np.all((lo <= positions[k]) & (positions[k] <= hi))
         assert tracker.tracked == len(t) - 1
-        counts[predict] = tracker.at_once
-    assert counts[False] < 0.5 * (len(t) - 1), counts  # the edge case is real on this stretch
-    assert counts[True] == len(t) - 1, counts  # every tracked pose proven by the first test
+        counts[predict, widen] = tracker.at_once
+    assert counts[False, False] < 0.5 * (len(t) - 1), counts  # the edge case is real on this stretch
+    assert counts[True, False] == len(t) - 1, counts  # every tracked pose proven by the first test
+    assert counts[False, True] == len(t) - 1, counts  # ... or by the wide-domain proof
 
 
 def test_tracker_box_still_holds_what_the_limits_allow_when_the_motion_turns(ipanema3_bundle):

@@ -269,6 +269,43 @@ void bind_testing(nb::module_& m) {
         "interval Jacobian, preconditioned at `point`): then no two points of the box have the same cable "
         "lengths and platform distances.");
     m.def(
+        "comparison_positive",
+        [](Matrix Am, Matrix Ar, Vector u) {
+            const std::size_t n = Am.shape(0);
+            if (Am.shape(1) != n || Ar.shape(0) != n || Ar.shape(1) != n || u.shape(0) != n)
+                throw std::invalid_argument("need Am, Ar (n, n) and u (n,)");
+            return midrad::comparison_positive(int(n), Am.data(), Ar.data(), u.data());
+        },
+        nb::arg("Am"), nb::arg("Ar"), nb::arg("u"),
+        "Whether <A> u > 0 holds for every A in Am +- Ar (comparison matrix, outward rounding).");
+    m.def(
+        "h_matrix",
+        [](Tensor3 A) {
+            const std::size_t n = A.shape(0);
+            if (A.shape(1) != n || A.shape(2) != 2 || n < 1 || n > std::size_t(max_unknowns))
+                throw std::invalid_argument("need an interval matrix (n, n, 2) with 1 <= n <= 12");
+            std::vector<double> Am(n * n), Ar(n * n);
+            for (std::size_t i = 0; i < n * n; ++i)
+                midrad::split(Interval(A.data()[2 * i], A.data()[2 * i + 1]), Am[i], Ar[i]);
+            return h_matrix(int(n), Am.data(), Ar.data());
+        },
+        nb::arg("A"),
+        "The regularity test of wide domains: whether every matrix in the interval matrix A (n, n, 2) "
+        "is proven an H-matrix (hence nonsingular).");
+    m.def(
+        "subsystem_injective",
+        [](const FKModel& md, Vector lengths, double tolerance, Matrix box, Vector point) {
+            Problem pb = make_problem(md, lengths, tolerance);
+            Box x = box_argument(box, md.n, "box");
+            if (point.shape(0) != static_cast<std::size_t>(md.n)) throw std::invalid_argument("point must have 3f values");
+            cdprkit::Rows rows;
+            if (!choose_square_rows(pb, point.data(), rows)) throw std::runtime_error("no square subsystem at the point");
+            return nb::make_tuple(subsystem_injective(pb, rows, x, point.data()), std::vector<int>(rows.begin(), rows.end()));
+        },
+        nb::arg("model"), nb::arg("lengths"), nb::arg("tolerance"), nb::arg("box"), nb::arg("point"),
+        "Whether the square subsystem chosen at `point` is proven injective on the box (3f, 2) (Prover::widen's "
+        "test, preconditioned at `point`): (injective, rows).");
+    m.def(
         "chebyshev_step",
         [](Vector r, Matrix A) {
             const int m = static_cast<int>(A.shape(0)), n = static_cast<int>(A.shape(1));

@@ -37,7 +37,9 @@ ROOT = Path(__file__).resolve().parents[2]
 WRONG_M = 1e-4
 
 
-def bench_design(bundle, poses: int, seed: int, repeat: int = 1) -> dict:
+def bench_design(bundle, poses: int, seed: int, repeat: int = 1, options: dict | None = None) -> dict:
+    """One design's row; options: solver options for the certified solves (e.g. widen=False)."""
+    options = options or {}
     geometry = bundle.geometry
     region = geometry.workspace.scaled(0.9, 0.9)  # the central 90 % of each range
     positions, angles = sample_poses(region, poses, seed)
@@ -45,14 +47,14 @@ def bench_design(bundle, poses: int, seed: int, repeat: int = 1) -> dict:
     lengths = geometry.inverse_kinematics(positions, rotations)
     sigma = smallest_singular_value(geometry, positions, angles)
     well = sigma >= ILL_CONDITIONED
-    bundle.solve_many(lengths[:2], method="certified", threads=1)   # warm-up (model cache)
+    bundle.solve_many(lengths[:2], method="certified", threads=1, **options)   # warm-up (model cache)
     bundle.solve_many(lengths[:2], method="lm", threads=1)          # warm-up (compiles the LM C code)
     # Each pose's time is its fastest of `repeat` runs (certified and LM alternating): on a shared
     # machine a pose preempted by the scheduler in one run is rarely preempted in all of them.
     cert_times, lm_times, certified_wall = [], [], 0.0
     for _ in range(repeat):
         start = time.perf_counter()
-        certified = bundle.solve_many(lengths, method="certified", threads=1)
+        certified = bundle.solve_many(lengths, method="certified", threads=1, **options)
         certified_wall += (time.perf_counter() - start) / repeat
         lm = bundle.solve_many(lengths, method="lm", threads=1)
         cert_times.append(certified.time_s)
@@ -67,7 +69,7 @@ def bench_design(bundle, poses: int, seed: int, repeat: int = 1) -> dict:
     half = bundle.bound_for(guess.points).reshape(poses, -1).max(axis=1)
     manifest = bundle.manifest
     out = {
-        "design": bundle.name, "cables": geometry.num_cables, "poses": poses, "repeat": repeat,
+        "design": bundle.name + "".join(f" ({k}={v})" for k, v in options.items()), "cables": geometry.num_cables, "poses": poses, "repeat": repeat,
         "pipeline": manifest["pipeline"]["name"], "refine": (manifest.get("refine") or {}).get("reason"),
         "certified_boxes_median": float(np.median(certified.boxes)), "certified_boxes_max": int(certified.boxes.max()),
         "training_s": manifest["training"]["seconds"],
@@ -140,6 +142,8 @@ def main() -> None:
     parser.add_argument("--only", nargs="*", help="bench only these designs (bundle names); all are still brought up to date")
     parser.add_argument("--threads", type=int, default=1, help="torch threads for training")
     parser.add_argument("--json", help="write the rows as JSON here")
+    parser.add_argument("--compare-widen", action="store_true",
+                        help="bench each design also with widen=False (no wide-domain proof), right after it")
     args = parser.parse_args()
 
     if args.no_retrain:
@@ -157,6 +161,8 @@ def main() -> None:
             continue
         print(f"benching {bundle.name} ...", flush=True)
         rows.append(bench_design(bundle, args.poses, args.seed, args.repeat))
+        if args.compare_widen:
+            rows.append(bench_design(bundle, args.poses, args.seed, args.repeat, {"widen": False}))
     print(f"\n{args.poses} poses a design from the central 90 % of its workspace, seed {args.seed}, each pose's time "
           f"the fastest of {args.repeat} runs; machine: {machine()}")
     pipelines = sorted({r["pipeline"] for r in rows})

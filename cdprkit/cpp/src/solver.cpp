@@ -334,6 +334,8 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     const int n = md.n;
     Proof out;
     out.domain = domain;
+    out.parametric = parametric;
+    out.rows = rows;
     // Every solution of the full system in the domain is a zero of the subsystem, and every such
     // zero lies in K (whether or not K proved anything): enclose them all, down to near the width
     // that the targets' own spread allows (K is never narrower than b).
@@ -435,6 +437,38 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     out.box = Ef;
     out.kind = exists ? Proof::solution : Proof::unknown;
     return out;
+}
+
+// ---- wide domains ------------------------------------------------------------------------------------
+
+bool Prover::widen(Proof& p, const Box& x) const {
+    const int n = pb_.model->n;
+    if (!params_.widen || !p.parametric || p.domain.size() != std::size_t(n) || x.size() != std::size_t(n)) return false;
+    if (subset_of(x, p.domain)) return true;
+    Box W = hull(p.domain, x);
+    // Linearised at the enclosure of the zero (or the domain's middle when the box is empty).
+    double c[max_unknowns];
+    const Box& at = p.box.size() == std::size_t(n) && !is_empty(p.box) ? p.box : p.domain;
+    for (int i = 0; i < n; ++i) c[i] = at[i].mid();
+    if (!subsystem_injective(pb_, p.rows, W, c)) return false;
+    p.domain = std::move(W);
+    return true;
+}
+
+Proof Prover::prove_wide(const double* xt, const Box& x, const Rows& rows) {
+    const int n = pb_.model->n;
+    if (!params_.widen) return {};
+    // The inner box: small beside x (Krawczyk holds there whenever the Newton point is a regular
+    // zero), else prove_at's search of radii. Its size does not matter once the widening holds.
+    double r = 0.0;
+    for (int i = 0; i < n; ++i) r = std::max(r, x[i].rad());
+    Box inner(n);
+    for (int i = 0; i < n; ++i) inner[i] = Interval(xt[i]) + Interval(-r / 64.0, r / 64.0);
+    Proof p = prove_domain(xt, inner, &rows);
+    if (!p.parametric) p = prove_at(xt, r / 64.0, x);
+    if (p.kind == Proof::failed || !p.parametric) return {};
+    widen(p, x);
+    return p;
 }
 
 // ---- entry points ------------------------------------------------------------------------------------
@@ -545,9 +579,15 @@ struct Strategies {
 };
 
 // Before branching: Newton from the region's middle (a network guess), then one proof on the whole
-// region, else on a box around the Newton point that holds it. True when that decided the region.
-bool decide_at_once(Prover& prover, const Box& region, SolutionSet& solutions) {
+// region, else on a box around the Newton point that holds it, else the wide-box proof (Krawczyk
+// on a small box around the Newton point, widened over the region, or over the region contracted
+// once, by injectivity). True when that decided the region. start: the box the branch and bound
+// starts from otherwise (the region, or its contraction); contracted says which.
+bool decide_at_once(Prover& prover, Contractor& contractor, const Box& region, SolutionSet& solutions, Box& start,
+                    bool& contracted) {
     const int n = static_cast<int>(region.size());
+    start = region;
+    contracted = false;
     double xt[max_unknowns];
     for (int i = 0; i < n; ++i) xt[i] = region[i].mid();
     Rows rows;  // the square subsystem Newton used serves the proof as well
@@ -563,6 +603,18 @@ bool decide_at_once(Prover& prover, const Box& region, SolutionSet& solutions) {
             p = std::move(q);
             solutions.search(p.domain);
         }
+    }
+    if (p.kind == Proof::failed && contains(region, xt)) {
+        // The region is wider than a Krawczyk domain, or the Newton point lies off its centre.
+        Proof q = prover.prove_wide(xt, region, rows);
+        if (q.kind == Proof::failed) return false;
+        if (!subset_of(region, q.domain)) {
+            contractor.contract(start);  // every zero of the region lies in start
+            contracted = true;
+            if (!is_empty(start)) prover.widen(q, start);
+        }
+        solutions.accept(q);  // the branch and bound, if it runs, knows this zero
+        return is_empty(start) || subset_of(start, q.domain);
     }
     if (p.kind == Proof::failed) return false;
     solutions.accept(p);  // the domain holds the whole region: nothing is left to search
@@ -619,7 +671,11 @@ bool SolutionSet::covers(const Box& x) const {
 void SolutionSet::accept(const Proof& p) {
     ++proofs_;
     domains_.push_back(p.domain);
-    if (p.kind == Proof::empty || disjoint(p.box, searched_)) return;
+    long index = -1;  // of the solution in found_
+    auto keep_proof = [&] {
+        if (p.parametric) kept_.push_back({p, domains_.size() - 1, index});
+    };
+    if (p.kind == Proof::empty || disjoint(p.box, searched_)) return keep_proof();
     for (SolutionBox& s : found_) {
         if (subset_of(p.box, s.domain) || subset_of(s.box, p.domain)) {  // the same solution
             s.box = intersect(s.box, p.box);
@@ -633,6 +689,22 @@ void SolutionSet::accept(const Proof& p) {
     s.domain = p.domain;
     s.proven = p.kind == Proof::solution && subset_of(p.nominal, searched_);
     found_.push_back(std::move(s));
+    index = static_cast<long>(found_.size()) - 1;
+    keep_proof();
+}
+
+bool SolutionSet::widen(const Prover& prover, const Box& x) {
+    for (Kept& k : kept_) {
+        // Only next to the domain: a box far from it makes a hull too wide for the test to hold
+        // (a whole-region search would pay for a failed test on every box).
+        if (max_width(hull(k.proof.domain, x)) > 4.0 * max_width(x)) continue;
+        if (!prover.widen(k.proof, x)) continue;
+        // The same zero, now the only one of a wider domain: the recorded domain grows with it.
+        domains_[k.domain] = k.proof.domain;
+        if (k.found >= 0) found_[static_cast<std::size_t>(k.found)].domain = k.proof.domain;
+        return true;
+    }
+    return false;
 }
 
 // ---- branch and bound ---------------------------------------------------------------------------------
@@ -642,6 +714,12 @@ void BranchAndBound::start(const Box& region) {
     Box x0 = region;
     contractor_.contract(x0);
     if (!is_empty(x0)) buffer_.push(std::move(x0));
+}
+
+void BranchAndBound::start_contracted(const Box& region, const Box& contracted) {
+    region_ = region;
+    if (!is_empty(contracted)) buffer_.push(contracted);
+    bisect_first_ = !is_empty(contracted);
 }
 
 bool BranchAndBound::next() {
@@ -657,12 +735,19 @@ bool BranchAndBound::next() {
     }
     Box x = buffer_.pop();
     ++boxes_;
+    if (bisect_first_) {  // the fast path contracted it, tried its widening and its Newton point
+        bisect_first_ = false;
+        bisect(std::move(x));
+        return true;
+    }
     if (solutions_.covers(x)) return true;
     contractor_.contract(x);
-    if (is_empty(x) || solutions_.covers(x)) return true;
+    // x holds no zero but one already proven when a proof's domain widens over it (injectivity).
+    if (is_empty(x) || solutions_.covers(x) || solutions_.widen(prover_, x)) return true;
     if (max_width(x) <= prove_width_) {
         Proof p = prover_.prove(x, region_, solutions_.domains());
         if (p.kind != Proof::failed) {
+            prover_.widen(p, x);  // the rest of x by injectivity, instead of bisecting it away
             solutions_.accept(p);
             if (subset_of(x, p.domain)) return true;
         }
@@ -671,6 +756,11 @@ bool BranchAndBound::next() {
         solutions_.keep(std::move(x));
         return true;
     }
+    bisect(std::move(x));
+    return true;
+}
+
+void BranchAndBound::bisect(Box x) {
     int j = bisector_.choose(x);
     double mid = x[j].mid();
     Box left = x, right = std::move(x);
@@ -678,7 +768,6 @@ bool BranchAndBound::next() {
     right[j].lo = mid;
     buffer_.push(std::move(right));
     buffer_.push(std::move(left));
-    return true;
 }
 
 // ---- summary ------------------------------------------------------------------------------------------
@@ -1163,6 +1252,7 @@ struct SolveWorkspace::Impl {
     std::unique_ptr<ToleranceProver> tolerance;  // the enclose path's prover, bound to pb like the strategies
     SolutionSet solutions{Box()};
     std::vector<Box> open;  // summarize's undecided boxes
+    Box first;              // the fast path's contraction of the region
 
     // Ready for a solve of md with these options: the strategies are rebuilt when the model or an
     // option they read at construction changed.
@@ -1214,9 +1304,12 @@ void solve_interval(const FKModel& md, const double* lengths, const Box& region,
     BranchAndBound search(s.contractor, *s.bisector, s.buffer, s.prover, w.solutions, prove_width, params.accuracy,
                           limits);
     long boxes = 1;  // the fast path decides in one box
-    const bool at_once = params.fast_proof && decide_at_once(s.prover, region, w.solutions);
+    Box& first = w.first;
+    bool contracted = false;
+    const bool at_once = params.fast_proof && decide_at_once(s.prover, s.contractor, region, w.solutions, first, contracted);
     if (!at_once) {
-        search.start(region);
+        if (contracted) search.start_contracted(region, first);
+        else search.start(region);
         while (search.next()) {
         }
         boxes = search.boxes();

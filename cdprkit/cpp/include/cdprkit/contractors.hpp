@@ -317,6 +317,36 @@ inline bool injective_on(const Problem& pb, const Box& X, const double* xt) {
     return true;
 }
 
+// Whether every matrix in Am +- Ar (n x n, n <= 12) is an H-matrix, hence nonsingular: <A> u > 0
+// for the u > 0 that solves <mid> u = 1 in floating point (<mid>: |Am_ii| - Ar_ii on the diagonal,
+// -(|Am_ij| + Ar_ij) off it; a poor u only makes the test fail), checked in outward rounding by
+// midrad::comparison_positive. If A d = 0 with d != 0, the row i of the largest |d_j| / u_j gives
+// |a_ii| u_i <= sum_{j != i} |a_ij| u_j, against <A> u > 0 (docs/interval.md, "wide domains").
+inline bool h_matrix(int n, const double* Am, const double* Ar) {
+    double C[max_unknowns * max_unknowns], u[max_unknowns];
+    int piv[max_unknowns];
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j)
+            C[i * n + j] = i == j ? std::fabs(Am[i * n + j]) - Ar[i * n + j] : -(std::fabs(Am[i * n + j]) + Ar[i * n + j]);
+    std::fill(u, u + n, 1.0);
+    if (linalg::lu_factor(n, C, piv)) linalg::lu_solve(n, C, piv, u);
+    return midrad::comparison_positive(n, Am, Ar, u);
+}
+
+// Whether the square subsystem g_rows is injective on the box X: true when every matrix in
+// A = Y J_rows(X) (Y = J_rows(xt)^-1, any xt) is an H-matrix (h_matrix). Then each is nonsingular, and two
+// points x, y of the convex X with g_rows(x) = g_rows(y) differ by d with J d = 0 for some J in
+// J_rows(X) (mean value theorem, row by row), so d = 0 (docs/interval.md, "wide domains"). Unlike
+// Krawczyk it needs no containment, so it holds on boxes far wider than a Krawczyk domain and with
+// xt anywhere in them.
+inline bool subsystem_injective(const Problem& pb, const Rows& rows, const Box& X, const double* xt) {
+    double Y[max_unknowns * max_unknowns];
+    if (!preconditioner(pb, rows, xt, Y)) return false;
+    double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns], bm[max_unknowns], br[max_unknowns];
+    if (!linearise_midrad(pb, rows, pb.targets, X, xt, Y, Am, Ar, bm, br)) return false;
+    return h_matrix(pb.model->n, Am, Ar);
+}
+
 // The linearisation point of an interval Newton step on x: its midpoint xt, the square subsystem
 // chosen there and the preconditioner Y (inverse of the subsystem's Jacobian at xt).
 // xt holds n values, Y n * n.

@@ -452,6 +452,23 @@ inline bool finite(int count, const double* values) {
     return true;
 }
 
+// Whether <A> u > 0 (every component) for every A in Am +- Ar (n x n) and the point vector u > 0,
+// with <A> the comparison matrix (|a_ii| on the diagonal, -|a_ij| off it). Row i is bounded below by
+// (|Am_ii| - Ar_ii) u_i - sum_{j != i} (|Am_ij| + Ar_ij) u_j in outward-rounded interval operations,
+// so a true answer holds for the exact real numbers. Non-finite entries or u_i <= 0 give false.
+inline bool comparison_positive(int n, const double* Am, const double* Ar, const double* u) {
+    // (NaN would slip through the min/max of an interval product.)
+    if (!finite(n * n, Am) || !finite(n * n, Ar) || !finite(n, u)) return false;
+    for (int i = 0; i < n; ++i) {
+        if (!(u[i] > 0.0) || !std::isfinite(u[i])) return false;
+        Interval row = (Interval(std::fabs(Am[i * n + i])) - Interval(Ar[i * n + i])) * Interval(u[i]);
+        for (int j = 0; j < n; ++j)
+            if (j != i) row -= (Interval(std::fabs(Am[i * n + j])) + Interval(Ar[i * n + j])) * Interval(u[j]);
+        if (!(row.lo > 0.0)) return false;  // NaN included
+    }
+    return true;
+}
+
 }  // namespace midrad
 
 }  // namespace cdprkit

@@ -40,6 +40,9 @@ struct SolverParams {
     // Before branching: Newton from the region's middle (a network guess), then one Krawczyk test
     // on the whole region. When it proves, the region is decided in one box (the certified method).
     bool fast_proof = false;
+    // Proven domains grown over wide boxes when the subsystem is injective there (Prover::widen): the
+    // fast path's wide-box proof, and boxes next to a proof decided without bisecting them.
+    bool widen = true;
     // Instead of the branch and bound (length tolerance, noisy lengths): a witness pose and a linear
     // enclosure of every pose within the tolerance in the region grown by `growth` times the spread
     // the tolerance allows (|Z| times the target radii at the least-squares fit); statuses unique,
@@ -147,6 +150,10 @@ struct Proof {
     Box domain;   // Y: the subsystem has exactly one zero in Y for every target value
     Box box;      // E: encloses every solution of the full system in Y
     Box nominal;  // E0: encloses the subsystem zero for the nominal lengths
+    // Parametric: for every target value of the subsystem `rows`, exactly one of its zeros lies in
+    // `domain`; the domain can then be widened by injectivity alone (Prover::widen).
+    bool parametric = false;
+    Rows rows;
 };
 
 // Existence and uniqueness by Krawczyk with epsilon inflation around a point Newton iterate
@@ -169,6 +176,17 @@ class Prover {
     // Point Newton iterations on a square subsystem (chosen at the start, returned in rows_used)
     // from x (n values, in place); false when they do not converge.
     bool newton(double* x, Rows* rows_used = nullptr);
+    // A parametric proof's domain grown to hull(domain, x) when its subsystem is injective there
+    // (subsystem_injective): the zero it holds for every target value is then the only one of the
+    // hull, so the hull is a uniqueness domain and S in it lies in the proof's box. False (p
+    // unchanged) when the test fails or p is not parametric.
+    bool widen(Proof& p, const Box& x) const;
+    // The wide-box proof of a region whose Krawczyk test fails (off-centre Newton point, box wider
+    // than a Krawczyk domain): Krawczyk on a small box around the Newton point xt (existence and
+    // uniqueness there for every target value), then widened over `x` by injectivity. Failed when
+    // either step fails; a proof that could not be widened is still returned (its domain is the
+    // small box).
+    Proof prove_wide(const double* xt, const Box& x, const Rows& rows);
 
   private:
     // narrow[rows] := g_rows at the weighted least-squares fit `fit` (n values) of all equations
@@ -280,6 +298,7 @@ class SolutionSet {
         domains_.clear();
         found_.clear();
         leaves_.clear();
+        kept_.clear();
         ambiguous_ = false;
         proofs_ = 0;
     }
@@ -294,6 +313,9 @@ class SolutionSet {
     void accept(const Proof& p);
     // A box at the accuracy that could be neither excluded nor proven.
     void keep(Box leaf) { leaves_.push_back(std::move(leaf)); }
+    // Grow an accepted parametric proof's domain over x (Prover::widen); true when x is then
+    // covered. Tried on the proofs in the order they were accepted.
+    bool widen(const Prover& prover, const Box& x);
 
     const std::vector<Box>& domains() const { return domains_; }
     const std::vector<SolutionBox>& found() const { return found_; }
@@ -306,6 +328,13 @@ class SolutionSet {
     std::vector<Box> domains_;
     std::vector<SolutionBox> found_;
     std::vector<Box> leaves_;
+    // The parametric proofs, for widen: the proof, its index in domains_, and in found_ (-1: none).
+    struct Kept {
+        Proof proof;
+        std::size_t domain;
+        long found;
+    };
+    std::vector<Kept> kept_;
     bool ambiguous_ = false;
     long proofs_ = 0;
 };
@@ -328,6 +357,8 @@ class BranchAndBound {
         : contractor_(contractor), bisector_(bisector), buffer_(buffer), prover_(prover), solutions_(solutions),
           prove_width_(prove_width), accuracy_(accuracy), limits_(limits) {}
     void start(const Box& region);
+    // The same from the region already contracted (the fast path did it).
+    void start_contracted(const Box& region, const Box& contracted);
     bool next();
     long boxes() const { return boxes_; }          // boxes taken from the buffer
     const std::string& stop_reason() const { return stop_reason_; }
@@ -345,6 +376,8 @@ class BranchAndBound {
     Box region_;
     long boxes_ = 0;
     std::string stop_reason_;
+    bool bisect_first_ = false;  // start_contracted: its box goes straight to the bisector
+    void bisect(Box x);          // x's two halves onto the buffer
 };
 
 // The status of a finished search: every box of the solution set, proven first, then the undecided
