@@ -384,8 +384,8 @@ inline bool h_matrix(int n, const double* Am, const double* Ar) {
 inline bool subsystem_injective(const Problem& pb, const Rows& rows, const Box& X, const double* xt) {
     double Y[max_unknowns * max_unknowns];
     if (!preconditioner(pb, rows, xt, Y)) return false;
-    double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns], bm[max_unknowns], br[max_unknowns];
-    if (!linearise_midrad(pb, rows, pb.targets, X, xt, Y, Am, Ar, bm, br)) return false;
+    double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns];
+    if (!preconditioned_jacobian(pb, rows, X, Y, Am, Ar)) return false;
     return h_matrix(pb.model->n, Am, Ar);
 }
 
