@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[2]
 FLAGS = ["-O3", "-DNDEBUG", "-std=c++17", "-fno-fast-math", "-ffp-contract=off", "-fno-math-errno"]
 
 
-def write_poses(bundle, poses: int, path: Path) -> None:
+def write_poses(bundle, poses: int, path: Path) -> np.ndarray:
     geometry = bundle.geometry
     reference, _ = interval_model(geometry)
     positions, angles = sample_poses(bench_region(geometry.workspace), poses, 0)
@@ -50,6 +50,39 @@ def write_poses(bundle, poses: int, path: Path) -> None:
     for k in range(len(lengths)):
         lines.append(" ".join(repr(float(v)) for v in np.concatenate([lengths[k], centre[k] - half[k], centre[k] + half[k]])))
     path.write_text("\n".join(lines) + "\n")
+    return positions
+
+
+def read_results(path: Path) -> tuple[list[str], list[np.ndarray]]:
+    """Each pose's status and position enclosures (k x 3 x 2)."""
+    statuses, boxes = [], []
+    for line in path.read_text().splitlines():
+        words = line.split()
+        statuses.append(words[0])
+        boxes.append(np.array([float(v) for v in words[1:]]).reshape(-1, 3, 2))
+    return statuses, boxes
+
+
+def compare(positions: np.ndarray, baseline: Path, this: Path) -> None:
+    """Where the two builds differ: statuses, enclosure widths (this / baseline), and how far the
+    sampled pose (the lengths are its inverse kinematics, rounded) lies outside each enclosure."""
+    (s0, b0), (s1, b1) = read_results(baseline), read_results(this)
+    print(f"statuses the same: {sum(a == b for a, b in zip(s0, s1))} / {len(s0)}")
+    ratios, outside, disjoint = [], {"baseline": -np.inf, "this checkout": -np.inf}, 0
+    for k, (x, y) in enumerate(zip(b0, b1)):
+        if len(x) != 1 or len(y) != 1:
+            continue
+        w0, w1 = x[0, :, 1] - x[0, :, 0], y[0, :, 1] - y[0, :, 0]
+        ratios.extend(w1 / np.maximum(w0, 1e-300))
+        disjoint += bool(np.any((y[0, :, 0] > x[0, :, 1]) | (x[0, :, 0] > y[0, :, 1])))
+        for name, box in (("baseline", x), ("this checkout", y)):
+            gap = np.maximum(box[0, :, 0] - positions[k], positions[k] - box[0, :, 1]).max()
+            outside[name] = max(outside[name], float(gap))
+    r = np.array(ratios)
+    print(f"position enclosure widths, this checkout / baseline: min 1 {r.min() - 1:+.2g}, median 1 {np.median(r) - 1:+.2g}, "
+          f"max 1 {r.max() - 1:+.2g}; disjoint enclosures: {disjoint}")
+    print("largest distance (m) of the sampled pose outside the enclosure (<= 0: inside): " +
+          ", ".join(f"{name} {gap:.3g}" for name, gap in outside.items()))
 
 
 def build(source: Path, out: Path) -> Path:
@@ -78,7 +111,7 @@ def main() -> None:
     bundle = cdprkit.load_bundle(args.bundle)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        write_poses(bundle, args.poses, tmp / "poses.txt")
+        positions = write_poses(bundle, args.poses, tmp / "poses.txt")
         builds = {"this checkout": build(ROOT, tmp / "this")}
         if args.baseline:
             builds = {"baseline": build(args.baseline.resolve(), tmp / "baseline"), **builds}
@@ -100,6 +133,8 @@ def main() -> None:
             print(f"whole solve, this checkout / baseline (best rounds): {ratio:.2f}")
             same = (tmp / "baseline.txt").read_text() == (tmp / "this checkout.txt").read_text()
             print("statuses and position enclosures bit for bit the same:", "yes" if same else "NO")
+            if not same:
+                compare(positions, tmp / "baseline.txt", tmp / "this checkout.txt")
 
 
 if __name__ == "__main__":

@@ -117,7 +117,7 @@ Prover::Prover(const Problem& pb, const SolverParams& params)
     around_limit_ = 0.5 * params.prove_size * platform_size(*pb.model);
 }
 
-bool Prover::newton(double* x, Rows* rows_used) {
+bool Prover::newton(double* x, Rows* rows_used, double* Y) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
     Rows rows;
@@ -126,7 +126,8 @@ bool Prover::newton(double* x, Rows* rows_used) {
     double J[max_unknowns * max_unknowns], step[max_unknowns];
     int piv[max_unknowns];
     double scale = 1.0 + linalg::norm_inf(n, x), previous = std::numeric_limits<double>::infinity();
-    for (int it = 0; it < params_.newton_iterations; ++it) {
+    bool converged = false;
+    for (int it = 0; it < params_.newton_iterations && !converged; ++it) {
         for (int r = 0; r < n; ++r) {
             equation_gradient(md, rows[r], x, J + r * n);
             step[r] = equation_value(md, rows[r], x) - pb_.nominal[rows[r]].mid();
@@ -136,11 +137,17 @@ bool Prover::newton(double* x, Rows* rows_used) {
         for (int j = 0; j < n; ++j) x[j] -= step[j];
         double s = linalg::norm_inf(n, step);
         if (!std::isfinite(s)) return false;
-        if (s <= 1e-14 * scale) return true;
-        if (s <= 1e-11 * scale && s > 0.25 * previous) return true;  // down to rounding noise
+        converged = s <= 1e-14 * scale || (s <= 1e-11 * scale && s > 0.25 * previous);  // rounding noise
+        // Quadratic convergence (s = C previous^2): the next step would be about s^3 / previous^2.
+        // Below a few ulps it would only confirm x: stop, the Krawczyk test certifies, not x's last bit.
+        converged = converged || (previous < std::numeric_limits<double>::infinity() && s <= 1e-8 * scale &&
+                                  s * s * s <= 1e-15 * scale * previous * previous);
         previous = s;
     }
-    return linalg::norm_inf(n, step) <= 1e-9 * scale;
+    if (!converged && !(linalg::norm_inf(n, step) <= 1e-9 * scale)) return false;
+    // The preconditioner from the last factorisation (at the point before the last step, a relative
+    // distance of about the last step away: as good as J(x)^-1 for the Krawczyk test).
+    return !Y || linalg::lu_inverse(n, J, piv, Y);
 }
 
 Proof Prover::prove(const Box& x, const Box& region, const std::vector<Box>& known) {
@@ -158,7 +165,7 @@ Proof Prover::prove(const Box& x, const Box& region, const std::vector<Box>& kno
     return p;
 }
 
-Proof Prover::prove_around(const double* xt, const Box& x, const Rows* rows) {
+Proof Prover::prove_around(const double* xt, const Box& x, const Rows* rows, const double* Y) {
     const int n = pb_.model->n;
     double r = 0.0;
     for (int i = 0; i < n; ++i) r = std::max(r, std::max(xt[i] - x[i].lo, x[i].hi - xt[i]));
@@ -166,7 +173,7 @@ Proof Prover::prove_around(const double* xt, const Box& x, const Rows* rows) {
     for (r *= 1.5; r <= around_limit_; r *= 2.0) {
         Box around(n);
         for (int i = 0; i < n; ++i) around[i] = Interval(xt[i]) + Interval(-r, r);
-        Proof q = prove_domain(xt, around, rows);
+        Proof q = prove_domain(xt, around, rows, Y);
         if (q.kind == Proof::failed) break;  // wider boxes only get harder to prove
         if (q.kind == Proof::solution || best.kind == Proof::failed) best = std::move(q);
         if (best.kind == Proof::solution) break;
@@ -219,14 +226,15 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
     return {};
 }
 
-Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint) {
+Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint, const double* Y_hint) {
     const int n = pb_.model->n;
-    double Y[max_unknowns * max_unknowns];
+    double Y_own[max_unknowns * max_unknowns];
     Rows rows;
     if (!contains(x, xt)) return {};
     if (rows_hint) rows = *rows_hint;
     else if (!choose_square_rows(pb_, xt, rows)) return {};
-    if (!preconditioner(pb_, rows, xt, Y)) return {};
+    const double* Y = rows_hint && Y_hint ? Y_hint : Y_own;
+    if (Y == Y_own && !preconditioner(pb_, rows, xt, Y_own)) return {};
     KrawczykConstant bc;  // b at xt: computed once, for this test and the refinement's first one
     krawczyk_constant(pb_, rows, pb_.targets, xt, Y, bc);
     bool linearised = false;
@@ -558,15 +566,16 @@ bool decide_at_once(Prover& prover, const Box& region, SolutionSet& solutions) {
     const int n = static_cast<int>(region.size());
     double xt[max_unknowns];
     for (int i = 0; i < n; ++i) xt[i] = region[i].mid();
-    Rows rows;  // the square subsystem Newton used serves the proof as well
-    if (!prover.newton(xt, &rows)) return false;
+    Rows rows;  // the square subsystem and the preconditioner of Newton serve the proof as well
+    double Y[max_unknowns * max_unknowns];
+    if (!prover.newton(xt, &rows, Y)) return false;
     Proof p;
-    if (contains(region, xt)) p = prover.prove_domain(xt, region, &rows);
+    if (contains(region, xt)) p = prover.prove_domain(xt, region, &rows, Y);
     if (p.kind != Proof::solution) {
         // With a length tolerance the poses it allows can spread beyond the region and the Newton
         // point (a fit of noisy lengths) can lie outside it: a box around the Newton point that
         // holds the region, when proven, is what the statuses are about.
-        Proof q = prover.prove_around(xt, region, &rows);
+        Proof q = prover.prove_around(xt, region, &rows, Y);
         if (q.kind == Proof::solution || (p.kind == Proof::failed && q.kind != Proof::failed)) {
             p = std::move(q);
             solutions.search(p.domain);

@@ -202,5 +202,33 @@ inline void lu_solve(int n, const double* LU, const int* piv, double* b) {
     }
 }
 
+// Inverse of A from lu_factor's factors: P I, then L and U solved for all n columns at once (row
+// operations on whole rows, which vectorise). False when something is not finite.
+inline bool lu_inverse(int n, const double* LU, const int* piv, double* inv) {
+    std::fill(inv, inv + n * n, 0.0);
+    for (int i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (int c = 0; c < n; ++c)
+        if (piv[c] != c)
+            for (int j = 0; j < n; ++j) std::swap(inv[c * n + j], inv[piv[c] * n + j]);
+    for (int c = 0; c < n; ++c)
+        for (int r = c + 1; r < n; ++r) {
+            const double l = LU[r * n + c];
+            if (l != 0.0)
+                for (int j = 0; j < n; ++j) inv[r * n + j] -= l * inv[c * n + j];
+        }
+    for (int r = n - 1; r >= 0; --r) {
+        for (int k = r + 1; k < n; ++k) {
+            const double u = LU[r * n + k];
+            if (u != 0.0)
+                for (int j = 0; j < n; ++j) inv[r * n + j] -= u * inv[k * n + j];
+        }
+        const double d = 1.0 / LU[r * n + r];
+        for (int j = 0; j < n; ++j) inv[r * n + j] *= d;
+    }
+    for (int i = 0; i < n * n; ++i)
+        if (!std::isfinite(inv[i])) return false;
+    return true;
+}
+
 }  // namespace linalg
 }  // namespace cdprkit

@@ -160,15 +160,17 @@ class Prover {
     Proof prove_at(const double* xt, double radius, const Box& region);
     // Proof on exactly the domain x (xt in x, no inflation): failed unless Krawczyk maps x into its
     // interior, i.e. unless the whole of x is a uniqueness domain.
-    // rows: the square subsystem to use (chosen at xt when null).
-    Proof prove_domain(const double* xt, const Box& x, const Rows* rows = nullptr);
+    // rows: the square subsystem to use (chosen at xt when null); Y (with rows): its preconditioner,
+    // an approximate inverse of the subsystem's Jacobian near xt (J(xt)^-1 computed here when null).
+    Proof prove_domain(const double* xt, const Box& x, const Rows* rows = nullptr, const double* Y = nullptr);
     // Proofs on boxes around xt that hold x, 1.5x, 3x, ... the farthest distance from xt to x, up
     // to half the prove size: for a length tolerance whose poses spread beyond x. The first
     // solution wins; a box shown empty is returned unless a wider one holds a solution.
-    Proof prove_around(const double* xt, const Box& x, const Rows* rows = nullptr);
+    Proof prove_around(const double* xt, const Box& x, const Rows* rows = nullptr, const double* Y = nullptr);
     // Point Newton iterations on a square subsystem (chosen at the start, returned in rows_used)
-    // from x (n values, in place); false when they do not converge.
-    bool newton(double* x, Rows* rows_used = nullptr);
+    // from x (n values, in place); false when they do not converge. Y (n x n, optional): the inverse
+    // of the last iteration's Jacobian, a preconditioner for proofs around the result.
+    bool newton(double* x, Rows* rows_used = nullptr, double* Y = nullptr);
 
   private:
     // narrow[rows] := g_rows at the weighted least-squares fit `fit` (n values) of all equations
