@@ -117,14 +117,16 @@ def test_tracker_proves_poses_near_the_edge_of_its_box_in_one_test(ipanema3_bund
     """On this stretch of bench_tracker.py's trajectory (seed 0, 0.69-0.76 s, its limits) the new
     pose lies near the edge of the box the limits allow around the last one: there the one-box
     Krawczyk test fails and the branch and bound runs (predict=False, the box before). Centred on
-    the predicted pose, the box, which still holds the limits' box, is decided by that one test."""
+    the predicted pose, the box, which still holds the limits' box, is decided by that one test.
+    With the subsystem chosen afresh each time (reuse_rows=False): the tracker's default keeps the
+    last one, and that one proves even the edge cases here (`counts` below with it: all at once)."""
     geometry = ipanema3_bundle.geometry
     t = np.arange(690, 760) * 1e-3
     positions, angles = Trajectory.random(geometry.workspace, seed=0).at(t)
     lengths = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
     counts = {}
     for predict in (False, True):
-        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict)
+        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict, reuse_rows=False)
         for k in range(len(t)):
             result = tracker.solve(lengths[k], t[k])
             assert result.status == "unique", result.reason
@@ -134,6 +136,14 @@ def test_tracker_proves_poses_near_the_edge_of_its_box_in_one_test(ipanema3_bund
         counts[predict] = tracker.at_once
     assert counts[False] < 0.5 * (len(t) - 1), counts  # the edge case is real on this stretch
     assert counts[True] == len(t) - 1, counts  # every tracked pose proven by the first test
+    for predict in (False, True):  # the default, the subsystem kept while it stays good
+        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict)
+        for k in range(len(t)):
+            result = tracker.solve(lengths[k], t[k])
+            assert result.status == "unique", result.reason
+            lo, hi = result.position_box[:, 0], result.position_box[:, 1]
+            assert np.all((lo <= positions[k]) & (positions[k] <= hi))
+        assert tracker.at_once == len(t) - 1
 
 
 def test_tracker_box_still_holds_what_the_limits_allow_when_the_motion_turns(ipanema3_bundle):
@@ -211,3 +221,22 @@ def test_single_pose_path_uses_the_per_cell_bound_like_the_batch(ipanema3_bundle
     assert widened > 0  # some guesses fell in the narrow cells and needed the widening
     uniform = [ipanema3_bundle.solve(lengths[k]).boxes for k in range(len(lengths))]
     assert uniform != [int(v) for v in batch.boxes]  # so the cells did decide those boxes
+
+
+def test_reusing_the_square_subsystem_keeps_statuses_and_enclosures(ipanema3_bundle):
+    """reuse_rows (set by the tracker): each fast proof of one workspace (one thread) starts from the
+    last solve's square subsystem, kept while its Newton pivots stay good, chosen again otherwise;
+    poses far apart need both. Any subsystem gives a sound proof: the statuses must be the same as
+    with a fresh choice every time, the enclosures as narrow up to rounding and hold the true pose."""
+    from cdprkit.fk.certified import solve_many
+
+    positions, _, lengths = region_poses(ipanema3_bundle, 60, seed=3)
+    fresh = solve_many(ipanema3_bundle, lengths, threads=1)
+    reused = solve_many(ipanema3_bundle, lengths, threads=1, reuse_rows=True)
+    assert list(fresh.status) == list(reused.status) == ["unique"] * len(lengths)
+    assert list(fresh.boxes) == list(reused.boxes)
+    lo, hi = reused.position_box[..., 0], reused.position_box[..., 1]
+    assert np.all((lo <= positions) & (positions <= hi)), "every enclosure must hold the true pose"
+    widths = [r.position_box[..., 1] - r.position_box[..., 0] for r in (fresh, reused)]
+    np.testing.assert_allclose(widths[1], widths[0], rtol=1e-2, atol=0)
+    np.testing.assert_allclose(reused.position, fresh.position, rtol=0, atol=1e-9)

@@ -138,6 +138,7 @@ void bind_solver_params(nb::module_& mod) {
     field(cls, names, "max_boxes", &SolverParams::max_boxes, "boxes before giving up (undecided)");
     field(cls, names, "max_time_s", &SolverParams::max_time_s, "wall time before giving up (undecided)");
     field(cls, names, "fast_proof", &SolverParams::fast_proof, "Newton from the middle and one Krawczyk test first");
+    field(cls, names, "reuse_rows", &SolverParams::reuse_rows, "fast proof: the last solve's square subsystem while it stays well conditioned");
     field(cls, names, "enclose", &SolverParams::enclose, "length tolerance: witness and enclosure, no branching");
     field(cls, names, "growth", &SolverParams::growth, "enclose: pose box reach beyond the fit, in spreads");
     field(cls, names, "enclose_ratio", &SolverParams::enclose_ratio, "enclose: contract again below this fraction");

@@ -67,6 +67,7 @@ class PoseSolver:
 
     def tracker(self, max_speed: float, max_angular_speed: float, tolerance: float | None = None,
                 accuracy: float = DEFAULT_ACCURACY, predict: bool = True, **options) -> "Tracker":
+        options.setdefault("reuse_rows", True)  # nearby poses: the last square subsystem while it stays good
         return Tracker(self, max_speed, max_angular_speed, self.params(tolerance, accuracy, **options), predict)
 
 

@@ -486,8 +486,11 @@ struct TrackerData {
     std::shared_ptr<const BundleData> bundle;
     PoseTracker tracker;
     PoseResult result;  // reused from call to call
+    SolverParams params;  // the bundle's, with reuse_rows (nearby poses: the last square subsystem)
     TrackerData(std::shared_ptr<const BundleData> b, double v, double w)
-        : bundle(std::move(b)), tracker(bundle->solver, v, w) {}
+        : bundle(std::move(b)), tracker(bundle->solver, v, w), params(bundle->params) {
+        params.reuse_rows = true;
+    }
 };
 
 }  // namespace detail
@@ -604,7 +607,7 @@ Tracker& Tracker::operator=(Tracker&&) noexcept = default;
 Tracker::~Tracker() = default;
 
 void Tracker::solve(const double* lengths, double t, Result& out) {
-    data_->tracker.solve(lengths, t, data_->bundle->params, data_->result);
+    data_->tracker.solve(lengths, t, data_->params, data_->result);
     fill(data_->result, out);
 }
 

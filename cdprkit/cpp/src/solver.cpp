@@ -118,11 +118,31 @@ Prover::Prover(const Problem& pb, const SolverParams& params)
 }
 
 bool Prover::newton(double* x, Rows* rows_used, double* Y) {
-    const FKModel& md = *pb_.model;
-    const int n = md.n;
+    const int n = pb_.model->n;
+    if (params_.reuse_rows && static_cast<int>(last_rows_.size()) == n) {
+        double start[max_unknowns];
+        std::copy(x, x + n, start);
+        if (newton_on(last_rows_, x, Y, 0.5 * last_quality_, nullptr) == NewtonEnd::converged) {
+            if (rows_used) *rows_used = last_rows_;
+            return true;
+        }
+        std::copy(start, start + n, x);  // poorly conditioned here, or no convergence: choose again
+    }
     Rows rows;
     if (!choose_square_rows(pb_, x, rows)) return false;
     if (rows_used) *rows_used = rows;
+    double quality = 0.0;
+    const bool converged = newton_on(rows, x, Y, 0.0, &quality) == NewtonEnd::converged;
+    if (params_.reuse_rows) {
+        last_rows_ = rows;
+        last_quality_ = quality;
+    }
+    return converged;
+}
+
+Prover::NewtonEnd Prover::newton_on(const Rows& rows, double* x, double* Y, double min_quality, double* quality) {
+    const FKModel& md = *pb_.model;
+    const int n = md.n;
     double J[max_unknowns * max_unknowns], step[max_unknowns];
     int piv[max_unknowns];
     double scale = 1.0 + linalg::norm_inf(n, x), previous = std::numeric_limits<double>::infinity();
@@ -132,11 +152,21 @@ bool Prover::newton(double* x, Rows* rows_used, double* Y) {
             equation_gradient(md, rows[r], x, J + r * n);
             step[r] = equation_value(md, rows[r], x) - pb_.nominal[rows[r]].mid();
         }
-        if (!linalg::lu_factor(n, J, piv)) return false;
+        if (!linalg::lu_factor(n, J, piv)) return min_quality > 0.0 ? NewtonEnd::poor_rows : NewtonEnd::failed;
+        if (it == 0 && (quality || min_quality > 0.0)) {
+            double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+            for (int i = 0; i < n; ++i) {
+                lo = std::min(lo, std::fabs(J[i * n + i]));
+                hi = std::max(hi, std::fabs(J[i * n + i]));
+            }
+            const double q = lo / hi;  // lu_factor succeeded: hi > 0
+            if (quality) *quality = q;
+            if (!(q >= min_quality)) return NewtonEnd::poor_rows;
+        }
         linalg::lu_solve(n, J, piv, step);
         for (int j = 0; j < n; ++j) x[j] -= step[j];
         double s = linalg::norm_inf(n, step);
-        if (!std::isfinite(s)) return false;
+        if (!std::isfinite(s)) return NewtonEnd::failed;
         converged = s <= 1e-14 * scale || (s <= 1e-11 * scale && s > 0.25 * previous);  // rounding noise
         // Quadratic convergence (s = C previous^2): the next step would be about s^3 / previous^2.
         // Below a few ulps it would only confirm x: stop, the Krawczyk test certifies, not x's last bit.
@@ -144,10 +174,11 @@ bool Prover::newton(double* x, Rows* rows_used, double* Y) {
                                   s * s * s <= 1e-15 * scale * previous * previous);
         previous = s;
     }
-    if (!converged && !(linalg::norm_inf(n, step) <= 1e-9 * scale)) return false;
+    if (!converged && !(linalg::norm_inf(n, step) <= 1e-9 * scale)) return NewtonEnd::failed;
     // The preconditioner from the last factorisation (at the point before the last step, a relative
     // distance of about the last step away: as good as J(x)^-1 for the Krawczyk test).
-    return !Y || linalg::lu_inverse(n, J, piv, Y);
+    if (Y && !linalg::lu_inverse(n, J, piv, Y)) return NewtonEnd::failed;
+    return NewtonEnd::converged;
 }
 
 Proof Prover::prove(const Box& x, const Box& region, const std::vector<Box>& known) {

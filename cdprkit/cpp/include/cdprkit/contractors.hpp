@@ -193,10 +193,15 @@ inline bool krawczyk_constant(const Problem& pb, const Rows& rows, const std::ve
                               const double* xt, const double* Y, KrawczykConstant& b) {
     const FKModel& md = *pb.model;
     const int n = md.n;
-    Interval xp[max_unknowns];
+    // g_rows(xt) - T_rows in midpoint-radius form (equation_value_midrad at the point, radius 0).
+    const double zero[max_unknowns] = {};
     double Fm[max_unknowns], Fr[max_unknowns], W[max_unknowns];
-    for (int j = 0; j < n; ++j) xp[j] = Interval(xt[j]);
-    for (int r = 0; r < n; ++r) midrad::split(equation_value(md, rows[r], xp) - targets[rows[r]], Fm[r], Fr[r]);
+    const midrad::SumBound& bound = equation_sum_bound(md);
+    for (int r = 0; r < n; ++r) {
+        double gm, gr;
+        equation_value_midrad(md, rows[r], xt, zero, bound, gm, gr);
+        midrad::minus(gm, gr, targets[rows[r]], Fm[r], Fr[r]);
+    }
     midrad::point_times(n, n, 1, Y, Fm, Fr, b.m, b.r, W);
     for (int i = 0; i < n; ++i) b.m[i] = -b.m[i];
     b.finite = midrad::finite(n, b.m) && midrad::finite(n, b.r);

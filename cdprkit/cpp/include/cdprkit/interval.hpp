@@ -494,6 +494,16 @@ CDPRKIT_INLINE void scale(double s, double m, double r, double& om, double& orad
                                     rounding::next_up_radius(2.0 * unit_roundoff * std::fabs(om) + smallest_normal));
 }
 
+// om +- orad contains x - t for every x in m +- r and t in T. One rounding of m - mid T (at most
+// 2 u |om| in any rounding mode; a subnormal difference is exact), each bound rounded up.
+CDPRKIT_INLINE void minus(double m, double r, const Interval& T, double& om, double& orad) {
+    double tm, tr;
+    split(T, tm, tr);
+    om = m - tm;
+    orad = rounding::next_up_radius(rounding::next_up_radius(r + tr) +
+                                    rounding::next_up_radius(2.0 * unit_roundoff * std::fabs(om) + smallest_normal));
+}
+
 // m +- r contains sum_d x_d^2 for every x_d in xm_d +- xr_d (d < count <= b.k): x^2 = xm^2 + 2 xm e +
 // e^2 with |e| <= xr, so the spread is sum (2 |xm| xr + xr^2), and the midpoint's rounding is bounded
 // as a dot product's (each spread term has three roundings, within the safety factor's k + 8).

@@ -137,9 +137,26 @@ bool select_rows(int M, int n, const double* J, const RowList& forced, RowList& 
         for (int j = 0; j < n; ++j) q[j] /= norm;
         rows.push_back(r);
         used[r] = 1;
-        for (int o = 0; o < M; ++o) {
-            if (used[o]) continue;
-            double* v = res.data() + o * n;
+        // The remaining rows four at a time: four independent dot products in flight instead of
+        // one chain (each row's own operations, in the same order: the same bits).
+        Scratch<int, 32> rest(M);
+        int count = 0;
+        for (int o = 0; o < M; ++o)
+            if (!used[o]) rest[count++] = o;
+        int k = 0;
+        for (; k + 4 <= count; k += 4) {
+            double* v[4] = {res.data() + rest[k] * n, res.data() + rest[k + 1] * n, res.data() + rest[k + 2] * n,
+                            res.data() + rest[k + 3] * n};
+            for (int pass = 0; pass < 2; ++pass) {
+                double d[4] = {0.0, 0.0, 0.0, 0.0};
+                for (int j = 0; j < n; ++j)
+                    for (int b = 0; b < 4; ++b) d[b] += q[j] * v[b][j];
+                for (int b = 0; b < 4; ++b)
+                    for (int j = 0; j < n; ++j) v[b][j] -= d[b] * q[j];
+            }
+        }
+        for (; k < count; ++k) {
+            double* v = res.data() + rest[k] * n;
             for (int pass = 0; pass < 2; ++pass) {
                 double d = dot(n, q, v);
                 for (int j = 0; j < n; ++j) v[j] -= d * q[j];

@@ -40,6 +40,10 @@ struct SolverParams {
     // Before branching: Newton from the region's middle (a network guess), then one Krawczyk test
     // on the whole region. When it proves, the region is decided in one box (the certified method).
     bool fast_proof = false;
+    // fast_proof: start from the last such solve's square subsystem (the same workspace's) while its
+    // Newton pivots stay within a factor 2 of those it had when chosen, else choose again: for
+    // streams of nearby poses (the tracker). The results then depend on the solves before.
+    bool reuse_rows = false;
     // Instead of the branch and bound (length tolerance, noisy lengths): a witness pose and a linear
     // enclosure of every pose within the tolerance in the region grown by `growth` times the spread
     // the tolerance allows (|Z| times the target radii at the least-squares fit); statuses unique,
@@ -173,6 +177,10 @@ class Prover {
     bool newton(double* x, Rows* rows_used = nullptr, double* Y = nullptr);
 
   private:
+    enum class NewtonEnd { converged, failed, poor_rows };
+    // Newton on the given rows from x (in place). min_quality: the first factorisation's pivot
+    // ratio (min / max |U_ii|) below which it stops with poor_rows; quality (optional): that ratio.
+    NewtonEnd newton_on(const Rows& rows, double* x, double* Y, double min_quality, double* quality);
     // narrow[rows] := g_rows at the weighted least-squares fit `fit` (n values) of all equations
     // (from start).
     bool least_squares_targets(const Rows& rows, const double* start, std::vector<Interval>& narrow, double* fit);
@@ -197,6 +205,8 @@ class Prover {
     std::vector<double> weights_;
     std::vector<char> in_rows_;
     PoseCables cables_;          // for rigid_witness
+    Rows last_rows_;             // reuse_rows: the last chosen subsystem, and its pivot ratio then
+    double last_quality_ = 0.0;
 };
 
 // The enclose path (length tolerance): about S, the rigid poses u = (r, XYZ angles) in a searched
