@@ -1,17 +1,19 @@
 """The certified one-box proof step by step (issue 13, point 4), this checkout next to a baseline
 source tree, in one run.
 
-    python tests/benchmarks/bench_proof_steps.py BUNDLE [--baseline SRC] [--poses 1000] [--passes 10]
+    python tests/benchmarks/bench_proof_steps.py BUNDLE [--baseline SRC ...] [--poses 1000] [--passes 10]
         [--rounds 2]
 
 The poses are `cdprkit bench`'s (the paper's test region scaled to the robot, seed 0), each with the
 network's guess and the calibrated box around it, as `solve_many` builds them. proof_steps.cpp is
 compiled once against this checkout's src/solver.cpp and once against SRC's (for example a copy of
-main: `git archive main | tar -x -C /tmp/main-src`), with the library's IEEE flags, and the two
-programs run alternately, `--rounds` times each. Each figure is thread CPU time in microseconds a
+main: `git archive main | tar -x -C /tmp/main-src`; --baseline again for more trees, such as main
+with one change after another), with the library's IEEE flags, and the programs run in turn,
+`--rounds` times each. Each figure is thread CPU time in microseconds a
 pose, the best of `--passes` passes over the poses (other jobs' time slices drop out, their cache
 effects stay). The last lines say whether the two builds gave the same statuses and position
-enclosures, bit for bit. Needs g++ (or $CXX).
+enclosures, bit for bit, and where not: statuses, enclosure widths, and whether the sampled pose
+lies in each enclosure. Needs g++ (or $CXX).
 """
 
 from __future__ import annotations
@@ -64,7 +66,7 @@ def read_results(path: Path) -> tuple[list[str], list[np.ndarray]]:
 
 
 def compare(positions: np.ndarray, baseline: Path, this: Path) -> None:
-    """Where the two builds differ: statuses, enclosure widths (this / baseline), and how far the
+    """Where two builds differ: statuses, enclosure widths (this / baseline), and how far the
     sampled pose (the lengths are its inverse kinematics, rounded) lies outside each enclosure."""
     (s0, b0), (s1, b1) = read_results(baseline), read_results(this)
     print(f"statuses the same: {sum(a == b for a, b in zip(s0, s1))} / {len(s0)}")
@@ -103,7 +105,8 @@ def run(program: Path, data: Path, passes: int, out: Path) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("bundle")
-    parser.add_argument("--baseline", type=Path, help="another source tree (its cdprkit/cpp) to compare with")
+    parser.add_argument("--baseline", type=Path, action="append", default=[],
+                        help="another source tree (its cdprkit/cpp) to compare with (repeatable)")
     parser.add_argument("--poses", type=int, default=1000)
     parser.add_argument("--passes", type=int, default=10)
     parser.add_argument("--rounds", type=int, default=2)
@@ -112,9 +115,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         positions = write_poses(bundle, args.poses, tmp / "poses.txt")
-        builds = {"this checkout": build(ROOT, tmp / "this")}
-        if args.baseline:
-            builds = {"baseline": build(args.baseline.resolve(), tmp / "baseline"), **builds}
+        names = ["baseline"] if len(args.baseline) == 1 else [f"baseline {k + 1}" for k in range(len(args.baseline))]
+        builds = {name: build(source.resolve(), tmp / name.replace(" ", "")) for name, source in zip(names, args.baseline)}
+        builds["this checkout"] = build(ROOT, tmp / "this")
         times: dict[str, list[dict[str, float]]] = {name: [] for name in builds}
         for _ in range(args.rounds):
             for name, program in builds.items():
@@ -127,14 +130,15 @@ def main() -> None:
         print(f"{'step':34} " + " ".join(f"{name + ' ' + str(r + 1):>16}" for name in builds for r in range(args.rounds)))
         for step in steps:
             print(f"{step:34} " + " ".join(f"{t[step]:16.2f}" for name in builds for t in times[name]))
-        if args.baseline:
+        for name, source in zip(names, args.baseline):
+            print(f"== {name}: {source}")
             whole = "solve_interval (whole)"
-            ratio = min(t[whole] for t in times["this checkout"]) / min(t[whole] for t in times["baseline"])
-            print(f"whole solve, this checkout / baseline (best rounds): {ratio:.2f}")
-            same = (tmp / "baseline.txt").read_text() == (tmp / "this checkout.txt").read_text()
+            ratio = min(t[whole] for t in times["this checkout"]) / min(t[whole] for t in times[name])
+            print(f"whole solve, this checkout / {name} (best rounds): {ratio:.2f}")
+            same = (tmp / f"{name}.txt").read_text() == (tmp / "this checkout.txt").read_text()
             print("statuses and position enclosures bit for bit the same:", "yes" if same else "NO")
             if not same:
-                compare(positions, tmp / "baseline.txt", tmp / "this checkout.txt")
+                compare(positions, tmp / f"{name}.txt", tmp / "this checkout.txt")
 
 
 if __name__ == "__main__":
