@@ -52,6 +52,7 @@ class SolverParams:
     max_boxes: int
     max_time_s: float
     fast_proof: bool
+    reuse_rows: bool
     enclose: bool  # length tolerance: witness and enclosure in pose coordinates, no branching
     growth: float  # enclose: the pose box's reach beyond the fit, in spreads
     enclose_ratio: float  # enclose: contract again while the box keeps less than this
