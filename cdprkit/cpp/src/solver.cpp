@@ -133,9 +133,12 @@ bool Prover::newton(double* x, Rows* rows_used, double* Y) {
     if (rows_used) *rows_used = rows;
     double quality = 0.0;
     const bool converged = newton_on(rows, x, Y, 0.0, &quality) == NewtonEnd::converged;
-    if (params_.reuse_rows) {
-        last_rows_ = rows;
-        last_quality_ = quality;
+    if (params_.reuse_rows) {  // kept only when they worked (and with the ratio to check them by)
+        last_rows_.clear();
+        if (converged && quality > 0.0) {
+            last_rows_ = rows;
+            last_quality_ = quality;
+        }
     }
     return converged;
 }
