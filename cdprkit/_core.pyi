@@ -53,6 +53,7 @@ class SolverParams:
     max_time_s: float
     fast_proof: bool
     widen: bool  # proven domains grown over wide boxes by injectivity (H-matrix test)
+    reuse_rows: bool
     enclose: bool  # length tolerance: witness and enclosure in pose coordinates, no branching
     growth: float  # enclose: the pose box's reach beyond the fit, in spreads
     enclose_ratio: float  # enclose: contract again while the box keeps less than this

@@ -116,18 +116,20 @@ def straight_line(bundle, speed, n, reverse_at):
 def test_tracker_proves_poses_near_the_edge_of_its_box_in_one_test(ipanema3_bundle):
     """On this stretch of bench_tracker.py's trajectory (seed 0, 0.69-0.76 s, its limits) the new
     pose lies near the edge of the box the limits allow around the last one: there the one-box
-    Krawczyk test fails and, without the wide-domain proof (widen=False), the branch and bound runs
-    (predict=False, the box before). Centred on the predicted pose, the box, which still holds the
-    limits' box, is decided by that one test; with the wide-domain proof (the default) the box
-    around the last pose is decided at once as well (Krawczyk near the pose, injectivity over the
-    rest of the box)."""
+    Krawczyk test fails and, without the wide-domain proof (widen=False) and with the subsystem
+    chosen afresh each time (reuse_rows=False), the branch and bound runs (predict=False, the box
+    before). Centred on the predicted pose, the box, which still holds the limits' box, is decided
+    by that one test; with the wide-domain proof (the default) the box around the last pose is
+    decided at once as well (Krawczyk near the pose, injectivity over the rest of the box). The
+    tracker's default keeps the last subsystem, and that one proves every pose here at once too."""
     geometry = ipanema3_bundle.geometry
     t = np.arange(690, 760) * 1e-3
     positions, angles = Trajectory.random(geometry.workspace, seed=0).at(t)
     lengths = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
     counts = {}
     for predict, widen in ((False, False), (True, False), (False, True)):
-        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict, widen=widen)
+        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict, widen=widen,
+                                          reuse_rows=False)
         for k in range(len(t)):
             result = tracker.solve(lengths[k], t[k])
             assert result.status == "unique", result.reason
@@ -138,6 +140,14 @@ def test_tracker_proves_poses_near_the_edge_of_its_box_in_one_test(ipanema3_bund
     assert counts[False, False] < 0.5 * (len(t) - 1), counts  # the edge case is real on this stretch
     assert counts[True, False] == len(t) - 1, counts  # every tracked pose proven by the first test
     assert counts[False, True] == len(t) - 1, counts  # ... or by the wide-domain proof
+    for predict in (False, True):  # the default, the subsystem kept while it stays good
+        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict)
+        for k in range(len(t)):
+            result = tracker.solve(lengths[k], t[k])
+            assert result.status == "unique", result.reason
+            lo, hi = result.position_box[:, 0], result.position_box[:, 1]
+            assert np.all((lo <= positions[k]) & (positions[k] <= hi))
+        assert tracker.at_once == len(t) - 1
 
 
 def test_tracker_box_still_holds_what_the_limits_allow_when_the_motion_turns(ipanema3_bundle):
@@ -215,3 +225,25 @@ def test_single_pose_path_uses_the_per_cell_bound_like_the_batch(ipanema3_bundle
     assert widened > 0  # some guesses fell in the narrow cells and needed the widening
     uniform = [ipanema3_bundle.solve(lengths[k]).boxes for k in range(len(lengths))]
     assert uniform != [int(v) for v in batch.boxes]  # so the cells did decide those boxes
+
+
+def test_reusing_the_square_subsystem_keeps_statuses_and_enclosures(ipanema3_bundle):
+    """reuse_rows (set by the tracker): each fast proof of one workspace (one thread) starts from the
+    last solve's square subsystem, kept while its Newton pivots stay good, chosen again otherwise;
+    poses far apart need both. Any subsystem gives a sound proof: the statuses must be the same as
+    with a fresh choice every time, the enclosures as narrow up to rounding and hold the true pose."""
+    from cdprkit.fk.certified import solve_many
+
+    positions, _, lengths = region_poses(ipanema3_bundle, 60, seed=3)
+    fresh = solve_many(ipanema3_bundle, lengths, threads=1)
+    reused = solve_many(ipanema3_bundle, lengths, threads=1, reuse_rows=True)
+    assert list(fresh.status) == list(reused.status) == ["unique"] * len(lengths)
+    # (the box counts may differ: whether a wide box's proof needs bisecting depends on the subsystem)
+    lo, hi = reused.position_box[..., 0], reused.position_box[..., 1]
+    assert np.all((lo <= positions) & (positions <= hi)), "every enclosure must hold the true pose"
+    widths = [r.position_box[..., 1] - r.position_box[..., 0] for r in (fresh, reused)]
+    # Another subsystem reaches another rounding floor (about 5 nm here, either way): as narrow up to a
+    # small factor, and far below the solver's accuracy.
+    assert np.all(widths[1] <= 4.0 * widths[0]) and np.all(widths[0] <= 4.0 * widths[1])
+    assert np.all(widths[1] < 1e-7)
+    np.testing.assert_allclose(reused.position, fresh.position, rtol=0, atol=1e-9)

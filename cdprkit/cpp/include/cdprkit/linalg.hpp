@@ -137,9 +137,26 @@ bool select_rows(int M, int n, const double* J, const RowList& forced, RowList& 
         for (int j = 0; j < n; ++j) q[j] /= norm;
         rows.push_back(r);
         used[r] = 1;
-        for (int o = 0; o < M; ++o) {
-            if (used[o]) continue;
-            double* v = res.data() + o * n;
+        // The remaining rows four at a time: four independent dot products in flight instead of
+        // one chain (each row's own operations, in the same order: the same bits).
+        Scratch<int, 32> rest(M);
+        int count = 0;
+        for (int o = 0; o < M; ++o)
+            if (!used[o]) rest[count++] = o;
+        int k = 0;
+        for (; k + 4 <= count; k += 4) {
+            double* v[4] = {res.data() + rest[k] * n, res.data() + rest[k + 1] * n, res.data() + rest[k + 2] * n,
+                            res.data() + rest[k + 3] * n};
+            for (int pass = 0; pass < 2; ++pass) {
+                double d[4] = {0.0, 0.0, 0.0, 0.0};
+                for (int j = 0; j < n; ++j)
+                    for (int b = 0; b < 4; ++b) d[b] += q[j] * v[b][j];
+                for (int b = 0; b < 4; ++b)
+                    for (int j = 0; j < n; ++j) v[b][j] -= d[b] * q[j];
+            }
+        }
+        for (; k < count; ++k) {
+            double* v = res.data() + rest[k] * n;
             for (int pass = 0; pass < 2; ++pass) {
                 double d = dot(n, q, v);
                 for (int j = 0; j < n; ++j) v[j] -= d * q[j];
@@ -200,6 +217,34 @@ inline void lu_solve(int n, const double* LU, const int* piv, double* b) {
         for (int j = r + 1; j < n; ++j) s -= LU[r * n + j] * b[j];
         b[r] = s / LU[r * n + r];
     }
+}
+
+// Inverse of A from lu_factor's factors: P I, then L and U solved for all n columns at once (row
+// operations on whole rows, which vectorise). False when something is not finite.
+inline bool lu_inverse(int n, const double* LU, const int* piv, double* inv) {
+    std::fill(inv, inv + n * n, 0.0);
+    for (int i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (int c = 0; c < n; ++c)
+        if (piv[c] != c)
+            for (int j = 0; j < n; ++j) std::swap(inv[c * n + j], inv[piv[c] * n + j]);
+    for (int c = 0; c < n; ++c)
+        for (int r = c + 1; r < n; ++r) {
+            const double l = LU[r * n + c];
+            if (l != 0.0)
+                for (int j = 0; j < n; ++j) inv[r * n + j] -= l * inv[c * n + j];
+        }
+    for (int r = n - 1; r >= 0; --r) {
+        for (int k = r + 1; k < n; ++k) {
+            const double u = LU[r * n + k];
+            if (u != 0.0)
+                for (int j = 0; j < n; ++j) inv[r * n + j] -= u * inv[k * n + j];
+        }
+        const double d = 1.0 / LU[r * n + r];
+        for (int j = 0; j < n; ++j) inv[r * n + j] *= d;
+    }
+    for (int i = 0; i < n * n; ++i)
+        if (!std::isfinite(inv[i])) return false;
+    return true;
 }
 
 }  // namespace linalg

@@ -43,6 +43,10 @@ struct SolverParams {
     // Proven domains grown over wide boxes when the subsystem is injective there (Prover::widen): the
     // fast path's wide-box proof, and boxes next to a proof decided without bisecting them.
     bool widen = true;
+    // fast_proof: start from the last such solve's square subsystem (the same workspace's) while its
+    // Newton pivots stay within a factor 2 of those it had when chosen, else choose again: for
+    // streams of nearby poses (the tracker). The results then depend on the solves before.
+    bool reuse_rows = false;
     // Instead of the branch and bound (length tolerance, noisy lengths): a witness pose and a linear
     // enclosure of every pose within the tolerance in the region grown by `growth` times the spread
     // the tolerance allows (|Z| times the target radii at the least-squares fit); statuses unique,
@@ -167,15 +171,17 @@ class Prover {
     Proof prove_at(const double* xt, double radius, const Box& region);
     // Proof on exactly the domain x (xt in x, no inflation): failed unless Krawczyk maps x into its
     // interior, i.e. unless the whole of x is a uniqueness domain.
-    // rows: the square subsystem to use (chosen at xt when null).
-    Proof prove_domain(const double* xt, const Box& x, const Rows* rows = nullptr);
+    // rows: the square subsystem to use (chosen at xt when null); Y (with rows): its preconditioner,
+    // an approximate inverse of the subsystem's Jacobian near xt (J(xt)^-1 computed here when null).
+    Proof prove_domain(const double* xt, const Box& x, const Rows* rows = nullptr, const double* Y = nullptr);
     // Proofs on boxes around xt that hold x, 1.5x, 3x, ... the farthest distance from xt to x, up
     // to half the prove size: for a length tolerance whose poses spread beyond x. The first
     // solution wins; a box shown empty is returned unless a wider one holds a solution.
-    Proof prove_around(const double* xt, const Box& x, const Rows* rows = nullptr);
+    Proof prove_around(const double* xt, const Box& x, const Rows* rows = nullptr, const double* Y = nullptr);
     // Point Newton iterations on a square subsystem (chosen at the start, returned in rows_used)
-    // from x (n values, in place); false when they do not converge.
-    bool newton(double* x, Rows* rows_used = nullptr);
+    // from x (n values, in place); false when they do not converge. Y (n x n, optional): the inverse
+    // of the last iteration's Jacobian, a preconditioner for proofs around the result.
+    bool newton(double* x, Rows* rows_used = nullptr, double* Y = nullptr);
     // A parametric proof's domain grown to hull(domain, x) when its subsystem is injective there
     // (subsystem_injective): the zero it holds for every target value is then the only one of the
     // hull, so the hull is a uniqueness domain and S in it lies in the proof's box. False (p
@@ -189,6 +195,10 @@ class Prover {
     Proof prove_wide(const double* xt, const Box& x, const Rows& rows);
 
   private:
+    enum class NewtonEnd { converged, failed, poor_rows };
+    // Newton on the given rows from x (in place). min_quality: the first factorisation's pivot
+    // ratio (min / max |U_ii|) below which it stops with poor_rows; quality (optional): that ratio.
+    NewtonEnd newton_on(const Rows& rows, double* x, double* Y, double min_quality, double* quality);
     // narrow[rows] := g_rows at the weighted least-squares fit `fit` (n values) of all equations
     // (from start).
     bool least_squares_targets(const Rows& rows, const double* start, std::vector<Interval>& narrow, double* fit);
@@ -213,6 +223,8 @@ class Prover {
     std::vector<double> weights_;
     std::vector<char> in_rows_;
     PoseCables cables_;          // for rigid_witness
+    Rows last_rows_;             // reuse_rows: the last chosen subsystem, and its pivot ratio then
+    double last_quality_ = 0.0;
 };
 
 // The enclose path (length tolerance): about S, the rigid poses u = (r, XYZ angles) in a searched
