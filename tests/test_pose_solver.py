@@ -247,3 +247,19 @@ def test_reusing_the_square_subsystem_keeps_statuses_and_enclosures(ipanema3_bun
     assert np.all(widths[1] <= 4.0 * widths[0]) and np.all(widths[0] <= 4.0 * widths[1])
     assert np.all(widths[1] < 1e-7)
     np.testing.assert_allclose(reused.position, fresh.position, rtol=0, atol=1e-9)
+
+
+def test_result_of_is_the_dataclass_result():
+    """Result.of (bundle.solve's fast constructor) builds what Result(...) builds, and refuses what
+    Result(...) refuses: a misspelt field, a missing status."""
+    from cdprkit.fk.results import Result
+
+    values = dict(status="unique", method="certified", position=np.arange(3.0), boxes=1, time_s=1e-5, tolerance=0.0)
+    fast, slow = Result.of(**values), Result(**values)
+    assert repr(fast) == repr(slow) and fast.certified and fast.enclosure_width is not None
+    with pytest.raises(TypeError):
+        Result.of(status="unique", positon=np.arange(3.0))
+    with pytest.raises(TypeError):
+        Result.of(method="certified")
+    with pytest.raises(AttributeError):  # still frozen
+        fast.status = "none"

@@ -47,6 +47,7 @@ FORMAT_VERSION = 2  # 2: core.json added
 MANIFEST = "manifest.json"
 CORE = "core.json"
 SELF_HASH = "manifest_sha256"
+_BATCH_ONLY = frozenset({"threads", "start_points", "prove_none"})  # options only solve_many has
 REQUIRED_FILES = ("geometry.yaml", CORE, "reference_points.json", "network.safetensors", "lm/lm_solve.casadi")
 MANIFEST_KEYS = ("format_version", "cdprkit_version", "geometry", "pipeline", "stages", "bounds", "errors", "files", SELF_HASH)
 
@@ -172,8 +173,8 @@ class Bundle:
         The certified method runs in one compiled call (cdprkit.fk.pose_solver), for exact lengths
         and with a tolerance (the enclose path); the same result as `solve_many` on one row, which
         runs the other methods, tolerance="auto" and the batch-only options."""
-        compiled = not isinstance(options.get("tolerance"), str)
-        if method == "certified" and compiled and not {"threads", "start_points", "prove_none"} & options.keys():
+        if method == "certified" and (not options or (not isinstance(options.get("tolerance"), str)
+                                                      and not _BATCH_ONLY.intersection(options))):
             return self._pose_solver.solve(lengths, **options)
         lengths = np.asarray(lengths, dtype=float)
         if lengths.shape != (self.geometry.num_cables,):

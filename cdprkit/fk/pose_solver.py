@@ -26,9 +26,10 @@ def _result(raw: tuple) -> Result:
     if enclose is not None:  # the enclose path (a length tolerance): the fit's figures
         residuals, worst, angle_box, _ = enclose
         worst = None if worst < 0 else worst
-    return Result(status=_NAMES[code], method="certified", position=position, rotation=rotation,
-                  position_box=position_box, boxes=boxes, time_s=time_s, max_residual=residual, reason=reason,
-                  residuals=residuals, worst_cable=worst, angle_box=angle_box, injective=injective, tolerance=tolerance)
+    return Result.of(status=_NAMES[code], method="certified", position=position, rotation=rotation,
+                     position_box=position_box, boxes=boxes, time_s=time_s, max_residual=residual, reason=reason,
+                     residuals=residuals, worst_cable=worst, angle_box=angle_box, injective=injective,
+                     tolerance=tolerance)
 
 
 class PoseSolver:

@@ -10,7 +10,7 @@ compiled core (`cdprkit._core`) and docs/interval.md says what each proves; `lm`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 
@@ -79,6 +79,18 @@ class Result:
     injective: bool | None = None                # injectivity proven too (tolerance path)
     tolerance: float | None = None               # the length tolerance used (metres; certified methods)
 
+    @classmethod
+    def of(cls, **values) -> "Result":
+        """The same Result as Result(**values), built without the frozen dataclass __init__ (one
+        guarded setattr per field, about 2 µs: a third of the Python share of one `bundle.solve`)."""
+        result = object.__new__(cls)
+        state = result.__dict__
+        state.update(_RESULT_DEFAULTS)
+        state.update(values)
+        if len(state) != _RESULT_FIELD_COUNT:  # a misspelt or missing (status) field
+            raise TypeError(f"Result.of: unknown or missing fields in {sorted(values)}")
+        return result
+
     @property
     def best(self) -> Solution | None:
         """The first proven solution, else the first undecided one, else None."""
@@ -96,6 +108,10 @@ class Result:
     @property
     def certified(self) -> bool:
         return self.method in CERTIFYING_METHODS and self.status in CERTIFYING_STATUSES
+
+
+_RESULT_DEFAULTS = {f.name: f.default for f in fields(Result) if f.default is not MISSING}
+_RESULT_FIELD_COUNT = len(fields(Result))
 
 
 # What the earlier releases called the two scalar results; the same type now.

@@ -5,7 +5,8 @@
 Poses in the paper's test region; warm bundle (one solve first). For each pose, the compiled time
 is the result's own time_s (network pass + certified solve, measured in C++), the call latency is
 perf_counter around `bundle.solve`; both are measured on the same calls, so their ratio holds on a
-busy machine. Also runs the batch path (`solve_many`, one thread) on the same poses for comparison.
+busy machine. Then runs the batch path (`solve_many`, one thread) on the same poses, in a loop of
+its own, for comparison.
 Goal: median latency <= 1.5 x median compiled time.
 """
 
@@ -39,17 +40,22 @@ def main() -> None:
     figures = {key: np.empty(len(rows)) for key in
                ("bundle.solve compiled", "bundle.solve latency", "solve_many(1 row) time_s", "solve_many(1 row) latency")}
     statuses: dict[str, int] = {}
+    statuses_many: dict[str, int] = {}
+    # Two loops, not one interleaved: a controller calls bundle.solve back to back, and solve_many's
+    # ~300 µs of numpy between two calls would leave each one with cold caches.
     for k, row in enumerate(rows):
         start = time.perf_counter()
         result = bundle.solve(row)
         figures["bundle.solve latency"][k] = time.perf_counter() - start
         figures["bundle.solve compiled"][k] = result.time_s
         statuses[result.status] = statuses.get(result.status, 0) + 1
+    for k, row in enumerate(rows):
         start = time.perf_counter()
         before = bundle.solve_many(row[None], threads=1)[0]
         figures["solve_many(1 row) latency"][k] = time.perf_counter() - start
         figures["solve_many(1 row) time_s"][k] = before.time_s
-        assert before.status == result.status
+        statuses_many[before.status] = statuses_many.get(before.status, 0) + 1
+    assert statuses_many == statuses, (statuses_many, statuses)
     print(f"{machine()}\nbundle {bundle.path}, {args.poses} poses (seed {args.seed}), statuses {statuses}")
     print(f"{'':28}{'median':>10}{'mean':>10}{'p99':>10}")
     for label, values in figures.items():
