@@ -54,6 +54,7 @@ class SolverParams:
     fast_proof: bool
     widen: bool  # proven domains grown over wide boxes by injectivity (H-matrix test)
     reuse_rows: bool
+    model_rows: bool  # fast proof: the model's square subsystem (home pose) while well conditioned
     enclose: bool  # length tolerance: witness and enclosure in pose coordinates, no branching
     growth: float  # enclose: the pose box's reach beyond the fit, in spreads
     enclose_ratio: float  # enclose: contract again while the box keeps less than this

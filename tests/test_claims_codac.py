@@ -32,6 +32,7 @@ solver's own tests cover many more poses against the true pose.
 import contextlib
 import ctypes
 import ctypes.util
+import itertools
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -358,7 +359,9 @@ def box_holds_every_solution(eqs, domain, box, T, iterations=60, max_boxes=2000)
     equation's CtcInverse (every zero of X stays in X) until X is inside the box; "contraction, slack":
     the same inside the box widened by BOX_SLACK (exact lengths: the solver's box is then the hull of
     a solution set ~1e-9 m wide, and codac's targets are wider than the solver's by its MODEL_SLACK,
-    so its fix point sticks out by up to ~1e-13 m); "paving": codac empties domain minus box; None:
+    so its fix point sticks out by up to ~1e-13 m); "contraction, every subsystem": the same with X
+narrowed by the Krawczyk image of every square subsystem (the pair equations and any n - npairs
+cables) in turn; "paving": codac empties domain minus box; None:
     not proven (max_boxes ran out)."""
     B = box_of(box)
     if krawczyk_proves(eqs, B, T):
@@ -380,6 +383,27 @@ def box_holds_every_solution(eqs, domain, box, T, iterations=60, max_boxes=2000)
             break
     if X.is_subset(widened):
         return "contraction, slack"
+    # Every square subsystem's Krawczyk image holds every zero of the full system in X: their
+    # intersection approaches the full system's own solution set, not one subsystem's wider one
+    # (the solver may have enclosed the zeros of another subsystem than codac's choice at X.mid).
+    cables = eqs.n - (eqs.M - eqs.m)
+    subsystems = [list(c) + list(range(eqs.m, eqs.M)) for c in itertools.combinations(range(eqs.m), cables)]
+    for _ in range(iterations):
+        if X.is_subset(widened):
+            return "contraction, every subsystem"
+        before = X.max_diam()
+        for rows in subsystems:
+            K = krawczyk(eqs, X, T, rows)
+            if K is not None:
+                X &= K
+        for ctc in ctcs:
+            ctc.contract(X)
+        if X.is_empty():
+            return None
+        if X.max_diam() > 0.999 * before:
+            break
+    if X.is_subset(widened):
+        return "contraction, every subsystem"
     return "paving" if empties(ctcs, minus([box_of(domain)], B), max_boxes)[0] == "empty" else None
 
 

@@ -117,7 +117,7 @@ def test_tracker_proves_poses_near_the_edge_of_its_box_in_one_test(ipanema3_bund
     """On this stretch of bench_tracker.py's trajectory (seed 0, 0.69-0.76 s, its limits) the new
     pose lies near the edge of the box the limits allow around the last one: there the one-box
     Krawczyk test fails and, without the wide-domain proof (widen=False) and with the subsystem
-    chosen afresh each time (reuse_rows=False), the branch and bound runs (predict=False, the box
+    chosen afresh each time by Gram-Schmidt (reuse_rows=False, model_rows=False), the branch and bound runs (predict=False, the box
     before). Centred on the predicted pose, the box, which still holds the limits' box, is decided
     by that one test; with the wide-domain proof (the default) the box around the last pose is
     decided at once as well (Krawczyk near the pose, injectivity over the rest of the box). The
@@ -129,7 +129,7 @@ def test_tracker_proves_poses_near_the_edge_of_its_box_in_one_test(ipanema3_bund
     counts = {}
     for predict, widen in ((False, False), (True, False), (False, True)):
         tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict, widen=widen,
-                                          reuse_rows=False)
+                                          reuse_rows=False, model_rows=False)
         for k in range(len(t)):
             result = tracker.solve(lengths[k], t[k])
             assert result.status == "unique", result.reason

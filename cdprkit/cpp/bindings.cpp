@@ -141,6 +141,8 @@ void bind_solver_params(nb::module_& mod) {
     field(cls, names, "widen", &SolverParams::widen,
           "proven domains grown over wide boxes by injectivity (an H-matrix test), instead of bisecting");
     field(cls, names, "reuse_rows", &SolverParams::reuse_rows, "fast proof: the last solve's square subsystem while it stays well conditioned");
+    field(cls, names, "model_rows", &SolverParams::model_rows,
+          "fast proof: the square subsystem chosen once per model (home pose) while it stays well conditioned");
     field(cls, names, "enclose", &SolverParams::enclose, "length tolerance: witness and enclosure, no branching");
     field(cls, names, "growth", &SolverParams::growth, "enclose: pose box reach beyond the fit, in spreads");
     field(cls, names, "enclose_ratio", &SolverParams::enclose_ratio, "enclose: contract again below this fraction");

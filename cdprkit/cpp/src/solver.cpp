@@ -115,6 +115,42 @@ Prover::Prover(const Problem& pb, const SolverParams& params)
       in_rows_(pb.model->M),
       cables_(pose_cables(*pb.model)) {  // built here, not on first use: a solve allocates nothing
     around_limit_ = 0.5 * params.prove_size * platform_size(*pb.model);
+    choose_model_rows();
+}
+
+// The home pose's reference points (identity rotation, origin at the anchors' centroid): a point
+// that depends on the model alone, where the model's square subsystem is chosen once.
+void Prover::choose_model_rows() {
+    const FKModel& md = *pb_.model;
+    const int n = md.n;
+    double centre[3] = {0.0, 0.0, 0.0}, x[max_unknowns], J[max_unknowns * max_unknowns];
+    for (int i = 0; i < md.m; ++i)
+        for (int d = 0; d < 3; ++d) centre[d] += md.anchors[3 * i + d] / md.m;
+    for (int k = 0; k < md.f; ++k)
+        for (int d = 0; d < 3; ++d) x[3 * k + d] = md.body[3 * k + d] + centre[d];
+    Rows rows;
+    if (!choose_square_rows(pb_, x, rows)) return;
+    int piv[max_unknowns];
+    for (int r = 0; r < n; ++r) equation_gradient(md, rows[r], x, J + r * n);
+    if (!linalg::lu_factor(n, J, piv)) return;
+    const double q = linalg::lu_pivot_ratio(n, J);
+    if (!(q > 0.0)) return;
+    model_rows_ = rows;
+    model_quality_ = q;
+}
+
+bool Prover::newton_fast(double* x, Rows* rows_used, double* Y) {
+    const int n = pb_.model->n;
+    if (params_.model_rows && !params_.reuse_rows && static_cast<int>(model_rows_.size()) == n) {
+        double start[max_unknowns];
+        std::copy(x, x + n, start);
+        if (newton_on(model_rows_, x, Y, 0.5 * model_quality_, nullptr) == NewtonEnd::converged) {
+            if (rows_used) *rows_used = model_rows_;
+            return true;
+        }
+        std::copy(start, start + n, x);  // poorly conditioned here, or no convergence: the greedy choice
+    }
+    return newton(x, rows_used, Y);
 }
 
 bool Prover::newton(double* x, Rows* rows_used, double* Y) {
@@ -157,12 +193,7 @@ Prover::NewtonEnd Prover::newton_on(const Rows& rows, double* x, double* Y, doub
         }
         if (!linalg::lu_factor(n, J, piv)) return min_quality > 0.0 ? NewtonEnd::poor_rows : NewtonEnd::failed;
         if (it == 0 && (quality || min_quality > 0.0)) {
-            double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
-            for (int i = 0; i < n; ++i) {
-                lo = std::min(lo, std::fabs(J[i * n + i]));
-                hi = std::max(hi, std::fabs(J[i * n + i]));
-            }
-            const double q = lo / hi;  // lu_factor succeeded: hi > 0
+            const double q = linalg::lu_pivot_ratio(n, J);
             if (quality) *quality = q;
             if (!(q >= min_quality)) return NewtonEnd::poor_rows;
         }
@@ -642,7 +673,7 @@ bool decide_at_once(Prover& prover, Contractor& contractor, const Box& region, S
     for (int i = 0; i < n; ++i) xt[i] = region[i].mid();
     Rows rows;  // the square subsystem and the preconditioner of Newton serve the proof as well
     double Y[max_unknowns * max_unknowns];
-    if (!prover.newton(xt, &rows, Y)) return false;
+    if (!prover.newton_fast(xt, &rows, Y)) return false;
     Proof p;
     if (contains(region, xt)) p = prover.prove_domain(xt, region, &rows, Y);
     if (p.kind != Proof::solution) {

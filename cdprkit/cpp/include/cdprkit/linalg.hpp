@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 namespace cdprkit {
@@ -182,6 +183,17 @@ bool select_rows(int M, int n, const double* J, const RowList& forced, RowList& 
         if (best < 0 || !take(best)) return false;
     }
     return true;
+}
+
+// min / max |U_ii| of an LU factorisation (lu_factor's output): how well conditioned the
+// subsystem is, compared between points for the same rows.
+inline double lu_pivot_ratio(int n, const double* LU) {
+    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+    for (int i = 0; i < n; ++i) {
+        lo = std::min(lo, std::fabs(LU[i * n + i]));
+        hi = std::max(hi, std::fabs(LU[i * n + i]));
+    }
+    return hi > 0.0 ? lo / hi : 0.0;
 }
 
 // LU factorisation with partial pivoting of the n x n matrix A (in place), for Newton steps.

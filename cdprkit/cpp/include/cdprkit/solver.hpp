@@ -47,6 +47,11 @@ struct SolverParams {
     // Newton pivots stay within a factor 2 of those it had when chosen, else choose again: for
     // streams of nearby poses (the tracker). The results then depend on the solves before.
     bool reuse_rows = false;
+    // fast_proof (unless reuse_rows): Newton first on the square subsystem chosen once per model, at
+    // the home pose (identity rotation, origin at the anchors' centroid), while the first LU's pivot
+    // ratio stays at least half what it was there; else the greedy choice at the start point. It
+    // depends on the model only: the results depend on the input only.
+    bool model_rows = true;
     // Instead of the branch and bound (length tolerance, noisy lengths): a witness pose and a linear
     // enclosure of every pose within the tolerance in the region grown by `growth` times the spread
     // the tolerance allows (|Z| times the target radii at the least-squares fit); statuses unique,
@@ -182,6 +187,8 @@ class Prover {
     // from x (n values, in place); false when they do not converge. Y (n x n, optional): the inverse
     // of the last iteration's Jacobian, a preconditioner for proofs around the result.
     bool newton(double* x, Rows* rows_used = nullptr, double* Y = nullptr);
+    // newton, first on the model's subsystem (model_rows) when the option is on: the fast path's.
+    bool newton_fast(double* x, Rows* rows_used, double* Y);
     // A parametric proof's domain grown to hull(domain, x) when its subsystem is injective there
     // (subsystem_injective): the zero it holds for every target value is then the only one of the
     // hull, so the hull is a uniqueness domain and S in it lies in the proof's box. False (p
@@ -196,6 +203,7 @@ class Prover {
 
   private:
     enum class NewtonEnd { converged, failed, poor_rows };
+    void choose_model_rows();  // model_rows_ and model_quality_, at construction
     // Newton on the given rows from x (in place). min_quality: the first factorisation's pivot
     // ratio (min / max |U_ii|) below which it stops with poor_rows; quality (optional): that ratio.
     NewtonEnd newton_on(const Rows& rows, double* x, double* Y, double min_quality, double* quality);
@@ -225,6 +233,8 @@ class Prover {
     PoseCables cables_;          // for rigid_witness
     Rows last_rows_;             // reuse_rows: the last chosen subsystem, and its pivot ratio then
     double last_quality_ = 0.0;
+    Rows model_rows_;            // model_rows: the subsystem chosen at the home pose (empty: none), its pivot ratio there
+    double model_quality_ = 0.0;
 };
 
 // The enclose path (length tolerance): about S, the rigid poses u = (r, XYZ angles) in a searched
