@@ -676,6 +676,14 @@ bool decide_at_once(Prover& prover, Contractor& contractor, const Box& region, S
     if (!prover.newton_fast(xt, &rows, Y)) return false;
     Proof p;
     if (contains(region, xt)) p = prover.prove_domain(xt, region, &rows, Y);
+    if (p.kind != Proof::solution && prover.is_model_rows(rows)) {
+        // The model's subsystem failed here (on CaRoCa on half the poses): the one chosen at this
+        // start, as without model_rows, before the wider proofs below.
+        for (int i = 0; i < n; ++i) xt[i] = region[i].mid();
+        if (!prover.newton(xt, &rows, Y)) return false;
+        p = Proof();
+        if (contains(region, xt)) p = prover.prove_domain(xt, region, &rows, Y);
+    }
     if (p.kind != Proof::solution) {
         // With a length tolerance the poses it allows can spread beyond the region and the Newton
         // point (a fit of noisy lengths) can lie outside it: a box around the Newton point that

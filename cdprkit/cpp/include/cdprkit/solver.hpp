@@ -189,6 +189,13 @@ class Prover {
     bool newton(double* x, Rows* rows_used = nullptr, double* Y = nullptr);
     // newton, first on the model's subsystem (model_rows) when the option is on: the fast path's.
     bool newton_fast(double* x, Rows* rows_used, double* Y);
+    // Whether `rows` is the model's subsystem (model_rows): the fast path then tries the greedy
+    // choice at the Newton start too before anything wider, since one choice for the whole
+    // workspace fails the one-box test where the local one may not.
+    bool is_model_rows(const Rows& rows) const {
+        return !model_rows_.empty() && rows.size() == model_rows_.size() &&
+               std::equal(rows.begin(), rows.end(), model_rows_.begin());
+    }
     // A parametric proof's domain grown to hull(domain, x) when its subsystem is injective there
     // (subsystem_injective): the zero it holds for every target value is then the only one of the
     // hull, so the hull is a uniqueness domain and S in it lies in the proof's box. False (p
