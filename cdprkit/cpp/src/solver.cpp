@@ -140,31 +140,27 @@ void Prover::choose_model_rows() {
 }
 
 bool Prover::newton_fast(double* x, Rows* rows_used, double* Y) {
+    if (params_.model_rows && !params_.reuse_rows && newton_kept(model_rows_, model_quality_, x, rows_used, Y))
+        return true;
+    return newton(x, rows_used, Y);  // poorly conditioned here, or no convergence: the greedy choice
+}
+
+bool Prover::newton_kept(const Rows& kept, double quality, double* x, Rows* rows_used, double* Y) {
     const int n = pb_.model->n;
-    if (params_.model_rows && !params_.reuse_rows && static_cast<int>(model_rows_.size()) == n) {
-        double start[max_unknowns];
-        std::copy(x, x + n, start);
-        if (newton_on(model_rows_, x, Y, 0.5 * model_quality_, nullptr) == NewtonEnd::converged) {
-            if (rows_used) *rows_used = model_rows_;
-            return true;
-        }
-        std::copy(start, start + n, x);  // poorly conditioned here, or no convergence: the greedy choice
+    if (static_cast<int>(kept.size()) != n) return false;
+    double start[max_unknowns];
+    std::copy(x, x + n, start);
+    if (newton_on(kept, x, Y, 0.5 * quality, nullptr) == NewtonEnd::converged) {
+        if (rows_used) *rows_used = kept;
+        return true;
     }
-    return newton(x, rows_used, Y);
+    std::copy(start, start + n, x);  // x as it came, for the choice the caller falls back to
+    return false;
 }
 
 bool Prover::newton(double* x, Rows* rows_used, double* Y) {
-    const int n = pb_.model->n;
-    if (params_.reuse_rows && static_cast<int>(last_rows_.size()) == n) {
-        double start[max_unknowns];
-        std::copy(x, x + n, start);
-        if (newton_on(last_rows_, x, Y, 0.5 * last_quality_, nullptr) == NewtonEnd::converged) {
-            if (rows_used) *rows_used = last_rows_;
-            return true;
-        }
-        std::copy(start, start + n, x);  // poorly conditioned here, or no convergence: choose again
-    }
-    Rows rows;
+    if (params_.reuse_rows && newton_kept(last_rows_, last_quality_, x, rows_used, Y)) return true;
+    Rows rows;  // none kept, or poorly conditioned here, or no convergence: choose again
     if (!choose_square_rows(pb_, x, rows)) return false;
     if (rows_used) *rows_used = rows;
     double quality = 0.0;

@@ -214,6 +214,9 @@ class Prover {
     // Newton on the given rows from x (in place). min_quality: the first factorisation's pivot
     // ratio (min / max |U_ii|) below which it stops with poor_rows; quality (optional): that ratio.
     NewtonEnd newton_on(const Rows& rows, double* x, double* Y, double min_quality, double* quality);
+    // Newton on a kept subsystem (the model's, or the last solve's) while the first LU's pivot ratio
+    // stays at least half `quality`, the ratio it had when chosen; false (x restored) otherwise.
+    bool newton_kept(const Rows& kept, double quality, double* x, Rows* rows_used, double* Y);
     // narrow[rows] := g_rows at the weighted least-squares fit `fit` (n values) of all equations
     // (from start).
     bool least_squares_targets(const Rows& rows, const double* start, std::vector<Interval>& narrow, double* fit);
