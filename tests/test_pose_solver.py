@@ -126,28 +126,26 @@ def test_tracker_proves_poses_near_the_edge_of_its_box_in_one_test(ipanema3_bund
     t = np.arange(690, 760) * 1e-3
     positions, angles = Trajectory.random(geometry.workspace, seed=0).at(t)
     lengths = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
-    counts = {}
-    for predict, widen in ((False, False), (True, False), (False, True)):
-        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict, widen=widen,
-                                          reuse_rows=False, model_rows=False)
+
+    def tracked(**options):
+        """The stretch through a fresh tracker: every pose unique and enclosed, every one but the first tracked."""
+        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, **options)
         for k in range(len(t)):
             result = tracker.solve(lengths[k], t[k])
             assert result.status == "unique", result.reason
             lo, hi = result.position_box[:, 0], result.position_box[:, 1]
             assert np.all((lo <= positions[k]) & (positions[k] <= hi))
         assert tracker.tracked == len(t) - 1
-        counts[predict, widen] = tracker.at_once
+        return tracker
+
+    counts = {}
+    for predict, widen in ((False, False), (True, False), (False, True)):
+        counts[predict, widen] = tracked(predict=predict, widen=widen, reuse_rows=False, model_rows=False).at_once
     assert counts[False, False] < 0.5 * (len(t) - 1), counts  # the edge case is real on this stretch
     assert counts[True, False] == len(t) - 1, counts  # every tracked pose proven by the first test
     assert counts[False, True] == len(t) - 1, counts  # ... or by the wide-domain proof
     for predict in (False, True):  # the default, the subsystem kept while it stays good
-        tracker = ipanema3_bundle.tracker(max_speed=2.13, max_angular_speed=0.33, predict=predict)
-        for k in range(len(t)):
-            result = tracker.solve(lengths[k], t[k])
-            assert result.status == "unique", result.reason
-            lo, hi = result.position_box[:, 0], result.position_box[:, 1]
-            assert np.all((lo <= positions[k]) & (positions[k] <= hi))
-        assert tracker.at_once == len(t) - 1
+        assert tracked(predict=predict).at_once == len(t) - 1
 
 
 def test_tracker_box_still_holds_what_the_limits_allow_when_the_motion_turns(ipanema3_bundle):
