@@ -77,23 +77,33 @@ int main(int argc, char** argv) {
     }
     std::vector<double> xt(std::size_t(N) * n), Y(std::size_t(N) * n * n);
     std::vector<Rows> rows(N);
+    // The steps of the one-box fast path (decide_at_once): Newton on the model's square subsystem,
+    // whose last LU gives the preconditioner, then the proof on the calibrated box (b, the test,
+    // and finish: the tight box around the Newton point, its refinement, the existence check).
     report("targets (fill_problem)", [&](int k) { fill_problem(md, &lengths[std::size_t(k) * m], regions[k], params, problems[k]); });
-    report("square subsystem (choose rows)", [&](int k) {
-        double x[max_unknowns];
-        for (int i = 0; i < n; ++i) x[i] = regions[k][i].mid();
-        choose_square_rows(problems[k], x, rows[k]);
-    });
-    report("point Newton (rows included)", [&](int k) {
+    report("Newton + Y (model rows)", [&](int k) {
         double* x = &xt[std::size_t(k) * n];
         for (int i = 0; i < n; ++i) x[i] = regions[k][i].mid();
-        provers[k]->newton(x, &rows[k]);
+        provers[k]->newton_fast(x, &rows[k], &Y[std::size_t(k) * n * n]);
     });
-    report("preconditioner", [&](int k) { preconditioner(problems[k], rows[k], &xt[std::size_t(k) * n], &Y[std::size_t(k) * n * n]); });
+    std::vector<KrawczykConstant> bc(N);
+    report("constant term b", [&](int k) {
+        krawczyk_constant(problems[k], rows[k], problems[k].targets, &xt[std::size_t(k) * n], &Y[std::size_t(k) * n * n], bc[k]);
+    });
     report("Krawczyk test on the box", [&](int k) {
-        Box K = krawczyk(problems[k], rows[k], problems[k].targets, regions[k], &xt[std::size_t(k) * n], &Y[std::size_t(k) * n * n]);
+        Box K = krawczyk(problems[k], rows[k], regions[k], &xt[std::size_t(k) * n], &Y[std::size_t(k) * n * n], bc[k]);
         asm volatile("" ::"r"(K.data()) : "memory");
     });
-    report("proof on the box (prove_domain)", [&](int k) { Proof q = provers[k]->prove_domain(&xt[std::size_t(k) * n], regions[k], &rows[k]); });
+    report("proof on the box (prove_domain)", [&](int k) {
+        Proof q = provers[k]->prove_domain(&xt[std::size_t(k) * n], regions[k], &rows[k], &Y[std::size_t(k) * n * n]);
+        asm volatile("" ::"r"(q.box.data()) : "memory");
+    });
+    report("greedy rows (fallback only)", [&](int k) {
+        double x[max_unknowns];
+        Rows r;
+        for (int i = 0; i < n; ++i) x[i] = regions[k][i].mid();
+        choose_square_rows(problems[k], x, r);
+    });
     FILE* out = std::fopen(argv[3], "w");
     if (!out) return 1;
     for (int k = 0; k < N; ++k) {

@@ -299,8 +299,9 @@ Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint
     KrawczykConstant bc;  // b at xt: computed once, for this test and the refinement's first one
     krawczyk_constant(pb_, rows, pb_.targets, xt, Y, bc);
     bool linearised = false;
-    Box K = krawczyk(pb_, rows, x, xt, Y, bc, &linearised);
-    if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true, &bc);
+    KrawczykMatrix B;  // I - Y J(x): it serves finish's tight box inside x too
+    Box K = krawczyk(pb_, rows, x, xt, Y, bc, &linearised, &B);
+    if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true, &bc, &B);
     double b_radius[max_unknowns] = {};  // stays 0 when nothing finite came out (then K proves nothing)
     if (linearised) std::copy(bc.r, bc.r + n, b_radius);
     // The parametric test cannot hold when a length tolerance spreads the subsystem's zeros (the
@@ -400,7 +401,7 @@ bool Prover::rigid_witness(const double* xt, const Box& domain, Box& witness) {
 }
 
 Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const Box& domain, const Box& K,
-                     bool parametric, const KrawczykConstant* b) {
+                     bool parametric, const KrawczykConstant* b, const KrawczykMatrix* on_domain) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
     Proof out;
@@ -420,14 +421,16 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     // holds the subsystem's zero for every target value (existence in B; uniqueness in the
     // domain), so the refinement can start from B n K(B), near the floor, instead of from the
     // whole domain (one Krawczyk step instead of several). Otherwise it starts from the domain.
-    // K(B) is taken around xt (in B) with the domain test's b: no new evaluation of the equations.
+    // K(B) is taken around xt (in B) with the domain test's b: no new evaluation of the equations;
+    // and with the domain test's matrix when given (it encloses Y J over the domain, so over B:
+    // a matrix-vector product instead of a new Jacobian and matrix product).
     Box start = intersect(domain, K);
     bool tight = false;
     if (parametric && b && b->finite) {
         Box B(n);
         for (int i = 0; i < n; ++i) B[i] = Interval(xt[i]) + Interval(-(4.0 * b->r[i] + 16.0 * noise), 4.0 * b->r[i] + 16.0 * noise);
         if (subset_of(B, start)) {
-            Box KB = krawczyk(pb_, rows, B, xt, Y, *b);
+            Box KB = on_domain ? krawczyk_image(n, *on_domain, *b, B, xt) : krawczyk(pb_, rows, B, xt, Y, *b);
             tight = interior_of(KB, B);
             if (tight) start = intersect(B, KB);
         }

@@ -254,29 +254,46 @@ inline bool linearise(const Problem& pb, const Rows& rows, const std::vector<Int
     return true;
 }
 
-// Krawczyk operator K(X) = xt + b + (I - A)(X - xt), with A, b from the linearisation (b given,
-// computed at the same xt, with the same rows, targets and Y).
-// If K(X) lies in the interior of X, the subsystem has exactly one zero in X for every value of
-// the targets (parametric Krawczyk); in any case every zero in X lies in K(X). Nothing finite to
-// compute: K is the whole space (no proof, no contraction). linearised (optional): whether A and b
-// were finite.
-inline Box krawczyk(const Problem& pb, const Rows& rows, const Box& X, const double* xt, const double* Y,
-                    const KrawczykConstant& b, bool* linearised = nullptr) {
+// The Krawczyk operator's matrix on X: I - A, A = Y J_rows(X), in midpoint-radius form. It
+// encloses I - Y J(x) for every x in X, so it also serves the operator on any box inside X.
+struct KrawczykMatrix {
+    double m[max_unknowns * max_unknowns], r[max_unknowns * max_unknowns];
+    bool finite = false;
+};
+
+inline bool krawczyk_matrix(const Problem& pb, const Rows& rows, const Box& X, const double* Y, KrawczykMatrix& B) {
     const int n = pb.model->n;
     double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns];
-    double Bm[max_unknowns * max_unknowns], Br[max_unknowns * max_unknowns];
+    B.finite = preconditioned_jacobian(pb, rows, X, Y, Am, Ar);
+    if (B.finite) midrad::identity_minus(n, Am, Ar, B.m, B.r);
+    return B.finite;
+}
+
+// K(X) = xt + b + B (X - xt), with B computed on X or on a box that holds X, and b at xt (the same
+// rows, targets and Y). If K(X) lies in the interior of X, the subsystem has exactly one zero in
+// X for every value of the targets (parametric Krawczyk); in any case every zero in X lies in
+// K(X). Nothing finite to compute: K is the whole space (no proof, no contraction).
+inline Box krawczyk_image(int n, const KrawczykMatrix& B, const KrawczykConstant& b, const Box& X, const double* xt) {
     double dm[max_unknowns], dr[max_unknowns], km[max_unknowns], kr[max_unknowns];
     Box K(n, Interval::entire());
-    const bool ok = preconditioned_jacobian(pb, rows, X, Y, Am, Ar) && b.finite;
-    if (linearised) *linearised = ok;
-    if (!ok) return K;
-    midrad::identity_minus(n, Am, Ar, Bm, Br);
+    if (!B.finite || !b.finite) return K;
     for (int j = 0; j < n; ++j) midrad::split(X[j] - Interval(xt[j]), dm[j], dr[j]);
     if (!midrad::finite(n, dm) || !midrad::finite(n, dr)) return K;
-    midrad::times_vector(n, n, Bm, Br, dm, dr, km, kr);
+    midrad::times_vector(n, n, B.m, B.r, dm, dr, km, kr);
     for (int i = 0; i < n; ++i)
         K[i] = (Interval(xt[i]) + midrad::join(b.m[i], b.r[i])) + midrad::join(km[i], kr[i]);
     return K;
+}
+
+// The Krawczyk operator on X with its matrix computed on X (kept in `matrix` when given).
+// linearised (optional): whether the matrix and b were finite.
+inline Box krawczyk(const Problem& pb, const Rows& rows, const Box& X, const double* xt, const double* Y,
+                    const KrawczykConstant& b, bool* linearised = nullptr, KrawczykMatrix* matrix = nullptr) {
+    KrawczykMatrix own;
+    KrawczykMatrix& B = matrix ? *matrix : own;
+    const bool ok = krawczyk_matrix(pb, rows, X, Y, B) && b.finite;
+    if (linearised) *linearised = ok;
+    return krawczyk_image(pb.model->n, B, b, X, xt);
 }
 
 // The same with b computed here. b_radius (optional, n values): the radii of b, below which no
