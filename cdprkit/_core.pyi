@@ -1,5 +1,6 @@
 import enum
 import types
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -115,15 +116,10 @@ class IntervalModel:
 
 # ---- one pose at a time (cdprkit/cpp/include/cdprkit/pose_solver.hpp) ----
 
-# (status code, reason, position (3,) | None, rotation (3, 3) | None, position_box (3, 2) | None,
-#  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked, injective, tolerance, enclose)
-# enclose: None (exact lengths) or (residuals (m,) | None, worst_cable, angle_box (3, 2) | None,
-# searched (6, 2))
-EncloseTuple = tuple[NDArray[np.float64] | None, int, NDArray[np.float64] | None, NDArray[np.float64]]
-PoseTuple = tuple[
-    int, str, NDArray[np.float64] | None, NDArray[np.float64] | None, NDArray[np.float64] | None,
-    int, float, float, float, float, bool, bool, float, EncloseTuple | None,
-]
+# PoseSolver.solve / Tracker.solve: every field of cdprkit.fk.results.Result, by name (status, method,
+# position, rotation, position_box, boxes, iterations, time_s, max_residual, reason, solutions,
+# proofs, region, residuals, worst_cable, angle_box, injective, tolerance).
+PoseState = dict[str, Any]
 
 class PoseSolver:
     def __init__(
@@ -136,12 +132,16 @@ class PoseSolver:
         widening: float = 4.0,
         cells: tuple[NDArray[np.float64], NDArray[np.float64], list[int], NDArray[np.float64]] | None = None,
     ) -> None: ...
-    def solve(self, lengths: NDArray[np.float64], params: SolverParams) -> PoseTuple: ...
+    def solve(self, lengths: NDArray[np.float64], params: SolverParams) -> PoseState: ...
 
 class Tracker:
     def __init__(self, solver: PoseSolver, max_speed: float, max_angular_speed: float, predict: bool = True) -> None: ...
-    def solve(self, lengths: NDArray[np.float64], t: float, params: SolverParams) -> PoseTuple: ...
+    def solve(self, lengths: NDArray[np.float64], t: float, params: SolverParams) -> PoseState: ...
     def reset(self) -> None: ...
+    @property
+    def tracked(self) -> int: ...
+    @property
+    def fallbacks(self) -> int: ...
     @property
     def at_once(self) -> int: ...
 

@@ -173,8 +173,10 @@ class Bundle:
         The certified method runs in one compiled call (cdprkit.fk.pose_solver), for exact lengths
         and with a tolerance (the enclose path); the same result as `solve_many` on one row, which
         runs the other methods, tolerance="auto" and the batch-only options."""
-        if method == "certified" and (not options or (not isinstance(options.get("tolerance"), str)
-                                                      and not _BATCH_ONLY.intersection(options))):
+        if not options and method == "certified":  # the controller's call: no option to look at
+            return self._pose_solver.solve(lengths)
+        if method == "certified" and not isinstance(options.get("tolerance"), str) and \
+                not _BATCH_ONLY.intersection(options):
             return self._pose_solver.solve(lengths, **options)
         lengths = np.asarray(lengths, dtype=float)
         if lengths.shape != (self.geometry.num_cables,):

@@ -406,36 +406,54 @@ void bind_model(nb::module_& mod) {
 
 // ---- one pose at a time (pose_solver.hpp) -----------------------------------------------------------
 
-// (status code, reason, position (3,) | None, rotation (3, 3) | None, position_box (3, 2) | None,
-//  boxes, time_s, max_residual, enclosure_width, network_time_s, tracked, injective, tolerance,
-//  enclose) with enclose None for exact lengths, else (residuals (m,) | None, worst_cable (-1: none),
-// angle_box (3, 2) | None, searched (6, 2)): plain values, so that Python builds its
-// result without small-array work. The enclose path's pose without an enclosure (inconsistent:
-// the least-squares pose, unproven) comes with a NaN position_box, as solve_many gives it.
-nb::tuple pose_tuple(const cdprkit::PoseResult& r, double tolerance) {
-    nb::object position = nb::none(), rotation = nb::none(), position_box = nb::none(), enclose = nb::none();
+// Every field of Python's Result (cdprkit/fk/results.py), by name, for one pose: Python makes the
+// Result from this dict as it is (Result.from_state), without small-array or keyword work. The
+// enclose path's pose without an enclosure (inconsistent: the least-squares pose, unproven) comes
+// with a NaN position_box, as solve_many gives it; its residuals, worst cable and angle box are
+// None on the exact-lengths path.
+nb::dict pose_state(const cdprkit::PoseResult& r, double tolerance) {
+    enum { status, method, position, rotation, position_box, boxes, iterations, time_s, max_residual, reason,
+           solutions, proofs, region, residuals, worst_cable, angle_box, injective, tolerance_, count };
+    static const char* const names[count] = {
+        "status", "method", "position", "rotation", "position_box", "boxes", "iterations", "time_s", "max_residual",
+        "reason", "solutions", "proofs", "region", "residuals", "worst_cable", "angle_box", "injective", "tolerance"};
+    static PyObject* keys[count] = {};  // interned once, kept for the process
+    if (!keys[0])
+        for (int i = 0; i < count; ++i) keys[i] = PyUnicode_InternFromString(names[i]);
+    static nb::object certified = nb::str("certified"), empty = nb::tuple();
+    nb::object values[count];
+    for (nb::object& v : values) v = nb::none();
     const double nan = std::nan("");
+    values[status] = nb::str(cdprkit::status_name(r.status));
+    values[method] = certified;
     if (r.has_pose || r.has_fit) {
-        position = nb::cast(make_array(r.position, 3, {3}));
-        rotation = nb::cast(make_array(r.rotation, 9, {3, 3}));
+        values[position] = nb::cast(make_array(r.position, 3, {3}));
+        values[rotation] = nb::cast(make_array(r.rotation, 9, {3, 3}));
         const double none[6] = {nan, nan, nan, nan, nan, nan};
-        position_box = nb::cast(make_array(r.has_pose ? r.position_box : none, 6, {3, 2}));
+        values[position_box] = nb::cast(make_array(r.has_pose ? r.position_box : none, 6, {3, 2}));
     }
+    values[boxes] = nb::int_(r.boxes);
+    values[time_s] = nb::float_(r.time_s);
+    values[max_residual] = nb::float_(r.max_residual);
+    values[reason] = nb::str(r.reason.c_str(), r.reason.size());
+    values[solutions] = empty;
     if (r.enclosed) {
-        nb::object residuals = nb::none(), angle_box = nb::none();
-        if (r.has_fit) residuals = nb::cast(make_array(r.residuals, {r.residuals.size()}));
-        if (r.has_pose && !std::isnan(r.angle_box[0])) angle_box = nb::cast(make_array(r.angle_box, 6, {3, 2}));
-        enclose = nb::make_tuple(residuals, r.worst_cable, angle_box, make_array(r.searched, 12, {6, 2}));
+        if (r.has_fit) values[residuals] = nb::cast(make_array(r.residuals, {r.residuals.size()}));
+        if (r.worst_cable >= 0) values[worst_cable] = nb::int_(r.worst_cable);
+        if (r.has_pose && !std::isnan(r.angle_box[0])) values[angle_box] = nb::cast(make_array(r.angle_box, 6, {3, 2}));
     }
-    return nb::make_tuple(static_cast<int>(r.status), r.reason, position, rotation, position_box, r.boxes, r.time_s,
-                          r.max_residual, r.has_pose ? r.enclosure_width : nan, r.network_time_s, r.tracked,
-                          r.injective, tolerance, enclose);
+    values[injective] = nb::bool_(r.injective);
+    values[tolerance_] = nb::float_(tolerance);
+    nb::dict d;
+    for (int i = 0; i < count; ++i)
+        if (PyDict_SetItem(d.ptr(), keys[i], values[i].ptr()) != 0) throw nb::python_error();
+    return d;
 }
 
 void check_pose_lengths(const cdprkit::PoseSolver& s, const Vector& lengths) {
     if (lengths.shape(0) != static_cast<std::size_t>(s.model().m))
-        throw std::invalid_argument("expected " + std::to_string(s.model().m) + " cable lengths, got " +
-                                    std::to_string(lengths.shape(0)));
+        throw std::invalid_argument("expected " + std::to_string(s.model().m) + " cable lengths, got shape (" +
+                                    std::to_string(lengths.shape(0)) + ",)");  // numpy's words, as Python's check
 }
 
 // A tracker carries state from call to call and solves with the GIL released: the lock keeps two
@@ -491,12 +509,10 @@ void bind_pose_solver(nb::module_& mod) {
                     nb::gil_scoped_release release;
                     r = s.solve(lengths.data(), p);
                 }
-                return pose_tuple(r, p.tolerance);
+                return pose_state(r, p.tolerance);
             },
             nb::arg("lengths"), nb::arg("params"),
-            "Certified solve of one length vector (m,); a tuple (status code, reason, position, rotation, "
-            "position_box, boxes, time_s, max_residual, enclosure_width, network_time_s, tracked, injective, "
-            "tolerance, enclose), enclose None or (residuals, worst_cable, angle_box, searched).");
+            "Certified solve of one length vector (m,): a dict of every field of cdprkit's Result, by name.");
 
     nb::class_<LockedTracker>(mod, "Tracker", "Streaming solves from the previous certified pose (pose_solver.hpp).")
         .def(
@@ -519,10 +535,10 @@ void bind_pose_solver(nb::module_& mod) {
                     std::lock_guard<std::mutex> hold(tr.lock);
                     r = tr.tracker.solve(lengths.data(), t, p);
                 }
-                return pose_tuple(r, p.tolerance);
+                return pose_state(r, p.tolerance);
             },
             nb::arg("lengths"), nb::arg("t"), nb::arg("params"),
-            "Solve lengths (m,) at time t (s); the same tuple as PoseSolver.solve.")
+            "Solve lengths (m,) at time t (s); the same dict as PoseSolver.solve.")
         .def(
             "reset",
             [](LockedTracker& tr) {
@@ -531,6 +547,20 @@ void bind_pose_solver(nb::module_& mod) {
                 tr.tracker.reset();
             },
             "Forget the previous pose: the next solve starts from the network.")
+        .def_prop_ro(
+            "tracked",
+            [](LockedTracker& tr) {
+                std::lock_guard<std::mutex> hold(tr.lock);
+                return tr.tracker.tracked();
+            },
+            "Solves decided (unique) in the box around the previous pose.")
+        .def_prop_ro(
+            "fallbacks",
+            [](LockedTracker& tr) {
+                std::lock_guard<std::mutex> hold(tr.lock);
+                return tr.tracker.fallbacks();
+            },
+            "Solves that needed the network's box (first sample, limits exceeded, time going back, no unique pose).")
         .def_prop_ro(
             "at_once",
             [](LockedTracker& tr) {

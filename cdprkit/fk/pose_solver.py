@@ -17,19 +17,6 @@ from .certified import WIDENING_FACTOR
 from .interval import _options, interval_model, search_box, solver_params
 from .results import DEFAULT_ACCURACY, Result
 
-_NAMES = _core.STATUS_NAMES
-
-
-def _result(raw: tuple) -> Result:
-    code, reason, position, rotation, position_box, boxes, time_s, residual, _, _, _, injective, tolerance, enclose = raw
-    residuals = worst = angle_box = None
-    if enclose is not None:  # the enclose path (a length tolerance): the fit's figures
-        residuals, worst, angle_box, _ = enclose
-        worst = None if worst < 0 else worst
-    return Result.of(status=_NAMES[code], method="certified", position=position, rotation=rotation,
-                     position_box=position_box, boxes=boxes, time_s=time_s, max_residual=residual, reason=reason,
-                     residuals=residuals, worst_cable=worst, angle_box=angle_box, injective=injective,
-                     tolerance=tolerance)
 
 
 class PoseSolver:
@@ -62,9 +49,13 @@ class PoseSolver:
         return values if values.flags.c_contiguous else np.ascontiguousarray(values)
 
     def solve(self, lengths, tolerance: float | None = None, accuracy: float = DEFAULT_ACCURACY, **options) -> Result:
-        params = self._default if tolerance is None and accuracy == DEFAULT_ACCURACY and not options else \
+        params = self._default if tolerance is None and not options and accuracy == DEFAULT_ACCURACY else \
             self.params(tolerance, accuracy, **options)
-        return _result(self._compiled.solve(self.lengths(lengths), params))
+        try:  # a float64 vector goes straight in (the compiled call checks its length)
+            raw = self._compiled.solve(lengths, params)
+        except TypeError:  # anything else: converted here, or refused with its shape
+            raw = self._compiled.solve(self.lengths(lengths), params)
+        return Result.from_state(raw)  # the compiled call's dict holds every field
 
     def tracker(self, max_speed: float, max_angular_speed: float, tolerance: float | None = None,
                 accuracy: float = DEFAULT_ACCURACY, predict: bool = True, **options) -> "Tracker":
@@ -91,20 +82,27 @@ class Tracker:
                  predict: bool = True):
         self._solver, self._params = solver, params
         self._compiled = _core.Tracker(solver._compiled, float(max_speed), float(max_angular_speed), bool(predict))
-        self.tracked = 0   # solves decided in the box around the previous pose
-        self.fallbacks = 0  # solves that needed the network's box
 
     def solve(self, lengths, t: float) -> Result:
-        raw = self._compiled.solve(self._solver.lengths(lengths), float(t), self._params)
-        if raw[10]:
-            self.tracked += 1
-        else:
-            self.fallbacks += 1
-        return _result(raw)
+        try:  # as in PoseSolver.solve
+            raw = self._compiled.solve(lengths, t, self._params)
+        except TypeError:
+            raw = self._compiled.solve(self._solver.lengths(lengths), float(t), self._params)
+        return Result.from_state(raw)
 
     def reset(self) -> None:
         """Forget the previous pose: the next solve starts from the network's guess."""
         self._compiled.reset()
+
+    @property
+    def tracked(self) -> int:
+        """Solves decided (unique) in the box around the previous pose."""
+        return self._compiled.tracked
+
+    @property
+    def fallbacks(self) -> int:
+        """Solves that needed the network's box (the first sample, limits exceeded, time going back)."""
+        return self._compiled.fallbacks
 
     @property
     def at_once(self) -> int:

@@ -375,6 +375,7 @@ void PoseTracker::solve(const double* lengths, double t, const SolverParams& par
     } else {
         solver_->solve(lengths, params, workspace_, out);
     }
+    ++(out.tracked ? tracked_ : fallbacks_);
     if (out.status == Status::unique) {
         // The velocity of the midpoints since the last certified pose (none across a restart).
         have_velocity_ = have_last_ && dt > 0.0;

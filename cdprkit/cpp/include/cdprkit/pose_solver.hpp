@@ -150,6 +150,10 @@ class PoseTracker {  // cdprkit::Tracker (cdprkit.hpp) is the public wrapper
     // Tracked solves (exact lengths) that the one-box Krawczyk test decided, without the branch
     // and bound: how often the predicted box did its job.
     long at_once() const { return at_once_; }
+    // Solves decided (unique) in the box around the previous pose, and the others (the network's
+    // box: the first sample, limits exceeded, time going back, invalid lengths).
+    long tracked() const { return tracked_; }
+    long fallbacks() const { return fallbacks_; }
 
   private:
     void centre_on_prediction(Box& region, double dt) const;  // region := its cube around the prediction
@@ -167,7 +171,7 @@ class PoseTracker {  // cdprkit::Tracker (cdprkit.hpp) is the public wrapper
     // holds the speed limits' box whatever it is.
     bool have_velocity_ = false;
     double velocity_[max_unknowns] = {};
-    long at_once_ = 0;
+    long at_once_ = 0, tracked_ = 0, fallbacks_ = 0;
 };
 
 }  // namespace cdprkit
