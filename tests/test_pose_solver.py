@@ -282,3 +282,18 @@ def test_compiled_result_dict_becomes_the_dataclass_result(bundle):
         assert (fast.residuals is None) == (tolerance is None) and isinstance(fast.boxes, int)
     with pytest.raises(TypeError):
         Result.from_state({"status": "unique"})
+
+
+def test_solve_options_are_built_once_and_still_checked(ipanema3_bundle):
+    """bundle.solve with options reuses their compiled form (the same object for the same options),
+    and a bad option is refused every time, not remembered."""
+    solver = ipanema3_bundle._pose_solver
+    first = solver._cached_params(1e-3, 1e-6, {"widen": False})
+    assert solver._cached_params(1e-3, 1e-6, {"widen": False}) is first
+    assert solver._cached_params(2e-3, 1e-6, {"widen": False}) is not first
+    assert first.tolerance == 1e-3 and first.widen is False
+    for _ in range(2):
+        with pytest.raises(ValueError, match="must be a bool"):
+            solver._cached_params(1e-3, 1e-6, {"widen": "yes"})
+        with pytest.raises(ValueError, match="unknown solver option"):
+            solver._cached_params(1e-3, 1e-6, {"no_such_option": 1})

@@ -34,6 +34,7 @@ class PoseSolver:
             np.ascontiguousarray(np.asarray(bound, dtype=float).reshape(-1)),
             np.ascontiguousarray(search_box(geometry, None)), WIDENING_FACTOR, grid)
         self._default = self.params()
+        self._params_cache: dict = {}
 
     def params(self, tolerance: float | None = None, accuracy: float = DEFAULT_ACCURACY, **options) -> _core.SolverParams:
         """The compiled options of a certified solve (fast_proof on unless given)."""
@@ -41,6 +42,23 @@ class PoseSolver:
         merged.setdefault("fast_proof", True)
         merged.setdefault("enclose", _core.encloses(self.num_cables, merged["tolerance"]))  # as solve_many
         return solver_params(merged)
+
+    def _cached_params(self, tolerance, accuracy, options: dict) -> _core.SolverParams:
+        """params(...) built once per distinct set of options (a 1 kHz loop with a tolerance passes
+        the same ones every call; building them costs more than the solve's Python share). The
+        compiled call copies them, so one object serves every call."""
+        try:
+            # (types too: 1 and True are equal keys, but only one of them is a valid bool option)
+            key = (tolerance, accuracy, tuple(sorted((k, type(v), v) for k, v in options.items())))
+            params = self._params_cache.get(key)
+        except TypeError:  # an unhashable option value: built each time
+            return self.params(tolerance, accuracy, **options)
+        if params is None:
+            params = self.params(tolerance, accuracy, **options)  # raises on bad options: nothing cached
+            if len(self._params_cache) >= 64:
+                self._params_cache.clear()
+            self._params_cache[key] = params
+        return params
 
     def lengths(self, lengths) -> np.ndarray:
         values = np.asarray(lengths, dtype=np.float64)
@@ -50,7 +68,7 @@ class PoseSolver:
 
     def solve(self, lengths, tolerance: float | None = None, accuracy: float = DEFAULT_ACCURACY, **options) -> Result:
         params = self._default if tolerance is None and not options and accuracy == DEFAULT_ACCURACY else \
-            self.params(tolerance, accuracy, **options)
+            self._cached_params(tolerance, accuracy, options)
         try:  # a float64 vector goes straight in (the compiled call checks its length)
             raw = self._compiled.solve(lengths, params)
         except TypeError:  # anything else: converted here, or refused with its shape

@@ -963,7 +963,7 @@ ToleranceProver::ToleranceProver(const Problem& pb, const SolverParams& params)
     for (auto* v : {&s.g, &s.gc, &s.rhs, &s.gw}) v->resize(m);
     s.J.resize(mn);
     for (auto* v : {&s.rm, &s.rr, &s.gd}) v->resize(m);
-    for (auto* v : {&s.Jm, &s.Jr, &s.W, &s.Jd, &s.WJ}) v->resize(mn);
+    for (auto* v : {&s.Jm, &s.Jr, &s.W, &s.Jd, &s.WJ, &s.ZT}) v->resize(mn);
     s.P.resize(std::size_t(m) * m);
     const std::size_t subsets = m > pose_dim && m <= 9 ? pose_subsets(m).size() : 0;
     inverses_.reserve((2 + subsets) * mn);
@@ -1177,6 +1177,45 @@ void ToleranceProver::subset_row(int a, const int* C, const double* inv, double*
     for (int p = 0; p < k; ++p) y[C[p]] = 0.0;
 }
 
+namespace {
+// subset_scores' sums for K = m - 6 cables left out, K known to the compiler (the loops unroll).
+template <int K>
+void subset_scores_k(int m, const int* C, const double* inv, const double* ZT, const double* P, const double* rad,
+                     double* score) {
+    double coef[K][pose_dim];
+    for (int p = 0; p < K; ++p)
+        for (int a = 0; a < pose_dim; ++a) {
+            double c = 0.0;
+            for (int q = 0; q < K; ++q) c += inv[p * K + q] * ZT[C[q] * pose_dim + a];
+            coef[p][a] = c;
+        }
+    for (int a = 0; a < pose_dim; ++a) score[a] = 0.0;
+    for (int i = 0, next = 0; i < m; ++i) {
+        if (next < K && C[next] == i) {  // y_i = 0 there (C is ascending)
+            ++next;
+            continue;
+        }
+        const double* z = ZT + i * pose_dim;
+        double v[pose_dim];
+        for (int a = 0; a < pose_dim; ++a) v[a] = z[a];
+        for (int p = 0; p < K; ++p) {
+            const double Pi = P[i * m + C[p]];
+            for (int a = 0; a < pose_dim; ++a) v[a] -= Pi * coef[p][a];
+        }
+        for (int a = 0; a < pose_dim; ++a) score[a] += std::fabs(v[a]) * rad[i];
+    }
+}
+}  // namespace
+
+void ToleranceProver::subset_scores(const int* C, const double* inv, const double* rad, double* score) const {
+    const int m = pb_.model->m, k = m - pose_dim;
+    const double* ZT = scratch_.ZT.data();
+    const double* P = scratch_.P.data();
+    if (k == 1) subset_scores_k<1>(m, C, inv, ZT, P, rad, score);
+    else if (k == 2) subset_scores_k<2>(m, C, inv, ZT, P, rad, score);
+    else subset_scores_k<3>(m, C, inv, ZT, P, rad, score);  // m <= 9 (run's condition)
+}
+
 void ToleranceProver::add_subset_preconditioners() {
     const int m = pb_.model->m;
     if (count_ != 2 || m <= pose_dim || m > 9) return;  // none, or added already
@@ -1248,25 +1287,25 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
             std::copy(inverses_.begin(), inverses_.begin() + size, inverses_.begin() + size);  // best := LS
             null_projector();
             double* best = inverses_.data() + size;
-            double score[pose_dim], rad[9], y[9];
+            double score[pose_dim], rad[9];
             for (int i = 0; i < m; ++i) rad[i] = pb_.targets[i].rad();
             for (int a = 0; a < pose_dim; ++a) {
                 score[a] = 0.0;
                 for (int i = 0; i < m; ++i) score[a] += std::fabs(best[a * m + i]) * rad[i];
             }
+            double* ZT = scratch_.ZT.data();
+            for (int a = 0; a < pose_dim; ++a)
+                for (int i = 0; i < m; ++i) ZT[i * pose_dim + a] = inverses_[a * m + i];
             for (const std::vector<int>& rows : pose_subsets(m)) {
                 int C[3];
-                double inv[9];
+                double inv[9], sc[pose_dim];
                 if (!left_out(rows.data(), C, inv)) continue;
-                for (int a = 0; a < pose_dim; ++a) {
-                    subset_row(a, C, inv, y);
-                    double sc = 0.0;
-                    for (int i = 0; i < m; ++i) sc += std::fabs(y[i]) * rad[i];
-                    if (sc < score[a]) {  // never for a score that is not finite
-                        score[a] = sc;
-                        std::copy(y, y + m, best + a * m);
+                subset_scores(C, inv, rad, sc);
+                for (int a = 0; a < pose_dim; ++a)
+                    if (sc[a] < score[a]) {  // never for a score that is not finite
+                        score[a] = sc[a];
+                        subset_row(a, C, inv, best + a * m);
                     }
-                }
             }
             count_ = 2;
         }

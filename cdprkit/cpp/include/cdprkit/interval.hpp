@@ -133,12 +133,18 @@ CDPRKIT_INLINE double mul_bound(double x, double y) { return (x == 0.0 || y == 0
 
 CDPRKIT_INLINE Interval operator*(const Interval& a, const Interval& b) {
     if (a.is_empty() || b.is_empty()) return Interval::empty();
-    double p1 = detail::mul_bound(a.lo, b.lo), p2 = detail::mul_bound(a.lo, b.hi);
-    double p3 = detail::mul_bound(a.hi, b.lo), p4 = detail::mul_bound(a.hi, b.hi);
-    double l = std::min(std::min(p1, p2), std::min(p3, p4));
-    double h = std::max(std::max(p1, p2), std::max(p3, p4));
     if ((a.lo == 0.0 && a.hi == 0.0) || (b.lo == 0.0 && b.hi == 0.0))
         return Interval(0.0);  // an exact zero factor gives an exact zero
+    double p1 = a.lo * b.lo, p2 = a.lo * b.hi, p3 = a.hi * b.lo, p4 = a.hi * b.hi;
+    // Plain products unless one is 0 * inf (NaN: the sum shows it; so does inf - inf, harmlessly).
+    // Where they differ from mul_bound's it is only in the sign of a zero, which outward rounds
+    // the same way (next_up(+-0) = the smallest subnormal): the same result, with fewer branches.
+    if (std::isnan(p1 + p2 + p3 + p4)) {
+        p1 = detail::mul_bound(a.lo, b.lo), p2 = detail::mul_bound(a.lo, b.hi);
+        p3 = detail::mul_bound(a.hi, b.lo), p4 = detail::mul_bound(a.hi, b.hi);
+    }
+    double l = std::min(std::min(p1, p2), std::min(p3, p4));
+    double h = std::max(std::max(p1, p2), std::max(p3, p4));
     return Interval::outward(l, h);
 }
 

@@ -299,6 +299,10 @@ class ToleranceProver {
     // C := the cables a subset leaves out, inv := (P_CC)^{-1}; false when the subset is singular.
     bool left_out(const int* rows, int* C, double* inv) const;
     void subset_row(int a, const int* C, const double* inv, double* y) const;  // row a of its left inverse
+    // sum_i |y_a,i| rad_i for the six rows y_a of that left inverse, with subset_row's sums (the
+    // same bits), all rows at once: the inner loops run over the six coordinates (scratch ZT holds
+    // the least-squares left inverse transposed).
+    void subset_scores(const int* C, const double* inv, const double* rad, double* score) const;
     void add_subset_preconditioners();  // every valid subset's, after LS and the best rows
     const Problem& pb_;
     const SolverParams& params_;
@@ -311,6 +315,7 @@ class ToleranceProver {
     struct Scratch {
         std::vector<Interval> g, J, gc, rhs, gw;
         std::vector<double> Jm, Jr, W, rm, rr, gd, Jd, WJ, P;
+        std::vector<double> ZT;  // the least-squares left inverse transposed (m x 6), for subset_scores
         std::vector<Box> parts;  // enclose_split's queue
         bool gc_at_fit = false;  // gc holds g at this run's fit (u0)
     };
