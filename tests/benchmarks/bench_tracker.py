@@ -2,7 +2,7 @@
 for exact lengths and for the noisy logs of issue 11, next to `bundle.solve`, in one run.
 
     python tests/benchmarks/bench_tracker.py [BUNDLE] [--seconds 10] [--logs exact,gauss0.1,gauss1,offset]
-        [--noise SIGMA --tolerance T] [--repeat K] [--compare]
+        [--noise SIGMA --tolerance T] [--repeat K] [--compare] [--alone]
 
 A simulated trajectory (cdprkit.apps.simulate.Trajectory, seed 0) sampled at 1 kHz; the speed
 limits are 1.2 x the trajectory's largest speeds between samples (--limits measured, default) or
@@ -17,7 +17,9 @@ the Python call; CPU = thread_time around it (the time this thread ran: no preem
 cache effects of sharing the core stay); compiled = the result's time_s; with --repeat K, "best of
 K" = the smallest compiled time of K trackers fed the same samples (the same work: their statuses
 and boxes are checked equal) and of K bundle.solve calls, an estimate of a quiet core's per-sample
-cost on a shared machine. --compare adds, in the same loop, trackers with predict=False (the box
+cost on a shared machine. --alone first runs one tracker over each log in a loop of its own, as a
+controller would (the "tracker alone" rows; in the main loop each call follows the other trackers'
+and bundle.solve's, which leave the caches cold). --compare adds, in the same loop, trackers with predict=False (the box
 centred on the last pose, as before the predicted box): the "before" rows. Goals (issue 13): p99 <=
 50 us, max <= 250 us. The load average is printed before and after: on a shared machine the
 latency tails are other processes' time slices.
@@ -67,6 +69,23 @@ def make_logs(names, exact: np.ndarray, rng) -> list[tuple[str, np.ndarray, floa
         else:
             raise SystemExit(f"unknown log {name!r} (known: {', '.join(LOGS)}, gaussSIGMA_MM)")
     return logs
+
+
+def run_alone(bundle, t, lengths, tolerance, limits):
+    """One tracker over the log in a loop of its own, as a controller runs it: latency and CPU per call
+    (the main loop also calls bundle.solve and the other trackers between two calls of one tracker,
+    so each call starts with caches the others filled)."""
+    options = {} if tolerance is None else {"tolerance": tolerance}
+    tracker = bundle.tracker(max_speed=limits[0], max_angular_speed=limits[1], **options)
+    latency, cpu, compiled = np.empty(len(t)), np.empty(len(t)), np.empty(len(t))
+    for k in range(len(t)):
+        row = lengths[k]
+        c, start = time.thread_time(), time.perf_counter()
+        r = tracker.solve(row, t[k])
+        latency[k] = time.perf_counter() - start
+        cpu[k] = time.thread_time() - c
+        compiled[k] = r.time_s
+    return {"tracker alone: latency": latency, "tracker alone: CPU": cpu, "tracker alone: compiled": compiled}
 
 
 def run_log(bundle, t, lengths, positions, tolerance, limits, repeat=1, compare=False):
@@ -140,6 +159,8 @@ def main() -> None:
                         help="K > 1: also the fastest compiled time of K identical trackers / solves per sample")
     parser.add_argument("--compare", action="store_true",
                         help="also trackers with predict=False (the box around the last pose), in the same loop")
+    parser.add_argument("--alone", action="store_true",
+                        help="first one tracker in a loop of its own (the 'tracker alone' rows), then the rest")
     args = parser.parse_args()
     bundle = cdprkit.load_bundle(args.bundle)
     geometry = bundle.geometry
@@ -168,8 +189,10 @@ def main() -> None:
     print(f"bundle {bundle.path}; {len(t)} samples a log at {args.rate:g} Hz; limits {limits[0]:.3f} m/s, "
           f"{limits[1]:.3f} rad/s ({args.limits})")
     for label, lengths, tolerance in logs:
+        alone = run_alone(bundle, t, lengths, tolerance, limits) if args.alone else {}
         figures, statuses, tracker, enclosed, with_box, boxes, before = run_log(
             bundle, t, lengths, positions, tolerance, limits, args.repeat, args.compare)
+        figures = {**alone, **figures}
         print(f"\n{label}")
         print(f"  tracker: {statuses['tracker']}, {tracker.tracked} tracked ({tracker.at_once} by the one-box test), "
               f"{tracker.fallbacks} fell back to the network; true position enclosed in {enclosed}/{with_box} "
