@@ -210,3 +210,34 @@ def test_the_krawczyk_jacobian_and_values_enclose_the_interval_ones_closely():
             for e, row in enumerate(exact_gradient(x)):
                 for j, v in enumerate(row):
                     assert Fraction(float(J[e, j, 0])) <= v <= Fraction(float(J[e, j, 1])), (half, e, j)
+
+
+# ---- balls (midrad::Ball): the scalar of the enclose path's pose equations ------------------------
+
+@pytest.mark.parametrize("mode", MODES)
+@EXAMPLES
+@given(a=interval(), b=interval())
+def test_ball_operations_enclose_the_exact_range(mode, a, b):
+    """Sum, difference, product and square of the balls around two intervals hold the exact range
+    of the operation over the intervals themselves (the ball around an interval holds it), in
+    every rounding mode."""
+    if max(abs(a[0]), abs(a[1]), abs(b[0]), abs(b[1])) > 1e150:
+        return  # keep the products finite
+    x, y = np.array([a], dtype=float), np.array([b], dtype=float)
+    with rounding(mode):
+        out = {op: _testing.interval_op(op, x, y)[0] for op in ("ball_add", "ball_sub", "ball_mul", "ball_sqr")}
+    fa, fb = [Fraction(v) for v in a], [Fraction(v) for v in b]
+    assert encloses(out["ball_add"], fa[0] + fb[0], fa[1] + fb[1])
+    assert encloses(out["ball_sub"], fa[0] - fb[1], fa[1] - fb[0])
+    assert encloses(out["ball_mul"], *exact_product_range(a, b))
+    assert encloses(out["ball_sqr"], *exact_sum_of_squares_range([a]))
+
+
+def test_balls_are_as_tight_as_intervals_on_narrow_operands():
+    """Over narrow operands away from zero a ball product is the interval product to second order."""
+    mid = np.array([[1.3, 1.3 + 1e-6], [-0.7, -0.7 + 2e-6], [2.5e-3, 2.5e-3 + 1e-9]])
+    other = np.array([[0.9, 0.9 + 3e-6], [1.1, 1.1 + 1e-6], [-4.0, -4.0 + 1e-6]])
+    for op, ball in (("mul", "ball_mul"), ("add", "ball_add"), ("sub", "ball_sub")):
+        plain, balls = _testing.interval_op(op, mid, other), _testing.interval_op(ball, mid, other)
+        width_plain, width_ball = plain[:, 1] - plain[:, 0], balls[:, 1] - balls[:, 0]
+        assert np.all(width_ball >= width_plain * (1 - 1e-9)) and np.all(width_ball <= width_plain * (1 + 1e-5) + 1e-15)

@@ -50,8 +50,9 @@ def inside(value, lo, hi):
     return mpmath.mpf(float(lo)) <= value <= mpmath.mpf(float(hi))
 
 
+@pytest.mark.parametrize("scalar", ["interval", "ball"])
 @pytest.mark.parametrize("name", ["ipanema3", "segesta"])
-def test_pose_equations_enclose_g_and_jacobian(name):
+def test_pose_equations_enclose_g_and_jacobian(name, scalar):
     geometry = cdprkit.Geometry.from_yaml(GEOMETRIES / f"{name}.yaml")
     reference, model = interval_model(geometry)
     rng = np.random.default_rng(3)
@@ -60,7 +61,7 @@ def test_pose_equations_enclose_g_and_jacobian(name):
     for centre in np.hstack([positions, angles]):
         for half in (np.zeros(6), np.r_[np.full(3, 2e-3), np.full(3, 2e-3)], np.r_[np.full(3, 0.05), np.full(3, 0.1)]):
             box = np.stack([centre - half, centre + half], axis=1)
-            G, JJ = _testing.pose_equations(model, box)
+            G, JJ = _testing.pose_equations(model, box, scalar)
             assert G.shape == (geometry.num_cables, 2) and JJ.shape == (geometry.num_cables, 6, 2)
             if not half.any():  # a point box: thin enclosures
                 assert np.all(G[:, 1] - G[:, 0] <= 1e-12 * (1 + np.abs(G[:, 0])))
@@ -72,3 +73,24 @@ def test_pose_equations_enclose_g_and_jacobian(name):
                         assert inside(J[i][a], *JJ[i, a]), (name, i, a)
                 checked += 1
     assert checked == 6 * 7
+
+
+def test_ball_pose_equations_are_as_tight_as_the_interval_ones_on_small_boxes():
+    """The enclose path evaluates the equations as balls: on its boxes (mm and mrad wide) they are
+    as wide as the interval ones up to second-order terms (at most 5 x the half-width, relative:
+    0.5 % for 1 mm / 1 mrad, measured 0.3 %), and a point box stays thin."""
+    geometry = cdprkit.Geometry.from_yaml(GEOMETRIES / "ipanema3.yaml")
+    _, model = interval_model(geometry)
+    positions, angles = cdprkit.sample_poses(geometry.workspace, 5, seed=7)
+    for centre in np.hstack([positions, angles]):
+        for half in (np.r_[np.full(3, 1e-3), np.full(3, 1e-3)], np.r_[np.full(3, 5e-3), np.full(3, 5e-3)]):
+            box = np.stack([centre - half, centre + half], axis=1)
+            (G, JJ), (Gb, JJb) = (_testing.pose_equations(model, box, s) for s in ("interval", "ball"))
+            width, width_ball = G[:, 1] - G[:, 0], Gb[:, 1] - Gb[:, 0]
+            ratio = 1 + 5 * half[0]
+            assert np.all(width_ball <= ratio * width + 1e-12)
+            jw, jwb = JJ[..., 1] - JJ[..., 0], JJb[..., 1] - JJb[..., 0]
+            assert np.all(jwb <= ratio * jw + 1e-12)
+        point = np.stack([centre, centre], axis=1)
+        Gb, _ = _testing.pose_equations(model, point, "ball")
+        assert np.all(Gb[:, 1] - Gb[:, 0] <= 1e-12 * (1 + np.abs(Gb[:, 0])))

@@ -45,6 +45,10 @@ Owned interval_op(const std::string& op, Matrix a, Matrix b) {
         else if (op == "sqr_backward") z = sqr_backward(y, x);  // part of x with x^2 in y
         else if (op == "intersect") z = intersect(x, y);
         else if (op == "hull") z = hull(x, y);
+        else if (op == "ball_add") z = (midrad::Ball(x) + midrad::Ball(y)).interval();  // balls around x and y
+        else if (op == "ball_sub") z = (midrad::Ball(x) - midrad::Ball(y)).interval();
+        else if (op == "ball_mul") z = (midrad::Ball(x) * midrad::Ball(y)).interval();
+        else if (op == "ball_sqr") z = midrad::sqr(midrad::Ball(x)).interval();
         else throw std::invalid_argument("unknown interval operation '" + op + "'");
         out[2 * i] = z.lo;
         out[2 * i + 1] = z.hi;
@@ -148,7 +152,8 @@ void bind_testing(nb::module_& m) {
     m.doc() = "Test-only hooks into the interval core; not part of any API.";
     m.def("interval_op", &interval_op, nb::arg("op"), nb::arg("a"), nb::arg("b"),
           "Elementwise interval operation on (N, 2) arrays: add, sub, mul, div, scale, neg, sqr, sqrt, "
-          "sin, cos, sqr_backward, intersect, hull. Empty results are [inf, -inf].");
+          "sin, cos, sqr_backward, intersect, hull; ball_add, ball_sub, ball_mul, ball_sqr (midrad::Ball "
+          "around each operand, the result as an interval). Empty results are [inf, -inf].");
     m.def("midrad_form", &midrad_form, nb::arg("form"), nb::arg("c"), nb::arg("x"), nb::arg("offset"),
           "One-row midpoint-radius enclosure [lo, hi]: 'affine' offset + c . x, 'scale' offset * x[0], "
           "'sum_squares' sum x_j^2, over intervals x (k, 2).");
@@ -235,16 +240,28 @@ void bind_testing(nb::module_& m) {
         "check's point test).");
     m.def(
         "pose_equations",
-        [](const FKModel& md, Matrix box) {
+        [](const FKModel& md, Matrix box, const std::string& scalar) {
             Box u = box_argument(box, 6, "pose box");
             const PoseCables pc = pose_cables(md);
             std::vector<Interval> g(md.m), J(md.m * 6);
-            pose_equations<Interval>(md, pc, u.data(), g.data(), J.data());
+            if (scalar == "interval") {
+                pose_equations<Interval>(md, pc, u.data(), g.data(), J.data());
+            } else if (scalar == "ball") {
+                midrad::Ball ub[6];
+                std::vector<midrad::Ball> gb(md.m), Jb(md.m * 6);
+                for (int a = 0; a < 6; ++a) ub[a] = midrad::Ball(u[a]);
+                pose_equations<midrad::Ball>(md, pc, ub, gb.data(), Jb.data());
+                for (int i = 0; i < md.m; ++i) g[i] = gb[i].interval();
+                for (int k = 0; k < md.m * 6; ++k) J[k] = Jb[k].interval();
+            } else {
+                throw std::invalid_argument("scalar must be 'interval' or 'ball'");
+            }
             return nb::make_tuple(box_array(g), interval_matrix_array(J, md.m, 6));
         },
-        nb::arg("model"), nb::arg("box"),
+        nb::arg("model"), nb::arg("box"), nb::arg("scalar") = "interval",
         "Enclosures of the m cable equations g_i (m, 2) and their Jacobian (m, 6, 2) over a pose box "
-        "(position, XYZ angles; 6, 2), as the enclose path evaluates them.");
+        "(position, XYZ angles; 6, 2), in interval arithmetic or as balls (midrad::Ball, what the "
+        "enclose path's contraction evaluates).");
     m.def(
         "tolerance_preconditioners",
         [](const FKModel& md, Vector lengths, double tolerance, Matrix region) {

@@ -423,15 +423,35 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     // whole domain (one Krawczyk step instead of several). Otherwise it starts from the domain.
     // K(B) is taken around xt (in B) with the domain test's b: no new evaluation of the equations;
     // and with the domain test's matrix when given (it encloses Y J over the domain, so over B:
-    // a matrix-vector product instead of a new Jacobian and matrix product).
+    // a matrix-vector product instead of a new Jacobian and matrix product). That matrix is as
+    // wide as the domain makes it: where its image of B is not near the floor already (a wide
+    // domain, such as a tracker's box), B's own matrix is computed after all, as without it,
+    // rather than leaving the refinement to iterate.
     Box start = intersect(domain, K);
     bool tight = false;
     if (parametric && b && b->finite) {
         Box B(n);
         for (int i = 0; i < n; ++i) B[i] = Interval(xt[i]) + Interval(-(4.0 * b->r[i] + 16.0 * noise), 4.0 * b->r[i] + 16.0 * noise);
         if (subset_of(B, start)) {
-            Box KB = on_domain ? krawczyk_image(n, *on_domain, *b, B, xt) : krawczyk(pb_, rows, B, xt, Y, *b);
-            tight = interior_of(KB, B);
+            Box KB;
+            // The image can be near the floor only if each row of |I - Y J(domain)| times B's
+            // widest radius stays within half that row's b radius: checked first, for a few adds.
+            bool small = on_domain && on_domain->finite;
+            double widest = 0.0;
+            for (int j = 0; j < n; ++j) widest = std::max(widest, B[j].rad());
+            for (int i = 0; i < n && small; ++i) {
+                double row = 0.0;
+                for (int j = 0; j < n; ++j) row += std::fabs(on_domain->m[i * n + j]) + on_domain->r[i * n + j];
+                small = row * widest <= 0.5 * b->r[i];
+            }
+            if (small) {
+                KB = krawczyk_image(n, *on_domain, *b, B, xt);
+                tight = interior_of(KB, B) && near_floor(intersect(B, KB), b->r);
+            }
+            if (!tight) {
+                KB = krawczyk(pb_, rows, B, xt, Y, *b);
+                tight = interior_of(KB, B);
+            }
             if (tight) start = intersect(B, KB);
         }
     }
@@ -960,10 +980,11 @@ ToleranceProver::ToleranceProver(const Problem& pb, const SolverParams& params)
     const std::size_t mn = std::size_t(m) * pose_dim;
     weights_.resize(m);
     Scratch& s = scratch_;
-    for (auto* v : {&s.g, &s.gc, &s.rhs, &s.gw}) v->resize(m);
-    s.J.resize(mn);
+    for (auto* v : {&s.gc, &s.rhs, &s.gw}) v->resize(m);
     for (auto* v : {&s.rm, &s.rr, &s.gd}) v->resize(m);
     for (auto* v : {&s.Jm, &s.Jr, &s.W, &s.Jd, &s.WJ, &s.ZT}) v->resize(mn);
+    s.gb.resize(m);
+    s.Jb.resize(mn);
     s.P.resize(std::size_t(m) * m);
     const std::size_t subsets = m > pose_dim && m <= 9 ? pose_subsets(m).size() : 0;
     inverses_.reserve((2 + subsets) * mn);
@@ -1006,7 +1027,8 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
     const FKModel& md = *pb_.model;
     const int m = md.m, n = pose_dim;
     Scratch& sc = scratch_;
-    std::vector<Interval>&g = sc.g, &J = sc.J, &gc = sc.gc, &rhs = sc.rhs;
+    std::vector<Interval>&gc = sc.gc, &rhs = sc.rhs;
+    std::vector<midrad::Ball>&gb = sc.gb, &Jb = sc.Jb;
     std::vector<double>&Jm = sc.Jm, &Jr = sc.Jr, &W = sc.W, &rm = sc.rm, &rr = sc.rr;
     double Am[n * n], Ar[n * n], Bm[n * n], Br[n * n], dm[n], dr[n], qm[n], qr[n], cm[n], cr[n], Wv[64];
     double uc[n];
@@ -1023,9 +1045,12 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
             pose_equations<Interval>(md, cables_, up, gc.data());
             on_fit = sc.gc_at_fit = fit_inside;
         }
-        pose_equations<Interval>(md, cables_, Y.data(), g.data(), J.data());
-        for (int i = 0; i < m; ++i)  // the equations themselves over Y
-            if (g[i].disjoint(pb_.targets[i])) {
+        // g and J over Y as balls (Y is narrow: as tight as intervals, for about half the work).
+        midrad::Ball yb[n];
+        for (int a = 0; a < n; ++a) yb[a] = midrad::Ball(Y[a]);
+        pose_equations<midrad::Ball>(md, cables_, yb, gb.data(), Jb.data());
+        for (int i = 0; i < m; ++i)  // the equations themselves over Y (a non-finite ball proves nothing)
+            if (std::isfinite(gb[i].m) && std::isfinite(gb[i].r) && gb[i].interval().disjoint(pb_.targets[i])) {
                 set_empty(Y);
                 return Y;
             }
@@ -1033,7 +1058,10 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
             rhs[i] = pb_.targets[i] - gc[i];
             midrad::split(rhs[i], rm[i], rr[i]);
         }
-        for (int k = 0; k < m * n; ++k) midrad::split(J[k], Jm[k], Jr[k]);
+        for (int k = 0; k < m * n; ++k) {
+            Jm[k] = Jb[k].m;
+            Jr[k] = Jb[k].r;
+        }
         for (int a = 0; a < n; ++a) midrad::split(Y[a] - Interval(uc[a]), dm[a], dr[a]);
         if (!midrad::finite(m * n, Jm.data()) || !midrad::finite(m * n, Jr.data()) || !midrad::finite(m, rm.data()) ||
             !midrad::finite(m, rr.data()) || !midrad::finite(n, dm) || !midrad::finite(n, dr))

@@ -25,6 +25,7 @@ namespace cdprkit {
 
 inline double square(double v) { return v * v; }
 inline Interval square(const Interval& v) { return sqr(v); }
+inline midrad::Ball square(const midrad::Ball& v) { return midrad::sqr(v); }
 
 constexpr int max_unknowns = 12;  // 3 f with f <= 4: fixed-size scratch arrays
 static_assert(max_unknowns <= box_capacity, "a Box holds every unknown");
@@ -404,6 +405,8 @@ inline double sin_of(double v) { return std::sin(v); }
 inline double cos_of(double v) { return std::cos(v); }
 inline Interval sin_of(const Interval& v) { return sin(v); }
 inline Interval cos_of(const Interval& v) { return cos(v); }
+inline midrad::Ball sin_of(const midrad::Ball& v) { return midrad::Ball(sin(v.interval())); }
+inline midrad::Ball cos_of(const midrad::Ball& v) { return midrad::Ball(cos(v.interval())); }
 
 // R = Rx(a) Ry(b) Rz(c) (row-major 3 x 3) from the sines and cosines of the angles, written out:
 // no product with the zeros and ones of the three factors (each would cost an interval product and
@@ -426,6 +429,7 @@ void rotation_from(const T* cs, T* R) {
 // Two enclosures of one real number: their intersection (in double, the first value).
 inline double tighter(double a, double) { return a; }
 inline Interval tighter(const Interval& a, const Interval& b) { return intersect(a, b); }
+inline midrad::Ball tighter(const midrad::Ball& a, const midrad::Ball& b) { return midrad::intersect(a, b); }
 
 // dR/db for R = Rx(a) Ry(b) Rz(c), written out: Rx (dRy/db) Rz (R from rotation_from).
 template <class T>
@@ -465,7 +469,7 @@ void sines_cosines(const T* ang, T* cs) {
 }  // namespace detail
 
 // g_i(u) for every cable (m values) and, when J is given, the Jacobian dg/du (m x 6, row-major),
-// in double or over a box of poses (Interval), in one pass with one rotation (and one dR/db) for
+// in double or over a box of poses (Interval, or midrad::Ball on the enclose path), in one pass with one rotation (and one dR/db) for
 // all cables: w_i = p_i + R q_i with p_i = s_i r - a_i, dg/dr = 2 s_i w_i, dg/dangle_k =
 // 2 w_i . (dR_k q_i) = 2 n_k . (R q_i x p_i) (dR_k = [n_k]x R, n = e_x, Rx e_y, Rx Ry e_z; the
 // R q_i x R q_i term is zero). Every interval value encloses its real value at every pose of the
@@ -474,7 +478,7 @@ template <class T>
 void pose_equations(const FKModel& md, const PoseCables& pc, const T* u, T* g, T* J = nullptr) {
     auto val = [](const Interval& v) -> T {
         if constexpr (std::is_same_v<T, double>) return v.mid();
-        else return v;
+        else return T(v);  // an Interval, or the ball around it
     };
     T cs[6], R[9], dRy[9];
     detail::sines_cosines(u + 3, cs);

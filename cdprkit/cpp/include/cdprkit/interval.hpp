@@ -524,6 +524,58 @@ CDPRKIT_INLINE void sum_squares(int count, const double* xm, const double* xr, c
     r = radius_up_row(spread + b.g * sum, b);
 }
 
+// ---- balls: m +- r as a scalar type ---------------------------------------------------------------
+// A real number enclosed as m +- r, for code templated on its scalar (pose_equations on the
+// enclose path, fk_model.hpp). Over the narrow boxes it sees, sums and products of balls are as
+// tight as interval ones up to terms in r^2 (|a| b.r + a.r |b| + a.r b.r is the exact spread of a
+// product when neither ball holds 0) and cost about half. Each result's radius covers its operands'
+// and the rounding of its midpoint (at most 2 u |m| in any rounding mode, plus an underflow error
+// below smallest_normal): radius_up_row makes the computed sum of those non-negative terms an upper
+// bound (its safety factor and its (2k + 8) smallest normals, with k = 4). A non-finite midpoint or
+// radius means "no enclosure" to the callers (they check `finite`).
+struct Ball {
+    double m = 0.0, r = 0.0;
+    Ball() = default;
+    Ball(double v) : m(v) {}  // NOLINT: a double is the exact ball v +- 0
+    Ball(double mid, double rad) : m(mid), r(rad) {}
+    explicit Ball(const Interval& x) { split(x, m, r); }
+    Interval interval() const { return join(m, r); }
+};
+
+inline const SumBound& ball_bound() { return sum_bound(4); }
+
+CDPRKIT_INLINE Ball operator-(const Ball& a) { return {-a.m, a.r}; }  // exact
+
+CDPRKIT_INLINE Ball operator+(const Ball& a, const Ball& b) {
+    const double m = a.m + b.m;
+    return {m, radius_up_row(a.r + b.r + 2.0 * unit_roundoff * std::fabs(m), ball_bound())};
+}
+
+CDPRKIT_INLINE Ball operator-(const Ball& a, const Ball& b) {
+    const double m = a.m - b.m;
+    return {m, radius_up_row(a.r + b.r + 2.0 * unit_roundoff * std::fabs(m), ball_bound())};
+}
+
+// x y - a.m b.m = a.m (y - b.m) + (x - a.m) y: at most |a.m| b.r + a.r (|b.m| + b.r).
+CDPRKIT_INLINE Ball operator*(const Ball& a, const Ball& b) {
+    const double m = a.m * b.m;
+    const double spread = std::fabs(a.m) * b.r + a.r * (std::fabs(b.m) + b.r);
+    return {m, radius_up_row(spread + 2.0 * unit_roundoff * std::fabs(m), ball_bound())};
+}
+
+// x^2 - a.m^2 = (x - a.m)(x + a.m): at most a.r (2 |a.m| + a.r).
+CDPRKIT_INLINE Ball sqr(const Ball& a) {
+    const double m = a.m * a.m;
+    const double spread = a.r * (2.0 * std::fabs(a.m) + a.r);
+    return {m, radius_up_row(spread + 2.0 * unit_roundoff * m, ball_bound())};
+}
+
+// Both enclose the same real number: the ball around the intersection of their intervals.
+inline Ball intersect(const Ball& a, const Ball& b) {
+    const Interval i = cdprkit::intersect(a.interval(), b.interval());
+    return i.is_empty() ? a : Ball(i);  // (empty only if one of them were wrong: a then still holds)
+}
+
 // Om +- Or contains I - A for every A in Am +- Ar (n x n).
 inline void identity_minus(int n, const double* Am, const double* Ar, double* Om, double* Or) {
     for (int i = 0; i < n * n; ++i) {

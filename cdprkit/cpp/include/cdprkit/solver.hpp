@@ -313,9 +313,10 @@ class ToleranceProver {
     double u_[6] = {};              // the least-squares pose of the last run
     // Per-run data (Pinocchio's Data): m values, m x 6 Jacobians, the split's parts.
     struct Scratch {
-        std::vector<Interval> g, J, gc, rhs, gw;
+        std::vector<Interval> gc, rhs, gw;
         std::vector<double> Jm, Jr, W, rm, rr, gd, Jd, WJ, P;
         std::vector<double> ZT;  // the least-squares left inverse transposed (m x 6), for subset_scores
+        std::vector<midrad::Ball> gb, Jb;  // enclose: g and its Jacobian over the box, as balls
         std::vector<Box> parts;  // enclose_split's queue
         bool gc_at_fit = false;  // gc holds g at this run's fit (u0)
     };
