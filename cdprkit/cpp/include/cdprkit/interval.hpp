@@ -542,7 +542,10 @@ struct Ball {
     Interval interval() const { return join(m, r); }
 };
 
-inline const SumBound& ball_bound() { return sum_bound(4); }
+// The bound of every ball operation (k = 4), built once at load time: a plain load per operation
+// (a function-local static would test its guard every time).
+inline const SumBound ball_bound_4(4);
+CDPRKIT_INLINE const SumBound& ball_bound() { return ball_bound_4; }
 
 CDPRKIT_INLINE Ball operator-(const Ball& a) { return {-a.m, a.r}; }  // exact
 
