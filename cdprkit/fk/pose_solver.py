@@ -49,7 +49,8 @@ class PoseSolver:
         compiled call copies them, so one object serves every call."""
         try:
             # (types too: 1 and True are equal keys, but only one of them is a valid bool option)
-            key = (tolerance, accuracy, tuple(sorted((k, type(v), v) for k, v in options.items())))
+            key = (tolerance, accuracy, tuple(sorted((k, type(v), v) for k, v in options.items()))) if options \
+                else (tolerance, accuracy)
             params = self._params_cache.get(key)
         except TypeError:  # an unhashable option value: built each time
             return self.params(tolerance, accuracy, **options)
