@@ -466,8 +466,17 @@ struct LockedTracker {
     std::mutex lock;
 };
 
+// A read-only counter of the tracker, read under its lock (a solve may be running on another thread).
+auto tracker_count(long (cdprkit::PoseTracker::*count)() const) {
+    return [count](LockedTracker& tr) {
+        std::lock_guard<std::mutex> hold(tr.lock);
+        return (tr.tracker.*count)();
+    };
+}
+
 void bind_pose_solver(nb::module_& mod) {
     using cdprkit::PoseSolver;
+    using cdprkit::PoseTracker;
     nb::class_<PoseSolver>(mod, "PoseSolver",
                            "The certified method for one pose at a time: network, box, solve, widening, rigid fit.")
         .def(
@@ -547,27 +556,14 @@ void bind_pose_solver(nb::module_& mod) {
                 tr.tracker.reset();
             },
             "Forget the previous pose: the next solve starts from the network.")
-        .def_prop_ro(
-            "tracked",
-            [](LockedTracker& tr) {
-                std::lock_guard<std::mutex> hold(tr.lock);
-                return tr.tracker.tracked();
-            },
-            "Solves decided (unique) in the box around the previous pose.")
-        .def_prop_ro(
-            "fallbacks",
-            [](LockedTracker& tr) {
-                std::lock_guard<std::mutex> hold(tr.lock);
-                return tr.tracker.fallbacks();
-            },
-            "Solves that needed the network's box (first sample, limits exceeded, time going back, no unique pose).")
-        .def_prop_ro(
-            "at_once",
-            [](LockedTracker& tr) {
-                std::lock_guard<std::mutex> hold(tr.lock);
-                return tr.tracker.at_once();
-            },
-            "Tracked solves (exact lengths) decided by the one-box Krawczyk test, without the branch and bound.");
+        .def_prop_ro("tracked", tracker_count(&PoseTracker::tracked),
+                     "Solves decided (unique) in the box around the previous pose.")
+        .def_prop_ro("fallbacks", tracker_count(&PoseTracker::fallbacks),
+                     "Solves that needed the network's box (first sample, limits exceeded, time going back, no "
+                     "unique pose).")
+        .def_prop_ro("at_once", tracker_count(&PoseTracker::at_once),
+                     "Tracked solves (exact lengths) decided by the one-box Krawczyk test, without the branch and "
+                     "bound.");
 }
 
 }  // namespace

@@ -469,11 +469,12 @@ void sines_cosines(const T* ang, T* cs) {
 }  // namespace detail
 
 // g_i(u) for every cable (m values) and, when J is given, the Jacobian dg/du (m x 6, row-major),
-// in double or over a box of poses (Interval, or midrad::Ball on the enclose path), in one pass with one rotation (and one dR/db) for
-// all cables: w_i = p_i + R q_i with p_i = s_i r - a_i, dg/dr = 2 s_i w_i, dg/dangle_k =
-// 2 w_i . (dR_k q_i) = 2 n_k . (R q_i x p_i) (dR_k = [n_k]x R, n = e_x, Rx e_y, Rx Ry e_z; the
-// R q_i x R q_i term is zero). Every interval value encloses its real value at every pose of the
-// box, so the results enclose g and its Jacobian there (tests/test_pose_equations.py).
+// in double or over a box of poses (Interval, or midrad::Ball on the enclose path), in one pass
+// with one rotation (and one dR/db) for all cables: w_i = p_i + R q_i with p_i = s_i r - a_i,
+// dg/dr = 2 s_i w_i, dg/dangle_k = 2 w_i . (dR_k q_i) = 2 n_k . (R q_i x p_i) (dR_k = [n_k]x R,
+// n = e_x, Rx e_y, Rx Ry e_z; the R q_i x R q_i term is zero). Every interval (or ball) value
+// encloses its real value at every pose of the box, so the results enclose g and its Jacobian
+// there (tests/test_pose_equations.py).
 template <class T>
 void pose_equations(const FKModel& md, const PoseCables& pc, const T* u, T* g, T* J = nullptr) {
     auto val = [](const Interval& v) -> T {
