@@ -180,7 +180,7 @@ def test_tracker_certifies_jumps_beyond_its_limits(ipanema3_bundle):
 def test_rigid_fit_is_the_least_squares_fit_of_points_to_pose(f):
     """Horn's quaternion fit (C++) against the SVD fit (points_to_pose): the same least-squares
     problem, so the same pose, for exact and for perturbed points, planar and spatial."""
-    from cdprkit._core import _testing
+    from cdprkit import _core
     from cdprkit.model.reference_points import points_to_pose
 
     rng = np.random.default_rng(f)
@@ -190,7 +190,7 @@ def test_rigid_fit_is_the_least_squares_fit_of_points_to_pose(f):
     exact = positions[:, None, :] + np.einsum("nij,kj->nki", rotations, body)
     for noise in (0.0, 1e-3, 0.05):
         points = np.ascontiguousarray(exact + rng.normal(0, noise, exact.shape))
-        position, rotation = _testing.rigid_fit(np.ascontiguousarray(body), points)
+        position, rotation = _core.rigid_fit(np.ascontiguousarray(body), points)
         want_position, want_rotation = points_to_pose(SimpleNamespace(points=body), points)  # reads .points only
         np.testing.assert_allclose(rotation, want_rotation, rtol=0, atol=1e-9)
         np.testing.assert_allclose(position, want_position, rtol=0, atol=1e-9)

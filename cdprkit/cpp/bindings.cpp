@@ -575,6 +575,24 @@ NB_MODULE(_core, mod) {
     mod.def("worst_cable", &worst_cables, nb::arg("anchors"), nb::arg("platform"), nb::arg("positions"),
             nb::arg("rotations"), nb::arg("residuals"),
             "The cable that fits worst (largest standardised residual) at each of n poses (solver.hpp).");
+    mod.def(
+        "rigid_fit",
+        [](Matrix body, Tensor3 points) {
+            const std::size_t f = body.shape(0), n = points.shape(0);
+            if (body.shape(1) != 3 || points.shape(1) != f || points.shape(2) != 3)
+                throw std::invalid_argument("need body (f, 3) and points (N, f, 3)");
+            std::vector<double> position(3 * n), rotation(9 * n);
+            {
+                nb::gil_scoped_release release;
+                for (std::size_t i = 0; i < n; ++i)
+                    cdprkit::rigid_fit(int(f), body.data(), points.data() + 3 * f * i, position.data() + 3 * i,
+                                       rotation.data() + 9 * i);
+            }
+            return nb::make_tuple(make_array(position, {n, 3}), make_array(rotation, {n, 3, 3}));
+        },
+        nb::arg("body"), nb::arg("points"),
+        "The least-squares rigid fit of the one-pose path (Horn's quaternion method): positions (N, 3) and "
+        "rotations (N, 3, 3) mapping the body points onto each set of world points.");
     mod.def("encloses", &cdprkit::encloses, nb::arg("cables"), nb::arg("tolerance"),
             "Whether the certified method takes the enclose path (a tolerance > 0 and >= 6 cables).");
     bind_statuses(mod);

@@ -164,22 +164,7 @@ void bind_testing(nb::module_& m) {
           "Enclosure (n, 2) of A v for an interval matrix A (n, k, 2) and interval vector v (k, 2), "
           "computed in midpoint-radius form.");
 
-    m.def(
-        "rigid_fit",
-        [](Matrix body, Tensor3 points) {
-            const std::size_t f = body.shape(0), n = points.shape(0);
-            if (body.shape(1) != 3 || points.shape(1) != f || points.shape(2) != 3)
-                throw std::invalid_argument("need body (f, 3) and points (N, f, 3)");
-            std::vector<double> position(3 * n), rotation(9 * n);
-            for (std::size_t i = 0; i < n; ++i)
-                cdprkit::rigid_fit(int(f), body.data(), points.data() + 3 * f * i, position.data() + 3 * i,
-                                   rotation.data() + 9 * i);
-            return nb::make_tuple(make_array(position, {n, 3}), make_array(rotation, {n, 3, 3}));
-        },
-        nb::arg("body"), nb::arg("points"),
-        "The pose_solver's least-squares rigid fit: positions (N, 3) and rotations (N, 3, 3) mapping the "
-        "body points onto each set of world points.");
-    m.def(
+m.def(
         "equations",
         [](const FKModel& md, Matrix box) {
             Box x = box_argument(box, md.n, "box");

@@ -24,9 +24,8 @@ import time
 import numpy as np
 
 import cdprkit._core as _core
-from ..model.reference_points import points_to_pose
 from ..model.rotations import angles_xyz
-from .interval import _options, interval_model, search_box, solver_params
+from .interval import _options, fitted_poses, interval_model, search_box, solver_params
 from .lm import LMSolver
 from .results import CERTIFYING_METHODS, DEFAULT_ACCURACY, Results, empty_results, max_residuals
 
@@ -132,7 +131,7 @@ def solve_many(bundle, lengths, method: str = "certified", tolerance: float | st
         if missing.any():
             points[missing] = bundle.predict_points(rows[missing], threads=threads)
         if method in ("nn", "lm"):  # these need the pose; the interval methods work on the points
-            guess_position, guess_rotation = points_to_pose(bundle.reference, points)
+            guess_position, guess_rotation = fitted_poses(bundle.reference, points)
         nn_time = (time.perf_counter() - start) / len(index)
 
     if method == "nn":
@@ -206,10 +205,13 @@ def _retried(results: Results, again: np.ndarray, retry: Results) -> Results:
 
 def _compiled(geometry, lengths, regions, params, threads) -> Results:
     """The compiled batch solve as Results (arrays only: no per-sample Python objects on the hot
-    path); the pose is the middle of the first solution box."""
+    path); the pose is the rigid fit of the middle of the first solution box. Each time_s also
+    counts its share of the poses' fits and residuals, as lm's counts the fit of its start pose
+    (and the one-pose path its own): a time is the time to a pose."""
     reference, model = interval_model(geometry)
     raw = model.solve_batch_arrays(np.ascontiguousarray(lengths), np.ascontiguousarray(regions),
                                    solver_params(params), int(threads))
+    start = time.perf_counter()
     out = empty_results("interval", len(lengths), interval=True, m=geometry.num_cables)
     codes = raw["status"].astype(int)
     out["status"] = np.asarray(_core.STATUS_NAMES, dtype=object)[codes]
@@ -221,7 +223,7 @@ def _compiled(geometry, lengths, regions, params, threads) -> Results:
     has = np.flatnonzero((raw["solutions"] > 0) & with_pose)
     if len(has):
         mids = raw["box"][has].mean(axis=2)
-        out["position"][has], out["rotation"][has] = points_to_pose(reference, mids.reshape(len(has), -1, 3))
+        out["position"][has], out["rotation"][has] = fitted_poses(reference, mids)
         out["position_box"][has] = raw["position"][has]
     out["injective"] = raw["injective"] > 0
     out["angle_box"] = np.ascontiguousarray(raw["pose_box"][:, 3:])
@@ -229,11 +231,13 @@ def _compiled(geometry, lengths, regions, params, threads) -> Results:
     # its residuals.
     fitted = np.flatnonzero(np.all(np.isfinite(raw["fit"]), axis=1))
     if len(fitted):
-        pos, rot = points_to_pose(reference, raw["fit"][fitted].reshape(len(fitted), -1, 3))
+        pos, rot = fitted_poses(reference, raw["fit"][fitted])
         res = geometry.inverse_kinematics(pos, rot) - lengths[fitted]
         out["residuals"][fitted] = res
         out["worst_cable"][fitted] = _worst_cable(geometry, pos, rot, res)
         out["position"][fitted], out["rotation"][fitted] = pos, rot
+    if len(lengths):
+        out["time_s"] = out["time_s"] + (time.perf_counter() - start) / len(lengths)
     return Results(**out)
 
 

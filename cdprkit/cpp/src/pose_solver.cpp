@@ -309,6 +309,7 @@ void PoseSolver::solve(const double* lengths, const SolverParams& params, PoseWo
         factor *= widening_;
     }
     finish(lengths, out);
+    out.time_s = seconds_since(start);  // the whole call: network, box, solves, fit and residuals
 }
 
 PoseResult PoseSolver::solve_in(const double* lengths, const Box& region, const SolverParams& params) const {
@@ -327,8 +328,10 @@ void PoseSolver::solve_in(const double* lengths, const Box& region, const Solver
     reset_result(out);
     if (reject(lengths, out)) return;
     if (region.size() != std::size_t(model_.n)) throw std::invalid_argument("region must have 3f intervals");
+    const auto start = clock::now();
     solve_region(lengths, region, params, ws, out);
     finish(lengths, out);
+    out.time_s = seconds_since(start);  // the solve, fit and residuals
 }
 
 PoseTracker::PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed,

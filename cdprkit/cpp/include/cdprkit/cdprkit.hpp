@@ -43,7 +43,7 @@ struct Result {
     double rotation[9];       // platform rotation, row-major: world = rotation * body + position
     double position_min[3];   // certified enclosure of the position (interval solver)
     double position_max[3];
-    double time_s = 0.0;          // network + every solve of this pose, measured inside the library
+    double time_s = 0.0;          // the whole solve of this pose (network, solves, rigid fit), measured inside the library
     double network_time_s = 0.0;  // the network's share
     double max_residual = 0.0;    // largest |l_i(pose) - l_i| over the cables, metres
     long boxes = 0;               // boxes the branch and bound processed (1 on the enclose path)

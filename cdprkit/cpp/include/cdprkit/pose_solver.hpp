@@ -41,7 +41,7 @@ struct PoseResult {
     double max_residual = 0.0;      // largest |l_i(pose) - l_i| (metres)
     Box box;                        // first solution box (reference-point coordinates)
     long boxes = 0;                 // summed over every solve of this pose
-    double time_s = 0.0;            // network + every solve, measured in C++
+    double time_s = 0.0;            // the whole compiled call: network, every solve, the rigid fit and residuals
     double network_time_s = 0.0;
     bool tracked = false;           // Tracker: decided in the box around the previous pose
     // The enclose path (params.enclose: a length tolerance, docs/interval.md). Its pose is the
