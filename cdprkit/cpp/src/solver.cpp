@@ -178,36 +178,52 @@ bool Prover::newton(double* x, Rows* rows_used, double* Y) {
 Prover::NewtonEnd Prover::newton_on(const Rows& rows, double* x, double* Y, double min_quality, double* quality) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
-    double J[max_unknowns * max_unknowns], step[max_unknowns];
+    double J[max_unknowns * max_unknowns], inv[max_unknowns * max_unknowns], step[max_unknowns];
     int piv[max_unknowns];
     double scale = 1.0 + linalg::norm_inf(n, x), previous = std::numeric_limits<double>::infinity();
-    bool converged = false;
+    // With a preconditioner wanted (the fast path, the tracker), Newton's first step factorises
+    // J(x0) and later steps are chord steps x -= J(x0)^-1 F(x) with the inverse that Y needs
+    // anyway: a matrix-vector product instead of a new Jacobian and LU. They converge linearly, at
+    // about the first step's relative size; where they contract by less than 10x, J is factorised
+    // again at the current point. Without Y (the branch and bound's proofs), plain Newton.
+    const bool chord = Y != nullptr;
+    bool converged = false, factored = false;
     for (int it = 0; it < params_.newton_iterations && !converged; ++it) {
-        for (int r = 0; r < n; ++r) {
-            equation_gradient(md, rows[r], x, J + r * n);
-            step[r] = equation_value(md, rows[r], x) - pb_.nominal[rows[r]].mid();
+        for (int r = 0; r < n; ++r) step[r] = equation_value(md, rows[r], x) - pb_.nominal[rows[r]].mid();
+        if (chord && factored) {
+            double F[max_unknowns];
+            std::copy(step, step + n, F);
+            linalg::matvec(n, inv, F, step);
+        } else {
+            for (int r = 0; r < n; ++r) equation_gradient(md, rows[r], x, J + r * n);
+            if (!linalg::lu_factor(n, J, piv)) return min_quality > 0.0 ? NewtonEnd::poor_rows : NewtonEnd::failed;
+            if (it == 0 && (quality || min_quality > 0.0)) {
+                const double q = linalg::lu_pivot_ratio(n, J);
+                if (quality) *quality = q;
+                if (!(q >= min_quality)) return NewtonEnd::poor_rows;
+            }
+            if (chord && !linalg::lu_inverse(n, J, piv, inv)) return NewtonEnd::failed;
+            factored = true;
+            linalg::lu_solve(n, J, piv, step);
         }
-        if (!linalg::lu_factor(n, J, piv)) return min_quality > 0.0 ? NewtonEnd::poor_rows : NewtonEnd::failed;
-        if (it == 0 && (quality || min_quality > 0.0)) {
-            const double q = linalg::lu_pivot_ratio(n, J);
-            if (quality) *quality = q;
-            if (!(q >= min_quality)) return NewtonEnd::poor_rows;
-        }
-        linalg::lu_solve(n, J, piv, step);
         for (int j = 0; j < n; ++j) x[j] -= step[j];
         double s = linalg::norm_inf(n, step);
         if (!std::isfinite(s)) return NewtonEnd::failed;
         converged = s <= 1e-14 * scale || (s <= 1e-11 * scale && s > 0.25 * previous);  // rounding noise
-        // Quadratic convergence (s = C previous^2): the next step would be about s^3 / previous^2.
-        // Below a few ulps it would only confirm x: stop, the Krawczyk test certifies, not x's last bit.
-        converged = converged || (previous < std::numeric_limits<double>::infinity() && s <= 1e-8 * scale &&
-                                  s * s * s <= 1e-15 * scale * previous * previous);
+        // Below a few ulps the next step would only confirm x (the Krawczyk test certifies, not x's
+        // last bit): it is about s (s / previous) for chord steps, s^3 / previous^2 for Newton's.
+        const bool started = previous < std::numeric_limits<double>::infinity();
+        converged = converged || (started && s <= 1e-8 * scale &&
+                                  (chord ? s * s <= 1e-15 * scale * previous
+                                         : s * s * s <= 1e-15 * scale * previous * previous));
+        if (chord && !converged && started && s > 0.1 * previous) factored = false;  // slow: refactorise
         previous = s;
     }
     if (!converged && !(linalg::norm_inf(n, step) <= 1e-9 * scale)) return NewtonEnd::failed;
-    // The preconditioner from the last factorisation (at the point before the last step, a relative
-    // distance of about the last step away: as good as J(x)^-1 for the Krawczyk test).
-    if (Y && !linalg::lu_inverse(n, J, piv, Y)) return NewtonEnd::failed;
+    // The preconditioner: the inverse of the last factorisation (at the start, or where J was last
+    // factorised; about the first step's relative size from the zero: as good as J(x)^-1 for the
+    // Krawczyk test).
+    if (Y) std::copy(inv, inv + n * n, Y);
     return NewtonEnd::converged;
 }
 

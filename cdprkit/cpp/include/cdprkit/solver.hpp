@@ -213,6 +213,8 @@ class Prover {
     void choose_model_rows();  // model_rows_ and model_quality_, at construction
     // Newton on the given rows from x (in place). min_quality: the first factorisation's pivot
     // ratio (min / max |U_ii|) below which it stops with poor_rows; quality (optional): that ratio.
+    // With Y (the preconditioner out, n x n) the steps after the first are chord steps with the
+    // first factorisation's inverse, which Y then is.
     NewtonEnd newton_on(const Rows& rows, double* x, double* Y, double min_quality, double* quality);
     // Newton on a kept subsystem (the model's, or the last solve's) while the first LU's pivot ratio
     // stays at least half `quality`, the ratio it had when chosen; false (x restored) otherwise.
