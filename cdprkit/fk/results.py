@@ -82,21 +82,18 @@ class Result:
     @classmethod
     def of(cls, **values) -> "Result":
         """The same Result as Result(**values), built without the frozen dataclass __init__ (one
-        guarded setattr per field, about 2 µs: a third of the Python share of one `bundle.solve`)."""
-        result = object.__new__(cls)
-        state = result.__dict__
-        state.update(_RESULT_DEFAULTS)
-        state.update(values)
+        guarded setattr per field, about 2 µs): the defaults and `values` through from_state."""
+        state = {**_RESULT_DEFAULTS, **values}
         if len(state) != _RESULT_FIELD_COUNT:  # a misspelt or missing (status) field
             raise TypeError(f"Result.of: unknown or missing fields in {sorted(values)}")
-        return result
+        return cls.from_state(state)
 
     @classmethod
     def from_state(cls, state: dict) -> "Result":
         """The Result whose fields are `state`, a dict of every field by name that becomes the
         result's own: what Result.of builds, without the keyword arguments (about 0.6 µs less).
-        Only the count of fields is checked here; the one caller (pose_solver._result) is
-        compared field by field with Result(...) in the tests."""
+        Only the count of fields is checked here; the compiled one-pose call's dict (PoseSolver
+        and Tracker solve) is compared field by field with Result(...) in test_pose_solver."""
         if len(state) != _RESULT_FIELD_COUNT:
             raise TypeError(f"Result.from_state: expected every field, got {sorted(state)}")
         result = object.__new__(cls)
