@@ -178,7 +178,7 @@ bool Prover::newton(double* x, Rows* rows_used, double* Y) {
 Prover::NewtonEnd Prover::newton_on(const Rows& rows, double* x, double* Y, double min_quality, double* quality) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
-    double J[max_unknowns * max_unknowns], inv[max_unknowns * max_unknowns], step[max_unknowns];
+    double J[max_unknowns * max_unknowns], inv[max_unknowns * max_unknowns], F[max_unknowns], step[max_unknowns];
     int piv[max_unknowns];
     double scale = 1.0 + linalg::norm_inf(n, x), previous = std::numeric_limits<double>::infinity();
     // With a preconditioner wanted (the fast path, the tracker), Newton's first step factorises
@@ -189,10 +189,8 @@ Prover::NewtonEnd Prover::newton_on(const Rows& rows, double* x, double* Y, doub
     const bool chord = Y != nullptr;
     bool converged = false, factored = false;
     for (int it = 0; it < params_.newton_iterations && !converged; ++it) {
-        for (int r = 0; r < n; ++r) step[r] = equation_value(md, rows[r], x) - pb_.nominal[rows[r]].mid();
+        for (int r = 0; r < n; ++r) F[r] = equation_value(md, rows[r], x) - pb_.nominal[rows[r]].mid();
         if (chord && factored) {
-            double F[max_unknowns];
-            std::copy(step, step + n, F);
             linalg::matvec(n, inv, F, step);
         } else {
             for (int r = 0; r < n; ++r) equation_gradient(md, rows[r], x, J + r * n);
@@ -204,6 +202,7 @@ Prover::NewtonEnd Prover::newton_on(const Rows& rows, double* x, double* Y, doub
             }
             if (chord && !linalg::lu_inverse(n, J, piv, inv)) return NewtonEnd::failed;
             factored = true;
+            std::copy(F, F + n, step);
             linalg::lu_solve(n, J, piv, step);
         }
         for (int j = 0; j < n; ++j) x[j] -= step[j];
