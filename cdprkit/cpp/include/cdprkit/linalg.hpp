@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 namespace cdprkit {
@@ -99,13 +100,23 @@ inline double dot(int n, const double* a, const double* b) {
     return s;
 }
 
+// The bodies below take their size as `Size`: an int, or std::integral_constant<int, 12> for the
+// 12 unknowns of four reference points (every robot with f = 4), where a size known at compile time
+// lets the compiler unroll and vectorise the row loops. The same operations in the same order
+// either way: the same bits.
+using Twelve = std::integral_constant<int, 12>;
+
 // y = A x for an n x n matrix.
-inline void matvec(int n, const double* A, const double* x, double* y) {
+template <class Size>
+inline void matvec_body(Size n, const double* A, const double* x, double* y) {
     for (int i = 0; i < n; ++i) {
         double s = 0.0;
         for (int j = 0; j < n; ++j) s += A[i * n + j] * x[j];
         y[i] = s;
     }
+}
+inline void matvec(int n, const double* A, const double* x, double* y) {
+    n == 12 ? matvec_body(Twelve{}, A, x, y) : matvec_body(n, A, x, y);
 }
 
 inline double norm_inf(int n, const double* x) {
@@ -196,9 +207,17 @@ inline double lu_pivot_ratio(int n, const double* LU) {
     return hi > 0.0 ? lo / hi : 0.0;
 }
 
+// row -= l src over n values, skipped where l is 0 (the sparse Jacobian's LU has many).
+template <class Size>
+inline void row_minus(Size n, double* __restrict row, double l, const double* __restrict src) {
+    if (l != 0.0)
+        for (int j = 0; j < n; ++j) row[j] -= l * src[j];
+}
+
 // LU factorisation with partial pivoting of the n x n matrix A (in place), for Newton steps.
 // Returns false when a pivot is (relatively) negligible.
-inline bool lu_factor(int n, double* A, int* piv, double rel_tol = 1e-13) {
+template <class Size>
+inline bool lu_factor_body(Size n, double* A, int* piv, double rel_tol) {
     const double scale = max_abs(n * n, A);
     if (!(scale > 0.0) || !std::isfinite(scale)) return false;
     for (int c = 0; c < n; ++c) {
@@ -211,16 +230,20 @@ inline bool lu_factor(int n, double* A, int* piv, double rel_tol = 1e-13) {
             for (int j = 0; j < n; ++j) std::swap(A[p * n + j], A[c * n + j]);
         const double inv = 1.0 / A[c * n + c];
         for (int r = c + 1; r < n; ++r) {
-            double l = A[r * n + c] *= inv;
-            if (l != 0.0)
-                for (int j = c + 1; j < n; ++j) A[r * n + j] -= l * A[c * n + j];
+            const double l = A[r * n + c] *= inv;
+            row_minus(n - c - 1, A + r * n + c + 1, l, A + c * n + c + 1);
         }
     }
     return true;
 }
 
+inline bool lu_factor(int n, double* A, int* piv, double rel_tol = 1e-13) {
+    return n == 12 ? lu_factor_body(Twelve{}, A, piv, rel_tol) : lu_factor_body(n, A, piv, rel_tol);
+}
+
 // Solves A x = b with the factors of lu_factor; b is overwritten by x.
-inline void lu_solve(int n, const double* LU, const int* piv, double* b) {
+template <class Size>
+inline void lu_solve_body(Size n, const double* LU, const int* piv, double* b) {
     for (int c = 0; c < n; ++c) std::swap(b[c], b[piv[c]]);  // all interchanges first: L is stored
     for (int c = 0; c < n; ++c)                                 // in the final row order
         for (int r = c + 1; r < n; ++r) b[r] -= LU[r * n + c] * b[c];
@@ -231,32 +254,40 @@ inline void lu_solve(int n, const double* LU, const int* piv, double* b) {
     }
 }
 
+inline void lu_solve(int n, const double* LU, const int* piv, double* b) {
+    n == 12 ? lu_solve_body(Twelve{}, LU, piv, b) : lu_solve_body(n, LU, piv, b);
+}
+
 // Inverse of A from lu_factor's factors: P I, then L and U solved for all n columns at once (row
 // operations on whole rows, which vectorise). False when something is not finite.
-inline bool lu_inverse(int n, const double* LU, const int* piv, double* inv) {
+template <class Size>
+inline bool lu_inverse_body(Size n, const double* LU, const int* piv, double* inv) {
     std::fill(inv, inv + n * n, 0.0);
     for (int i = 0; i < n; ++i) inv[i * n + i] = 1.0;
     for (int c = 0; c < n; ++c)
         if (piv[c] != c)
             for (int j = 0; j < n; ++j) std::swap(inv[c * n + j], inv[piv[c] * n + j]);
-    for (int c = 0; c < n; ++c)
-        for (int r = c + 1; r < n; ++r) {
-            const double l = LU[r * n + c];
-            if (l != 0.0)
-                for (int j = 0; j < n; ++j) inv[r * n + j] -= l * inv[c * n + j];
-        }
+    // Row by row, each row accumulated in registers (the rows it uses are final by then); per
+    // entry the same subtractions in the same order as column by column.
+    Scratch<double, stack_dim> buffer(n);
+    double* row = buffer.data();
+    for (int r = 1; r < n; ++r) {
+        std::copy(inv + r * n, inv + r * n + n, row);
+        for (int c = 0; c < r; ++c) row_minus(n, row, LU[r * n + c], inv + c * n);
+        std::copy(row, row + n, inv + r * n);
+    }
     for (int r = n - 1; r >= 0; --r) {
-        for (int k = r + 1; k < n; ++k) {
-            const double u = LU[r * n + k];
-            if (u != 0.0)
-                for (int j = 0; j < n; ++j) inv[r * n + j] -= u * inv[k * n + j];
-        }
+        std::copy(inv + r * n, inv + r * n + n, row);
+        for (int k = r + 1; k < n; ++k) row_minus(n, row, LU[r * n + k], inv + k * n);
         const double d = 1.0 / LU[r * n + r];
-        for (int j = 0; j < n; ++j) inv[r * n + j] *= d;
+        for (int j = 0; j < n; ++j) inv[r * n + j] = row[j] * d;
     }
     for (int i = 0; i < n * n; ++i)
         if (!std::isfinite(inv[i])) return false;
     return true;
+}
+inline bool lu_inverse(int n, const double* LU, const int* piv, double* inv) {
+    return n == 12 ? lu_inverse_body(Twelve{}, LU, piv, inv) : lu_inverse_body(n, LU, piv, inv);
 }
 
 }  // namespace linalg
