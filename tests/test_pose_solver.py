@@ -199,6 +199,27 @@ def test_rigid_fit_is_the_least_squares_fit_of_points_to_pose(f):
             np.testing.assert_allclose(rotation, rotations, rtol=0, atol=1e-12)
 
 
+def test_rigid_fit_where_the_rotation_is_not_unique():
+    """Collinear body points leave the turn about their line free, and coincident ones every turn:
+    the largest eigenvalue of Horn's matrix is repeated, the fast eigenvector (characteristic
+    polynomial and adjugate) is refused and the Jacobi rotations decide. The result is still a
+    rotation that maps the body onto the points (any such rotation is a least-squares fit)."""
+    from cdprkit import _core
+
+    rotation = cdprkit.rotation_xyz(np.array([[0.3, -0.2, 0.5]]))[0]
+    for body in (np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0]]), np.zeros((4, 3))):
+        points = np.ascontiguousarray((body @ rotation.T + [1.0, 2.0, 3.0])[None])
+        position, fitted = _core.rigid_fit(body, points)
+        np.testing.assert_allclose(fitted[0] @ fitted[0].T, np.eye(3), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.det(fitted[0]), 1.0, atol=1e-12)
+        np.testing.assert_allclose(body @ fitted[0].T + position[0], points[0], rtol=0, atol=1e-12)
+    # A half turn (a quaternion with w = 0) is a simple eigenvalue: the fast path gives it exactly.
+    body = np.random.default_rng(5).normal(0, 0.4, (4, 3))
+    half_turn = np.diag([1.0, -1.0, -1.0])
+    position, fitted = _core.rigid_fit(body, np.ascontiguousarray((body @ half_turn.T)[None]))
+    np.testing.assert_allclose(fitted[0], half_turn, rtol=0, atol=1e-12)
+
+
 def test_single_pose_path_uses_the_per_cell_bound_like_the_batch(ipanema3_bundle):
     """A per-cell bound (fk/cell_bound.py) sets the first box in both paths: cells narrower than
     the network's error make that box empty, so the widening runs too."""

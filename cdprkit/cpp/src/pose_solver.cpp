@@ -58,6 +58,76 @@ void dominant_eigenvector(double A[4][4], double v[4]) {
     for (int k = 0; k < 4; ++k) v[k] = V[k][best];
 }
 
+// The same eigenvector the fast way (the idea of Theobald's QCP method): the largest root of the
+// characteristic polynomial det(N - x I) = x^4 + c2 x^2 + c1 x + c0 (N is traceless) by Newton's
+// method from an upper bound of it, from above (the polynomial is convex there, so the iterates
+// fall monotonically onto the root), then the eigenvector as the largest column of adj(N - x I),
+// which has rank one at a simple eigenvalue. About a tenth of the Jacobi sweeps' work. False where
+// that column is too small to trust (the largest eigenvalue is repeated or nearly so: the fit is
+// not unique, or poorly determined); the caller then takes the Jacobi rotations.
+bool dominant_eigenvector_fast(const double N[4][4], double upper, double v[4]) {
+    if (!(upper > 0.0) || !std::isfinite(upper)) return false;
+    double N2[4][4];
+    double p2 = 0.0, p3 = 0.0;  // tr N^2, tr N^3
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) {
+            double s = 0.0;
+            for (int k = 0; k < 4; ++k) s += N[i][k] * N[k][j];
+            N2[i][j] = s;
+            p2 += N[i][j] * N[i][j];
+        }
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) p3 += N2[i][j] * N[j][i];
+    // det N by 2 x 2 minors of the first two rows and the last two (Laplace).
+    auto minor2 = [&](int r, int a, int b) { return N[r][a] * N[r + 1][b] - N[r][b] * N[r + 1][a]; };
+    const double c0 = minor2(0, 0, 1) * minor2(2, 2, 3) - minor2(0, 0, 2) * minor2(2, 1, 3) +
+                      minor2(0, 0, 3) * minor2(2, 1, 2) + minor2(0, 1, 2) * minor2(2, 0, 3) -
+                      minor2(0, 1, 3) * minor2(2, 0, 2) + minor2(0, 2, 3) * minor2(2, 0, 1);
+    const double c2 = -0.5 * p2, c1 = -p3 / 3.0;  // Newton's identities with tr N = 0
+    double x = upper;
+    for (int it = 0; it < 50; ++it) {
+        const double x2 = x * x;
+        const double P = (x2 + c2) * x2 + c1 * x + c0, dP = (4.0 * x2 + 2.0 * c2) * x + c1;
+        if (!(dP > 0.0)) return false;
+        const double step = P / dP;
+        x -= step;
+        if (!(std::fabs(step) > 1e-15 * upper)) break;
+    }
+    double M[4][4];
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) M[i][j] = N[i][j] - (i == j ? x : 0.0);
+    // Column j of adj(M): the cofactors C_jk of row j (M is symmetric), k = 0..3.
+    auto det3 = [&](int skip_row, int skip_col) {
+        int r[3], c[3];
+        for (int i = 0, a = 0, b = 0; i < 4; ++i) {
+            if (i != skip_row) r[a++] = i;
+            if (i != skip_col) c[b++] = i;
+        }
+        return M[r[0]][c[0]] * (M[r[1]][c[1]] * M[r[2]][c[2]] - M[r[1]][c[2]] * M[r[2]][c[1]]) -
+               M[r[0]][c[1]] * (M[r[1]][c[0]] * M[r[2]][c[2]] - M[r[1]][c[2]] * M[r[2]][c[0]]) +
+               M[r[0]][c[2]] * (M[r[1]][c[0]] * M[r[2]][c[1]] - M[r[1]][c[1]] * M[r[2]][c[0]]);
+    };
+    double best = 0.0;
+    for (int j = 0; j < 4; ++j) {
+        double col[4], norm = 0.0;
+        for (int k = 0; k < 4; ++k) {
+            col[k] = ((j + k) % 2 ? -1.0 : 1.0) * det3(j, k);
+            norm += col[k] * col[k];
+        }
+        if (norm > best) {
+            best = norm;
+            for (int k = 0; k < 4; ++k) v[k] = col[k];
+        }
+    }
+    // adj(M) = prod_{i > 0} (x_i - x) v v^T: its largest column is at least a quarter of that
+    // product; below a millionth of upper^3 the other eigenvalues crowd the largest one.
+    const double u3 = upper * upper * upper;
+    if (!(std::sqrt(best) > 1e-6 * u3) || !std::isfinite(best)) return false;
+    const double scale = 1.0 / std::sqrt(best);
+    for (int k = 0; k < 4; ++k) v[k] *= scale;
+    return true;
+}
+
 }  // namespace
 
 void rigid_fit(int f, const double* body, const double* points, double* position, double* rotation) {
@@ -78,8 +148,14 @@ void rigid_fit(int f, const double* body, const double* points, double* position
         {S[2][0] - S[0][2], S[0][1] + S[1][0], -S[0][0] + S[1][1] - S[2][2], S[1][2] + S[2][1]},
         {S[0][1] - S[1][0], S[2][0] + S[0][2], S[1][2] + S[2][1], -S[0][0] - S[1][1] + S[2][2]},
     };
+    // An upper bound of N's largest eigenvalue, sum_k p'_k . R b'_k <= (|b'_k|^2 + |p'_k|^2) / 2 summed
+    // (equal for a perfect fit).
+    double upper = 0.0;
+    for (int k = 0; k < f; ++k)
+        for (int d = 0; d < 3; ++d)
+            upper += 0.5 * (square(body[3 * k + d] - bm[d]) + square(points[3 * k + d] - pm[d]));
     double q[4];
-    dominant_eigenvector(N, q);
+    if (!dominant_eigenvector_fast(N, upper, q)) dominant_eigenvector(N, q);
     const double w = q[0], x = q[1], y = q[2], z = q[3];
     const double R[9] = {w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y),
                          2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x),
