@@ -4,7 +4,7 @@ if(NOT DEFINED SKBUILD_PROJECT_VERSION)
 endif()
 project(cdprkit VERSION ${SKBUILD_PROJECT_VERSION} LANGUAGES CXX)
 
-find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
 find_package(nanobind CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 
@@ -44,7 +44,7 @@ target_link_libraries(cdprkit PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_
 nanobind_add_module(_core NB_STATIC NOMINSIZE cdprkit/cpp/bindings.cpp cdprkit/cpp/bindings_testing.cpp)
 target_compile_features(_core PRIVATE cxx_std_17)
 target_include_directories(_core PRIVATE cdprkit/cpp/include)
-target_link_libraries(_core PRIVATE cdprkit)
+target_link_libraries(_core PRIVATE cdprkit Python::NumPy)  # NumPy: its C API's headers (bindings.cpp)
 # NOMINSIZE: nanobind would otherwise add -Os, which turns off the vectorisation the products rely on.
 target_compile_options(_core PRIVATE ${CDPRKIT_IEEE_FLAGS})
 install(TARGETS _core LIBRARY DESTINATION cdprkit)

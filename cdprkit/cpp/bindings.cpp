@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -19,6 +20,12 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+// The NumPy C API, for the one-pose results' small arrays (numpy_copy below). Built against NumPy 2
+// (a build requirement), the module runs with NumPy 1.23 and later.
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#define NPY_TARGET_VERSION NPY_1_23_API_VERSION
+#include <numpy/arrayobject.h>
 
 #include "bindings_common.hpp"
 #include "cdprkit/fk_model.hpp"
@@ -406,6 +413,18 @@ void bind_model(nb::module_& mod) {
 
 // ---- one pose at a time (pose_solver.hpp) -----------------------------------------------------------
 
+// A new float64 array of `shape` holding a copy of `values`, made with the NumPy C API. A
+// nanobind-exported array goes through numpy.asarray and the buffer protocol, several times
+// slower: with the three to five arrays of a one-pose result that was most of the call's cost
+// outside the solver.
+nb::object numpy_copy(const double* values, std::initializer_list<npy_intp> shape) {
+    PyObject* a = PyArray_SimpleNew(static_cast<int>(shape.size()), const_cast<npy_intp*>(shape.begin()), NPY_DOUBLE);
+    if (!a) throw nb::python_error();
+    std::memcpy(PyArray_DATA(reinterpret_cast<PyArrayObject*>(a)), values,
+                PyArray_NBYTES(reinterpret_cast<PyArrayObject*>(a)));
+    return nb::steal(a);
+}
+
 // Every field of Python's Result (cdprkit/fk/results.py), by name, for one pose: Python makes the
 // Result from this dict as it is (Result.from_state), without small-array or keyword work. The
 // enclose path's pose without an enclosure (inconsistent: the least-squares pose, unproven) comes
@@ -427,10 +446,10 @@ nb::dict pose_state(const cdprkit::PoseResult& r, double tolerance) {
     values[status] = nb::str(cdprkit::status_name(r.status));
     values[method] = certified;
     if (r.has_pose || r.has_fit) {
-        values[position] = nb::cast(make_array(r.position, 3, {3}));
-        values[rotation] = nb::cast(make_array(r.rotation, 9, {3, 3}));
+        values[position] = numpy_copy(r.position, {3});
+        values[rotation] = numpy_copy(r.rotation, {3, 3});
         const double none[6] = {nan, nan, nan, nan, nan, nan};
-        values[position_box] = nb::cast(make_array(r.has_pose ? r.position_box : none, 6, {3, 2}));
+        values[position_box] = numpy_copy(r.has_pose ? r.position_box : none, {3, 2});
     }
     values[boxes] = nb::int_(r.boxes);
     values[time_s] = nb::float_(r.time_s);
@@ -438,9 +457,9 @@ nb::dict pose_state(const cdprkit::PoseResult& r, double tolerance) {
     values[reason] = nb::str(r.reason.c_str(), r.reason.size());
     values[solutions] = empty;
     if (r.enclosed) {
-        if (r.has_fit) values[residuals] = nb::cast(make_array(r.residuals, {r.residuals.size()}));
+        if (r.has_fit) values[residuals] = numpy_copy(r.residuals.data(), {static_cast<npy_intp>(r.residuals.size())});
         if (r.worst_cable >= 0) values[worst_cable] = nb::int_(r.worst_cable);
-        if (r.has_pose && !std::isnan(r.angle_box[0])) values[angle_box] = nb::cast(make_array(r.angle_box, 6, {3, 2}));
+        if (r.has_pose && !std::isnan(r.angle_box[0])) values[angle_box] = numpy_copy(r.angle_box, {3, 2});
     }
     values[injective] = nb::bool_(r.injective);
     values[tolerance_] = nb::float_(tolerance);
@@ -570,6 +589,7 @@ void bind_pose_solver(nb::module_& mod) {
 
 NB_MODULE(_core, mod) {
     mod.doc() = "cdprkit compiled core";
+    if (_import_array() < 0) throw nb::python_error();
     mod.def("inverse_kinematics", &inverse_kinematics, nb::arg("anchors"), nb::arg("platform"), nb::arg("positions"),
             nb::arg("rotations"), "Cable lengths (n, m) for n poses: ||a_i - r - R b_i||.");
     mod.def("worst_cable", &worst_cables, nb::arg("anchors"), nb::arg("platform"), nb::arg("positions"),
