@@ -284,10 +284,10 @@ def test_result_of_is_the_dataclass_result():
         fast.status = "none"
 
 
-def test_compiled_result_dict_becomes_the_dataclass_result(bundle):
-    """The compiled one-pose call's dict (Result.from_state) gives what Result(...) gives for the
-    same fields, on both paths (exact lengths, a tolerance); from_state refuses a dict without
-    every field."""
+def test_compiled_result_is_the_dataclass_result(bundle):
+    """The compiled one-pose call's Result (made in C++: every field in its __dict__, past the
+    frozen __setattr__) is what Result(...) gives for the same fields, on both paths (exact
+    lengths, a tolerance), and stays frozen; from_state refuses a dict without every field."""
     from cdprkit.fk.results import Result
 
     solver = bundle._pose_solver
@@ -295,12 +295,13 @@ def test_compiled_result_dict_becomes_the_dataclass_result(bundle):
     centre = 0.5 * (np.asarray(ws.position_min) + np.asarray(ws.position_max))
     lengths = bundle.geometry.inverse_kinematics(centre[None], np.eye(3)[None])[0]
     for tolerance in (None, 1e-3):
-        state = solver._compiled.solve(lengths, solver.params(tolerance))
-        assert list(state) == [f for f in Result.__dataclass_fields__]
-        fast = Result.from_state(state)
+        fast = solver._compiled.solve(lengths, solver.params(tolerance))
+        assert type(fast) is Result and list(vars(fast)) == [f for f in Result.__dataclass_fields__]
         slow = Result(**{name: getattr(fast, name) for name in fast.__dataclass_fields__})
         assert repr(fast) == repr(slow) and fast == slow and fast.status == "unique"
         assert (fast.residuals is None) == (tolerance is None) and isinstance(fast.boxes, int)
+        with pytest.raises(AttributeError):  # still frozen
+            fast.status = "none"
     with pytest.raises(TypeError):
         Result.from_state({"status": "unique"})
 

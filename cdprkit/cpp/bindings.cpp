@@ -430,6 +430,26 @@ nb::object numpy_copy(const double* values, std::initializer_list<npy_intp> shap
 // enclose path's pose without an enclosure (inconsistent: the least-squares pose, unproven) comes
 // with a NaN position_box, as solve_many gives it; its residuals, worst cable and angle box are
 // None on the exact-lengths path.
+// The Python class the one-pose calls return (cdprkit.fk.results.Result, a frozen dataclass),
+// registered once by cdprkit/fk/pose_solver.py (set_result_type).
+nb::object& result_type() {
+    static nb::object* type = new nb::object();  // never destroyed: it may outlive the interpreter's teardown
+    return *type;
+}
+
+// A Result whose __dict__ is `state` (every field, by name): what Result.from_state does in
+// Python, without its frame and calls (object.__new__, then the dict set as object.__setattr__
+// would, past the frozen dataclass's __setattr__).
+nb::object result_of(nb::dict state) {
+    const nb::object& type = result_type();
+    if (!type.is_valid()) throw std::runtime_error("cdprkit._core: no result type registered (set_result_type)");
+    static nb::object no_args = nb::tuple();
+    PyTypeObject* cls = reinterpret_cast<PyTypeObject*>(type.ptr());
+    nb::object result = nb::steal(PyBaseObject_Type.tp_new(cls, no_args.ptr(), nullptr));
+    if (!result.is_valid() || PyObject_GenericSetDict(result.ptr(), state.ptr(), nullptr) != 0) throw nb::python_error();
+    return result;
+}
+
 nb::dict pose_state(const cdprkit::PoseResult& r, double tolerance) {
     enum { status, method, position, rotation, position_box, boxes, iterations, time_s, max_residual, reason,
            solutions, proofs, region, residuals, worst_cable, angle_box, injective, tolerance_, count };
@@ -537,10 +557,10 @@ void bind_pose_solver(nb::module_& mod) {
                     nb::gil_scoped_release release;
                     r = s.solve(lengths.data(), p);
                 }
-                return pose_state(r, p.tolerance);
+                return result_of(pose_state(r, p.tolerance));
             },
             nb::arg("lengths"), nb::arg("params"),
-            "Certified solve of one length vector (m,): a dict of every field of cdprkit's Result, by name.");
+            "Certified solve of one length vector (m,): a Result (the registered result type) with every field.");
 
     nb::class_<LockedTracker>(mod, "Tracker", "Streaming solves from the previous certified pose (pose_solver.hpp).")
         .def(
@@ -563,10 +583,10 @@ void bind_pose_solver(nb::module_& mod) {
                     std::lock_guard<std::mutex> hold(tr.lock);
                     r = tr.tracker.solve(lengths.data(), t, p);
                 }
-                return pose_state(r, p.tolerance);
+                return result_of(pose_state(r, p.tolerance));
             },
             nb::arg("lengths"), nb::arg("t"), nb::arg("params"),
-            "Solve lengths (m,) at time t (s); the same dict as PoseSolver.solve.")
+            "Solve lengths (m,) at time t (s); a Result, as PoseSolver.solve.")
         .def(
             "reset",
             [](LockedTracker& tr) {
@@ -613,6 +633,9 @@ NB_MODULE(_core, mod) {
         nb::arg("body"), nb::arg("points"),
         "The least-squares rigid fit of the one-pose path (Horn's quaternion method): positions (N, 3) and "
         "rotations (N, 3, 3) mapping the body points onto each set of world points.");
+    mod.def(
+        "set_result_type", [](nb::type_object cls) { result_type() = cls; }, nb::arg("cls"),
+        "The class (a dataclass with a __dict__) whose instances PoseSolver.solve and Tracker.solve return.");
     mod.def("encloses", &cdprkit::encloses, nb::arg("cables"), nb::arg("tolerance"),
             "Whether the certified method takes the enclose path (a tolerance > 0 and >= 6 cables).");
     bind_statuses(mod);

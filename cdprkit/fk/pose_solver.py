@@ -4,7 +4,7 @@ streaming tracker that starts from the previous certified pose (`_core.Tracker`)
 `bundle.solve(lengths)` and `bundle.tracker(...)` use these. The compiled path runs the same
 steps as `solve_many` (cdprkit/cpp/include/cdprkit/pose_solver.hpp): network guess, the
 calibrated box, the certified solve, widening ×4 while the box holds no pose, the rigid fit; so
-both give the same status and pose. Python only checks the lengths and builds the result.
+both give the same status and pose. Python only checks the lengths; the Result comes made.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from .certified import WIDENING_FACTOR
 from .interval import _options, interval_model, search_box, solver_params
 from .results import DEFAULT_ACCURACY, Result
 
+_core.set_result_type(Result)  # the compiled one-pose calls return this class, every field set
 
 
 class PoseSolver:
@@ -71,10 +72,9 @@ class PoseSolver:
         params = self._default if tolerance is None and not options and accuracy == DEFAULT_ACCURACY else \
             self._cached_params(tolerance, accuracy, options)
         try:  # a float64 vector goes straight in (the compiled call checks its length)
-            raw = self._compiled.solve(lengths, params)
+            return self._compiled.solve(lengths, params)  # a Result with every field, made in C++
         except TypeError:  # anything else: converted here, or refused with its shape
-            raw = self._compiled.solve(self.lengths(lengths), params)
-        return Result.from_state(raw)  # the compiled call's dict holds every field
+            return self._compiled.solve(self.lengths(lengths), params)
 
     def tracker(self, max_speed: float, max_angular_speed: float, tolerance: float | None = None,
                 accuracy: float = DEFAULT_ACCURACY, predict: bool = True, **options) -> "Tracker":
@@ -104,10 +104,9 @@ class Tracker:
 
     def solve(self, lengths, t: float) -> Result:
         try:  # as in PoseSolver.solve
-            raw = self._compiled.solve(lengths, t, self._params)
+            return self._compiled.solve(lengths, t, self._params)
         except TypeError:
-            raw = self._compiled.solve(self._solver.lengths(lengths), float(t), self._params)
-        return Result.from_state(raw)
+            return self._compiled.solve(self._solver.lengths(lengths), float(t), self._params)
 
     def reset(self) -> None:
         """Forget the previous pose: the next solve starts from the network's guess."""

@@ -92,8 +92,9 @@ class Result:
     def from_state(cls, state: dict) -> "Result":
         """The Result whose fields are `state`, a dict of every field by name that becomes the
         result's own: what Result.of builds, without the keyword arguments (about 0.6 µs less).
-        Only the count of fields is checked here; the compiled one-pose call's dict (PoseSolver
-        and Tracker solve) is compared field by field with Result(...) in test_pose_solver."""
+        Only the count of fields is checked here. The compiled one-pose calls (PoseSolver and
+        Tracker solve) make their Result the same way in C++ (bindings.cpp, result_of); test_pose_solver
+        compares it field by field with Result(...)."""
         if len(state) != _RESULT_FIELD_COUNT:
             raise TypeError(f"Result.from_state: expected every field, got {sorted(state)}")
         result = object.__new__(cls)
