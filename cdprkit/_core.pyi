@@ -21,6 +21,7 @@ def worst_cable(
 ) -> NDArray[np.int64]: ...
 def encloses(cables: int, tolerance: float) -> bool: ...
 def rigid_fit(body: NDArray[np.float64], points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+def set_result_type(cls: type) -> None: ...
 
 # ---- statuses (cdprkit/cpp/include/cdprkit/status.hpp) ----
 
@@ -117,10 +118,11 @@ class IntervalModel:
 
 # ---- one pose at a time (cdprkit/cpp/include/cdprkit/pose_solver.hpp) ----
 
-# PoseSolver.solve / Tracker.solve: every field of cdprkit.fk.results.Result, by name (status, method,
-# position, rotation, position_box, boxes, iterations, time_s, max_residual, reason, solutions,
-# proofs, region, residuals, worst_cable, angle_box, injective, tolerance).
-PoseState = dict[str, Any]
+# PoseSolver.solve / Tracker.solve: an instance of the class given to set_result_type
+# (cdprkit.fk.results.Result) with every field set (status, method, position, rotation,
+# position_box, boxes, iterations, time_s, max_residual, reason, solutions, proofs, region,
+# residuals, worst_cable, angle_box, injective, tolerance).
+PoseState = Any
 
 class PoseSolver:
     def __init__(
