@@ -32,12 +32,12 @@ import numpy as np
 from ..errors import BundleError, CdprkitError
 from ..fk.cell_bound import CellBound
 from ..fk.certified import WIDENING_FACTOR, solve_many
-from ..fk.interval import WORKSPACE_SPLIT
+from ..fk.interval import WORKSPACE_SPLIT, fitted_poses
 from ..fk.results import DEFAULT_ACCURACY
 from ..model.geometry import Geometry
 from ..fk.network import NumpyNetwork, load_network
 from ..fk.pose_solver import PoseSolver, Tracker
-from ..model.reference_points import ReferencePoints, points_to_pose
+from ..model.reference_points import ReferencePoints
 from ..model.rotations import angles_xyz
 from ..util.rounding import round_to_nearest
 from ..util.hashing import key_of, sha256_file, tree_checksums
@@ -134,7 +134,9 @@ class Bundle:
         if lengths.shape[-1] != self.geometry.num_cables:
             raise ValueError(f"expected {self.geometry.num_cables} cable lengths per row, got shape {lengths.shape}")
         points = self.predict_points(lengths)
-        position, rotation = points_to_pose(self.reference, points)
+        position, rotation = fitted_poses(self.reference, points)  # compiled Horn fit, as the solvers'
+        position = position.reshape(points.shape[:-2] + (3,))
+        rotation = rotation.reshape(points.shape[:-2] + (3, 3))
         half = self.bound_for(points.reshape(-1, *points.shape[-2:])).reshape(points.shape)
         return Prediction(points, position, angles_xyz(rotation), points - half, points + half)
 

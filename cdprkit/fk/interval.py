@@ -9,7 +9,7 @@ import numpy as np
 
 import cdprkit._core as _core
 from ..model.geometry import Geometry, Workspace
-from ..model.reference_points import ReferencePoints, choose_reference_points, points_to_pose
+from ..model.reference_points import ReferencePoints, choose_reference_points
 from .results import DEFAULT_ACCURACY, Result, Results, Solution, empty_results, max_residuals
 
 _MODELS: dict[str, tuple[ReferencePoints, object]] = {}
@@ -122,7 +122,7 @@ def _solutions(raw: dict, reference: ReferencePoints) -> tuple[Solution, ...]:
     solutions = []
     for item in raw["solutions"]:
         box = np.asarray(item["box"])
-        position, rotation = points_to_pose(reference, box.mean(axis=1).reshape(-1, 3))
+        position, rotation = (a[0] for a in fitted_poses(reference, box.mean(axis=1)))
         solutions.append(Solution("proven" if item["proven"] else "undecided", position, rotation, box,
                                   np.asarray(item["position"]), np.asarray(item["domain"])))
     return tuple(solutions)
