@@ -9,6 +9,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -363,8 +364,12 @@ void bind_model(nb::module_& mod) {
                      nb::gil_scoped_release release;
                      rs = cdprkit::solve_interval_batch(md, lengths.data(), count, boxes, p, threads);
                  }
+                  // From here on the time is the results' handling, charged to the poses (post_s) as
+                 // Python charges its own share.
+                 const auto post = std::chrono::steady_clock::now();
                  std::vector<double> status(count), nboxes(count), time_s(count), nsol(count), box(count * n * 2, NAN),
-                     position(count * 6, NAN), injective(count), fit(count * n, NAN), pose_box(count * 12, NAN);
+                     position(count * 6, NAN), injective(count), fit(count * n, NAN), pose_box(count * 12, NAN),
+                     pose_position(count * 3, NAN), pose_rotation(count * 9, NAN);
                  nb::list reasons;
                  for (std::size_t i = 0; i < count; ++i) {
                      const cdprkit::SolveResult& r = rs[i];
@@ -390,6 +395,13 @@ void bind_model(nb::module_& mod) {
                          position[i * 6 + 2 * d] = s.position[d].lo;
                          position[i * 6 + 2 * d + 1] = s.position[d].hi;
                      }
+                     // The pose: the rigid fit of the box's middle, as the one-pose path reports it.
+                     using cdprkit::Status;
+                     if (r.status == Status::unique || r.status == Status::multiple || r.status == Status::undecided) {
+                         double mid[cdprkit::max_unknowns];
+                         for (std::size_t j = 0; j < n; ++j) mid[j] = (s.box[j].lo + s.box[j].hi) / 2.0;
+                         cdprkit::rigid_fit(md.f, md.body.data(), mid, &pose_position[3 * i], &pose_rotation[9 * i]);
+                     }
                  }
                  nb::dict d;
                  d["status"] = make_array(status, {count});
@@ -402,13 +414,18 @@ void bind_model(nb::module_& mod) {
                  d["injective"] = make_array(injective, {count});
                  d["fit"] = make_array(fit, {count, n});
                  d["pose_box"] = make_array(pose_box, {count, 6, 2});
+                 d["pose_position"] = make_array(pose_position, {count, 3});
+                 d["pose_rotation"] = make_array(pose_rotation, {count, 3, 3});
+                 d["post_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - post).count();
                  return d;
              },
              nb::arg("lengths"), nb::arg("regions"), nb::arg("params"), nb::arg("threads") = 1,
              "solve_batch with array results: status codes (index into STATUS_NAMES), boxes, time_s, the "
              "number of solution boxes, the first solution box (N, 3f, 2) and its position enclosure "
              "(N, 3, 2) (NaN without one), the reasons (list of str); enclose: injective (N,), the fit's "
-             "reference points (N, 3f) and the pose enclosure (N, 6, 2) (NaN without).");
+             "reference points (N, 3f) and the pose enclosure (N, 6, 2) (NaN without); pose_position (N, 3) and "
+             "pose_rotation (N, 3, 3): the rigid fit of the first solution box's middle where the status is unique, "
+             "multiple or undecided (NaN elsewhere); post_s: seconds spent making these results.");
 }
 
 // ---- one pose at a time (pose_solver.hpp) -----------------------------------------------------------

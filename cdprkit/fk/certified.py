@@ -221,9 +221,8 @@ def _compiled(geometry, lengths, regions, params, threads) -> Results:
     names = _core.STATUS_NAMES
     with_pose = (codes == names.index("unique")) | (codes == names.index("multiple")) | (codes == names.index("undecided"))
     has = np.flatnonzero((raw["solutions"] > 0) & with_pose)
-    if len(has):
-        mids = raw["box"][has].mean(axis=2)
-        out["position"][has], out["rotation"][has] = fitted_poses(reference, mids)
+    if len(has):  # the rigid fit of the box's middle, made in the compiled call (its post_s)
+        out["position"][has], out["rotation"][has] = raw["pose_position"][has], raw["pose_rotation"][has]
         out["position_box"][has] = raw["position"][has]
     out["injective"] = raw["injective"] > 0
     out["angle_box"] = np.ascontiguousarray(raw["pose_box"][:, 3:])
@@ -237,7 +236,7 @@ def _compiled(geometry, lengths, regions, params, threads) -> Results:
         out["worst_cable"][fitted] = _worst_cable(geometry, pos, rot, res)
         out["position"][fitted], out["rotation"][fitted] = pos, rot
     if len(lengths):
-        out["time_s"] = out["time_s"] + (time.perf_counter() - start) / len(lengths)
+        out["time_s"] = out["time_s"] + (raw["post_s"] + time.perf_counter() - start) / len(lengths)
     return Results(**out)
 
 
