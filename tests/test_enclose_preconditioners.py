@@ -75,3 +75,31 @@ def test_subset_left_inverses_match_numpy_and_the_best_rows_are_the_smallest(nam
             candidates.append(score(inverse, rad))
         np.testing.assert_allclose(score(Z[1], rad), np.min(candidates, axis=0), rtol=1e-8)
         assert np.all(score(Z[1], rad) < score(Z[0], rad))  # the point of the second one
+
+
+@pytest.mark.parametrize("name,drop", [("ipanema3", 0), ("segesta", 1)])
+def test_streaming_best_rows_come_from_the_last_winners_and_a_rotating_share(name, drop):
+    """A tracker's prover (set_streaming) scores only the subsets that won its last run and every
+    stream_turns-th (8th) of the rest, in turn. Its first run (no winners yet) is the full scan's;
+    after a jump to another pose its best rows are left inverses of J that score no better than
+    the full scan's, and they are the full scan's again, bit for bit, once every subset has had its
+    turn there (8 runs) and from then on."""
+    geometry, model, lengths, region = setup(name, drop, 0)
+    _, _, other, other_region = setup(name, drop, 1)
+    m = geometry.num_cables
+    tolerance = 1e-3
+    rad = np.diff(_testing.targets(model, other, tolerance)[:m], axis=1)[:, 0] / 2
+    runs = 12
+    seq = np.vstack([lengths[None], np.repeat(other[None], runs - 1, axis=0)])
+    boxes = np.stack([region] + [other_region] * (runs - 1))
+    full = _testing.tolerance_best_rows(model, seq, tolerance, boxes, False)
+    stream = _testing.tolerance_best_rows(model, seq, tolerance, boxes, True)
+    np.testing.assert_array_equal(full[2:], np.repeat(full[1:2], runs - 2, axis=0))  # one answer per pose
+    np.testing.assert_array_equal(stream[0], full[0])
+    _, u, _ = _testing.tolerance_preconditioners(model, other, tolerance, other_region)
+    J = jacobian_at(model, u)
+    for Z in stream[1:]:
+        np.testing.assert_allclose(Z @ J, np.eye(6), atol=1e-8)
+        assert np.all(score(Z, rad) >= score(full[1], rad) * (1 - 1e-12))
+    np.testing.assert_array_equal(stream[8:], full[8:])  # runs 1..8 gave every subset its turn
+    assert not np.array_equal(stream[1], full[1])  # the jump: the old winners and one share did not suffice

@@ -264,6 +264,36 @@ m.def(
         "One run of the enclose path's prover on a region (3f, 2): its preconditioners (count, 6, m), "
         "its least-squares pose (6,) and the outcome (0 witness, 1 empty, 2 unknown).");
     m.def(
+        "tolerance_best_rows",
+        [](const FKModel& md, Matrix lengths, double tolerance, Tensor3 regions, bool streaming) {
+            const std::size_t runs = lengths.shape(0), n = md.n, size = 6 * std::size_t(md.m);
+            if (lengths.shape(1) != std::size_t(md.m) || regions.shape(0) != runs || regions.shape(1) != n ||
+                regions.shape(2) != 2)
+                throw std::invalid_argument("need lengths (R, m) and regions (R, 3f, 2)");
+            SolverParams params;
+            params.enclose = true;
+            auto targets = [&](std::size_t k, double eps, double slack) {
+                return make_targets(md, lengths.data() + k * md.m, eps, slack, 0.0);
+            };
+            Problem pb(md, targets(0, tolerance, params.min_tolerance), targets(0, 0.0, 0.0));
+            ToleranceProver prover(pb, params);  // reads pb's targets at each run
+            prover.set_streaming(streaming);
+            std::vector<double> rows(runs * size, NAN);
+            for (std::size_t k = 0; k < runs; ++k) {
+                pb.targets = targets(k, tolerance, params.min_tolerance);
+                pb.nominal = targets(k, 0.0, 0.0);
+                prover.run(array_box(regions.data() + k * 2 * n, n));
+                if (prover.preconditioner_count() >= 2)
+                    std::copy(prover.preconditioners().begin() + size, prover.preconditioners().begin() + 2 * size,
+                              rows.begin() + k * size);
+            }
+            return make_array(rows, {runs, 6, std::size_t(md.m)});
+        },
+        nb::arg("model"), nb::arg("lengths"), nb::arg("tolerance"), nb::arg("regions"), nb::arg("streaming"),
+        "The enclose path's best-rows preconditioner (6, m) of consecutive runs of one prover, one a row of "
+        "lengths (R, m) and regions (R, 3f, 2), streaming (ToleranceProver::set_streaming) or not: (R, 6, m), "
+        "NaN where a run had none.");
+    m.def(
         "orientation",
         [](const FKModel& md, Matrix box) {
             Box x = box_argument(box, md.n, "box");

@@ -421,6 +421,7 @@ PoseTracker::PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_sp
         reach_.push_back(sqrt(r2).hi);
     }
     fallback_.residuals.reserve(md.m);  // its first use (a sample after the first) allocates nothing
+    workspace_.solve.set_streaming(true);  // consecutive samples: the enclose path keeps its subset choice
 }
 
 PoseResult PoseTracker::solve(const double* lengths, double t, const SolverParams& params) {

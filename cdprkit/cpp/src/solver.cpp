@@ -1339,16 +1339,27 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
             double* ZT = scratch_.ZT.data();
             for (int a = 0; a < pose_dim; ++a)
                 for (int i = 0; i < m; ++i) ZT[i * pose_dim + a] = inverses_[a * m + i];
-            for (const std::vector<int>& rows : pose_subsets(m)) {
+            const std::vector<std::vector<int>>& subsets = pose_subsets(m);
+            const bool hinted = streaming_ && have_winners_;
+            int won[pose_dim] = {-1, -1, -1, -1, -1, -1};
+            for (int k = 0; k < int(subsets.size()); ++k) {
+                if (hinted && k % stream_turns != turn_ && std::find(winners_, winners_ + pose_dim, k) == winners_ + pose_dim)
+                    continue;
                 int C[3];
                 double inv[9], sc[pose_dim];
-                if (!left_out(rows.data(), C, inv)) continue;
+                if (!left_out(subsets[k].data(), C, inv)) continue;
                 subset_scores(C, inv, rad, sc);
                 for (int a = 0; a < pose_dim; ++a)
                     if (sc[a] < score[a]) {  // never for a score that is not finite
                         score[a] = sc[a];
+                        won[a] = k;
                         subset_row(a, C, inv, best + a * m);
                     }
+            }
+            if (streaming_) {
+                std::copy(won, won + pose_dim, winners_);
+                have_winners_ = true;
+                turn_ = (turn_ + 1) % stream_turns;
             }
             count_ = 2;
         }
@@ -1531,6 +1542,7 @@ struct SolveWorkspace::Impl {
     SolutionSet solutions{Box()};
     std::vector<Box> open;  // summarize's undecided boxes
     Box first;              // the fast path's contraction of the region
+    bool streaming = false;  // set_streaming: handed to the enclose path's prover
 
     // Ready for a solve of md with these options: the strategies are rebuilt when the model or an
     // option they read at construction changed.
@@ -1542,6 +1554,7 @@ struct SolveWorkspace::Impl {
         params = p;  // short option strings: no allocation
         if (same) {
             strategies->buffer.clear();
+            tolerance->set_streaming(streaming);
             return;
         }
         model = &md;
@@ -1550,11 +1563,13 @@ struct SolveWorkspace::Impl {
         pb.nominal.resize(md.M);
         strategies = std::make_unique<Strategies>(pb, params);
         tolerance = std::make_unique<ToleranceProver>(pb, params);
+        tolerance->set_streaming(streaming);
         strategies->buffer.reserve(256);  // a reserved pool: most branch-and-bound solves stay within it
     }
 };
 
 SolveWorkspace::SolveWorkspace() : impl_(std::make_unique<Impl>()) {}
+void SolveWorkspace::set_streaming(bool on) { impl_->streaming = on; }
 SolveWorkspace::~SolveWorkspace() = default;
 SolveWorkspace::SolveWorkspace(SolveWorkspace&&) noexcept = default;
 SolveWorkspace& SolveWorkspace::operator=(SolveWorkspace&&) noexcept = default;

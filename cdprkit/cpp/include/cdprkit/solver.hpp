@@ -283,6 +283,13 @@ class ToleranceProver {
     const std::vector<double>& preconditioners() const { return inverses_; }
     std::size_t preconditioner_count() const { return count_; }
     const double* fit_coordinates() const { return u_; }
+    // Runs on consecutive samples of one trajectory (a tracker's): the best rows are sought among
+    // the subsets that won the last run and a rotating share of the rest (stream_turns runs visit
+    // every subset), not among all of them. Any left inverse makes a valid preconditioner: this
+    // can only make an enclosure wider, and between samples a millisecond apart the winners
+    // rarely change.
+    void set_streaming(bool on) { streaming_ = on; }
+    static constexpr int stream_turns = 8;
 
   private:
     // Weighted Gauss-Newton in pose coordinates, in place; scale: extra weights per cable (or null).
@@ -313,6 +320,10 @@ class ToleranceProver {
     std::vector<double> inverses_;  // the preconditioners Z (6 x m each, one after the other), set at the fit
     std::size_t count_ = 0;         // how many
     double u_[6] = {};              // the least-squares pose of the last run
+    bool streaming_ = false;
+    int winners_[6] = {-1, -1, -1, -1, -1, -1};  // streaming: the subset behind each best row, -1: least squares
+    bool have_winners_ = false;
+    int turn_ = 0;  // streaming: the subsets s with s % stream_turns == turn_ are scored this run
     // Per-run data (Pinocchio's Data): m values, m x 6 Jacobians, the split's parts.
     struct Scratch {
         std::vector<Interval> gc, rhs, gw;
@@ -466,6 +477,9 @@ class SolveWorkspace {
     ~SolveWorkspace();
     SolveWorkspace(SolveWorkspace&&) noexcept;
     SolveWorkspace& operator=(SolveWorkspace&&) noexcept;
+    // For the consecutive samples of one trajectory (PoseTracker's): the enclose path carries its
+    // choice of preconditioner rows from solve to solve (ToleranceProver::set_streaming).
+    void set_streaming(bool on);
     struct Impl;
 
   private:
