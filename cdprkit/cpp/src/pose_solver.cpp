@@ -119,8 +119,8 @@ bool dominant_eigenvector_fast(const double N[4][4], double upper, double v[4]) 
             for (int k = 0; k < 4; ++k) v[k] = col[k];
         }
     }
-    // adj(M) = prod_{i > 0} (x_i - x) v v^T: its largest column is at least a quarter of that
-    // product; below a millionth of upper^3 the other eigenvalues crowd the largest one.
+    // adj(M) = prod_{i > 0} (x_i - x) v v^T (v a unit vector): its largest column is at least half
+    // that product; below a millionth of upper^3 the other eigenvalues crowd the largest one.
     const double u3 = upper * upper * upper;
     if (!(std::sqrt(best) > 1e-6 * u3) || !std::isfinite(best)) return false;
     const double scale = 1.0 / std::sqrt(best);
