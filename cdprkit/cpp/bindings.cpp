@@ -364,7 +364,7 @@ void bind_model(nb::module_& mod) {
                      nb::gil_scoped_release release;
                      rs = cdprkit::solve_interval_batch(md, lengths.data(), count, boxes, p, threads);
                  }
-                  // From here on the time is the results' handling, charged to the poses (post_s) as
+                 // From here on the time is the results' handling, charged to the poses (post_s) as
                  // Python charges its own share.
                  const auto post = std::chrono::steady_clock::now();
                  std::vector<double> status(count), nboxes(count), time_s(count), nsol(count), box(count * n * 2, NAN),
@@ -395,13 +395,8 @@ void bind_model(nb::module_& mod) {
                          position[i * 6 + 2 * d] = s.position[d].lo;
                          position[i * 6 + 2 * d + 1] = s.position[d].hi;
                      }
-                     // The pose: the rigid fit of the box's middle, as the one-pose path reports it.
-                     using cdprkit::Status;
-                     if (r.status == Status::unique || r.status == Status::multiple || r.status == Status::undecided) {
-                         double mid[cdprkit::max_unknowns];
-                         for (std::size_t j = 0; j < n; ++j) mid[j] = (s.box[j].lo + s.box[j].hi) / 2.0;
-                         cdprkit::rigid_fit(md.f, md.body.data(), mid, &pose_position[3 * i], &pose_rotation[9 * i]);
-                     }
+                     if (cdprkit::reports_pose(r.status))  // as the one-pose path reports it
+                         cdprkit::box_pose(md, s.box, &pose_position[3 * i], &pose_rotation[9 * i]);
                  }
                  nb::dict d;
                  d["status"] = make_array(status, {count});
@@ -424,8 +419,8 @@ void bind_model(nb::module_& mod) {
              "number of solution boxes, the first solution box (N, 3f, 2) and its position enclosure "
              "(N, 3, 2) (NaN without one), the reasons (list of str); enclose: injective (N,), the fit's "
              "reference points (N, 3f) and the pose enclosure (N, 6, 2) (NaN without); pose_position (N, 3) and "
-             "pose_rotation (N, 3, 3): the rigid fit of the first solution box's middle where the status is unique, "
-             "multiple or undecided (NaN elsewhere); post_s: seconds spent making these results.");
+             "pose_rotation (N, 3, 3): the rigid fit of the first solution box's middle where the status reports a "
+             "pose (unique, multiple, undecided; NaN elsewhere); post_s: seconds spent making these results.");
 }
 
 // ---- one pose at a time (pose_solver.hpp) -----------------------------------------------------------
@@ -442,11 +437,6 @@ nb::object numpy_copy(const double* values, std::initializer_list<npy_intp> shap
     return nb::steal(a);
 }
 
-// Every field of Python's Result (cdprkit/fk/results.py), by name, for one pose: Python makes the
-// Result from this dict as it is (Result.from_state), without small-array or keyword work. The
-// enclose path's pose without an enclosure (inconsistent: the least-squares pose, unproven) comes
-// with a NaN position_box, as solve_many gives it; its residuals, worst cable and angle box are
-// None on the exact-lengths path.
 // The Python class the one-pose calls return (cdprkit.fk.results.Result, a frozen dataclass),
 // registered once by cdprkit/fk/pose_solver.py (set_result_type).
 nb::object& result_type() {
@@ -467,6 +457,11 @@ nb::object result_of(nb::dict state) {
     return result;
 }
 
+// Every field of Python's Result (cdprkit/fk/results.py), by name, for one pose: result_of makes
+// the Result from this dict as it is, without small-array or keyword work. The
+// enclose path's pose without an enclosure (inconsistent: the least-squares pose, unproven) comes
+// with a NaN position_box, as solve_many gives it; its residuals, worst cable and angle box are
+// None on the exact-lengths path.
 nb::dict pose_state(const cdprkit::PoseResult& r, double tolerance) {
     enum { status, method, position, rotation, position_box, boxes, iterations, time_s, max_residual, reason,
            solutions, proofs, region, residuals, worst_cable, angle_box, injective, tolerance_, count };

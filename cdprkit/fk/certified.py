@@ -218,10 +218,10 @@ def _compiled(geometry, lengths, regions, params, threads) -> Results:
     out["reason"] = np.asarray(raw["reason"], dtype=object)
     out["boxes"] = raw["boxes"].astype(int)
     out["time_s"] = raw["time_s"]
-    names = _core.STATUS_NAMES
-    with_pose = (codes == names.index("unique")) | (codes == names.index("multiple")) | (codes == names.index("undecided"))
-    has = np.flatnonzero((raw["solutions"] > 0) & with_pose)
-    if len(has):  # the rigid fit of the box's middle, made in the compiled call (its post_s)
+    # The rows with a pose: where the compiled call fitted one to the first solution box's middle
+    # (a solution box and a status that reports a pose; cpp/include/cdprkit/pose_solver.hpp).
+    has = np.flatnonzero(np.isfinite(raw["pose_position"][:, 0]))
+    if len(has):
         out["position"][has], out["rotation"][has] = raw["pose_position"][has], raw["pose_rotation"][has]
         out["position_box"][has] = raw["position"][has]
     out["injective"] = raw["injective"] > 0

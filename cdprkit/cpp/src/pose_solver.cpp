@@ -168,6 +168,12 @@ void rigid_fit(int f, const double* body, const double* points, double* position
     }
 }
 
+void box_pose(const FKModel& md, const Box& box, double* position, double* rotation) {
+    double mid[max_unknowns];
+    for (int j = 0; j < md.n; ++j) mid[j] = (box[j].lo + box[j].hi) / 2.0;
+    rigid_fit(md.f, md.body.data(), mid, position, rotation);
+}
+
 double CellBound::lookup(int f, const double* guess) const {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     if (empty()) return nan;
@@ -247,8 +253,7 @@ bool take_solution(const SolveResult& r, PoseResult& out) {
     out.boxes += r.boxes;
     out.time_s += r.time_s;
     out.injective = r.injective;
-    const bool with_pose = r.status == Status::unique || r.status == Status::multiple || r.status == Status::undecided;
-    out.has_pose = with_pose && !r.solutions.empty();
+    out.has_pose = reports_pose(r.status) && !r.solutions.empty();
     if (!out.has_pose) return false;
     const SolutionBox& s = r.solutions[0];
     out.box = s.box;
@@ -312,9 +317,7 @@ void PoseSolver::finish(const double* lengths, PoseResult& out) const {
         out.max_residual = std::numeric_limits<double>::quiet_NaN();
         return;
     }
-    double mid[max_unknowns];
-    for (int j = 0; j < model_.n; ++j) mid[j] = (out.box[j].lo + out.box[j].hi) / 2.0;
-    rigid_fit(model_.f, model_.body.data(), mid, out.position, out.rotation);
+    box_pose(model_, out.box, out.position, out.rotation);
     double worst = 0.0;
     for (int i = 0; i < model_.m; ++i) {
         const double l = std::sqrt(cable_length_squared<double>(model_.anchors.data() + 3 * i, platform_.data() + 3 * i,

@@ -61,6 +61,11 @@ struct PoseResult {
 // p_k, for f body points b and world points p (f x 3 each); always a proper rotation.
 void rigid_fit(int f, const double* body, const double* points, double* position, double* rotation);
 
+// Whether a solve with this status reports a pose (that of its first solution box).
+inline bool reports_pose(Status s) { return s == Status::unique || s == Status::multiple || s == Status::undecided; }
+// The pose a reference-point box stands for: the rigid fit of its middle (f x 3 points).
+void box_pose(const FKModel& md, const Box& box, double* position, double* rotation);
+
 // Per-cell half-widths of the box around a guess (cdprkit/fk/cell_bound.py, the same lookup): a
 // grid over the guesses' centroids (mean of the f guessed reference points); a cell's bound, where
 // it has one (not NaN), replaces the uniform bound when smaller.
