@@ -10,6 +10,7 @@ import contextlib
 import ctypes
 import ctypes.util
 from fractions import Fraction
+from itertools import combinations
 from pathlib import Path
 
 import mpmath
@@ -259,3 +260,65 @@ def test_each_clone_encloses_the_exact_product(kernel, mode):
                 for pick in (0, 1):  # the all-lower and the all-upper matrix of the interval
                     exact = sum(Fraction(Y[i, l]) * Fraction(M[l, j, pick]) for l in range(k))
                     assert Fraction(out[i, j, 0]) <= exact <= Fraction(out[i, j, 1]), (kernel, mode, i, j)
+
+
+KRAWCZYK_TOL = 1e-9  # the targets: each length within +- this (metres)
+
+
+def exact_equation(geometry, reference, e, x):
+    """g_e at the rational point x (3f Fractions), in exact arithmetic (the model's equations: the
+    cable's platform point sum_k C_ek P_k minus its anchor, squared; or a pair's squared distance)."""
+    m = geometry.num_cables
+    if e < m:
+        c, a = reference.conversion[e], geometry.anchors[e]
+        return sum((sum(Fraction(float(c[k])) * x[3 * k + d] for k in range(reference.count)) - Fraction(float(a[d]))) ** 2
+                   for d in range(3))
+    p, q = list(combinations(range(reference.count), 2))[e - m]
+    return sum((x[3 * p + d] - x[3 * q + d]) ** 2 for d in range(3))
+
+
+@pytest.mark.parametrize("mode", DIRECTED + ["nearest"])
+@pytest.mark.parametrize("name", ["ipanema3", "cogiro", "segesta", "ipanema1"])
+def test_krawczyk_image_holds_the_newton_map_of_every_point(name, mode):
+    """K(X) = xt - Y (g(xt) - T) + (I - Y J(X)) (X - xt) contains x - Y (g_rows(x) - t) for every x in
+    X and t in T (g(x) - g(xt) = S (x - xt) with a slope matrix S whose rows are Jacobian rows at
+    points of X): checked in exact rational arithmetic at corners and inside points of boxes of
+    1e-6 to 3e-2 m, with the centre xt at the middle, elsewhere inside, and outside the box, the
+    core running in each rounding mode (its bounds of |I - Y J(xt)| and of the curvature terms)."""
+    geometry = cdprkit.Geometry.from_yaml(GEOMETRIES / f"{name}.yaml")
+    reference, model = interval_model(geometry)
+    m, n = geometry.num_cables, model.num_unknowns
+    rng = np.random.default_rng(21)
+    closest = 0.0  # the largest |value - mid K| / rad K seen: the bound is not loose everywhere
+    positions, angles = cdprkit.sample_poses(geometry.workspace, 3, seed=5)
+    for position, angle in zip(positions, angles):
+        rotation = cdprkit.rotation_xyz(angle)
+        lengths = geometry.inverse_kinematics(position, rotation)
+        points = cdprkit.pose_to_points(reference, position, rotation).ravel()
+        pair_t = [exact_equation(geometry, reference, e, [Fraction(float(v)) for v in reference.points.ravel()])
+                  for e in range(m, model.num_equations)]
+        for size in (1e-6, 1e-3, 3e-2):
+            half = size * rng.uniform(0.3, 1.0, size=n)
+            box = np.stack([points - half, points + half], axis=1)
+            for where in ("middle", "inside", "outside"):
+                centre = {"middle": points, "inside": points + rng.uniform(-0.8, 0.8, n) * half,
+                          "outside": points + 1.5 * half * rng.choice([-1.0, 1.0], n)}[where]
+                with rounding(mode):
+                    K, _, rows, Y = _testing.krawczyk(model, lengths, KRAWCZYK_TOL, box, centre)
+                Y = [[Fraction(v) for v in Y[i * n:(i + 1) * n]] for i in range(n)]
+                for sample in range(6):
+                    if sample < 3:  # corners, where the quadratic terms are largest
+                        x = np.where(rng.random(n) < 0.5, box[:, 0], box[:, 1])
+                    else:
+                        x = rng.uniform(box[:, 0], box[:, 1])
+                    xf = [Fraction(float(v)) for v in x]
+                    residual = []
+                    for r in rows:  # t anywhere in T: a cable's length within +- TOL, or a pair's distance
+                        t = (Fraction(float(lengths[r])) + Fraction(KRAWCZYK_TOL) * int(rng.integers(-1, 2))) ** 2 if r < m else pair_t[r - m]
+                        residual.append(exact_equation(geometry, reference, r, xf) - t)
+                    for i in range(n):
+                        value = xf[i] - sum(Y[i][j] * residual[j] for j in range(n))
+                        lo, hi = Fraction(float(K[i, 0])), Fraction(float(K[i, 1]))
+                        assert lo <= value <= hi, (size, where, i)
+                        closest = max(closest, float(abs(value - (lo + hi) / 2) / ((hi - lo) / 2)))
+    assert closest > 0.5, closest

@@ -146,7 +146,7 @@ def test_krawczyk_proves_existence_and_uniqueness(robot):
         _, _, lengths, points = true_case(geometry, reference, seed)
         half = rng.uniform(1e-5, 1e-3)
         box = np.stack([points - half, points + half], axis=1)
-        K, strict, rows = _testing.krawczyk(model, lengths, TOL, box)
+        K, strict, rows, _ = _testing.krawczyk(model, lengths, TOL, box)
         assert strict, seed
         assert inside(K, points)
         assert len(rows) == model.num_unknowns and len(set(rows)) == len(rows)
@@ -158,7 +158,7 @@ def test_krawczyk_does_not_prove_a_box_without_solution():
     reference, model = interval_model(geometry)
     _, _, lengths, points = true_case(geometry, reference, 4)
     box = np.stack([points + 2e-3, points + 3e-3], axis=1)  # near but not containing the solution
-    K, strict, _ = _testing.krawczyk(model, lengths, TOL, box)
+    K, strict, _, _ = _testing.krawczyk(model, lengths, TOL, box)
     assert not strict
     assert is_empty(_testing.contract(model, "krawczyk", lengths, TOL, box)) or is_empty(_testing.contract(model, "newton", lengths, TOL, box))
 

@@ -1,9 +1,11 @@
 // cdprkit._core._testing: hooks into the interval core that only the tests call (single
 // operations, midpoint-radius products, one contractor or Krawczyk step, the equations).
 // Production code does not import this submodule (tests/test_bindings.py checks it).
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -342,20 +344,24 @@ m.def(
         nb::arg("ratio") = 0.25, "Apply one contractor to a box. Empty result: every row [inf, -inf].");
     m.def(
         "krawczyk",
-        [](const FKModel& md, Vector lengths, double tolerance, Matrix box) {
+        [](const FKModel& md, Vector lengths, double tolerance, Matrix box, std::optional<Vector> centre) {
             Problem pb = make_problem(md, lengths, tolerance);
             Box x = box_argument(box, md.n, "box");
             std::vector<double> xt(md.n), Y(md.n * md.n);
-            for (int i = 0; i < md.n; ++i) xt[i] = x[i].mid();
+            if (centre && centre->shape(0) != static_cast<std::size_t>(md.n))
+                throw std::invalid_argument("centre must have 3f values");
+            for (int i = 0; i < md.n; ++i) xt[i] = centre ? centre->data()[i] : x[i].mid();
             cdprkit::Rows rows;
             if (!choose_square_rows(pb, xt.data(), rows) || !preconditioner(pb, rows, xt.data(), Y.data()))
-                throw std::runtime_error("singular subsystem at the box midpoint");
+                throw std::runtime_error("singular subsystem at the centre");
             Box K = cdprkit::krawczyk(pb, rows, pb.targets, x, xt.data(), Y.data());
-            return nb::make_tuple(box_array(K), interior_of(K, x), std::vector<int>(rows.begin(), rows.end()));
+            return nb::make_tuple(box_array(K), interior_of(K, x), std::vector<int>(rows.begin(), rows.end()),
+                                  Y);
         },
-        nb::arg("model"), nb::arg("lengths"), nb::arg("tolerance"), nb::arg("box"),
-        "Krawczyk operator K(X) on the square subsystem chosen at the box midpoint: (K, strictly inside, "
-        "rows). Strictly inside proves exactly one zero of the subsystem in the box.");
+        nb::arg("model"), nb::arg("lengths"), nb::arg("tolerance"), nb::arg("box"), nb::arg("centre") = nb::none(),
+        "Krawczyk operator K(X) around `centre` (default: the box midpoint) on the square subsystem chosen "
+        "there: (K, strictly inside, rows, Y), Y the preconditioner (row-major). Strictly inside proves exactly "
+        "one zero of the subsystem in the box.");
     m.def(
         "injective",
         [](const FKModel& md, Matrix box, Vector point) {

@@ -279,9 +279,11 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         for (int i = 0; i < n; ++i) b[i] = Interval(xt[i]) + Interval(-r, r);
         return b;
     };
+    KrawczykMatrix B;  // around xt: one for every box tried
+    if (!krawczyk_matrix(pb_, rows, xt, Y, B)) return {};
     Box K, proven;  // Krawczyk images of the last domain tried and of the last one proven
     auto proves = [&](const Box& b) {
-        K = krawczyk(pb_, rows, b, xt, Y, bc);
+        K = krawczyk_image(B, bc, b);
         if (!interior_of(K, b)) return false;
         proven = K;
         return true;
@@ -297,7 +299,7 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         // neighbouring boxes (no cluster of undecided boxes around the solution).
         for (int grow = 0; grow < 12 && proves(around(4.0 * rho)); ++grow) rho *= 4.0;
         if (proves(around(2.0 * rho))) rho *= 2.0;
-        return finish(rows, Y, xt, around(rho), proven, true, &bc);  // proven: K of that domain
+        return finish(rows, Y, xt, around(rho), proven, true, &bc, &B);  // proven: K of that domain
     }
     return {};
 }
@@ -314,7 +316,7 @@ Proof Prover::prove_domain(const double* xt, const Box& x, const Rows* rows_hint
     KrawczykConstant bc;  // b at xt: computed once, for this test and the refinement's first one
     krawczyk_constant(pb_, rows, pb_.targets, xt, Y, bc);
     bool linearised = false;
-    KrawczykMatrix B;  // I - Y J(x): it serves finish's tight box inside x too
+    KrawczykMatrix B;  // I - Y J around xt: it serves finish's tight box too
     Box K = krawczyk(pb_, rows, x, xt, Y, bc, &linearised, &B);
     if (interior_of(K, x)) return finish(rows, Y, xt, x, K, true, &bc, &B);
     double b_radius[max_unknowns] = {};  // stays 0 when nothing finite came out (then K proves nothing)
@@ -416,7 +418,7 @@ bool Prover::rigid_witness(const double* xt, const Box& domain, Box& witness) {
 }
 
 Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const Box& domain, const Box& K,
-                     bool parametric, const KrawczykConstant* b, const KrawczykMatrix* on_domain) {
+                     bool parametric, const KrawczykConstant* b, const KrawczykMatrix* at_xt) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
     Proof out;
@@ -436,37 +438,16 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     // holds the subsystem's zero for every target value (existence in B; uniqueness in the
     // domain), so the refinement can start from B n K(B), near the floor, instead of from the
     // whole domain (one Krawczyk step instead of several). Otherwise it starts from the domain.
-    // K(B) is taken around xt (in B) with the domain test's b: no new evaluation of the equations;
-    // and with the domain test's matrix when given (it encloses Y J over the domain, so over B:
-    // a matrix-vector product instead of a new Jacobian and matrix product). That matrix is as
-    // wide as the domain makes it: where its image of B is not near the floor already (a wide
-    // domain, such as a tracker's box), B's own matrix is computed after all, as without it,
-    // rather than leaving the refinement to iterate.
+    // K(B) is taken around xt (in B) with the domain test's b and, when given, its matrix (built
+    // at xt, it serves every box around xt): no new evaluation of the equations.
     Box start = intersect(domain, K);
     bool tight = false;
     if (parametric && b && b->finite) {
         Box B(n);
         for (int i = 0; i < n; ++i) B[i] = Interval(xt[i]) + Interval(-(4.0 * b->r[i] + 16.0 * noise), 4.0 * b->r[i] + 16.0 * noise);
         if (subset_of(B, start)) {
-            Box KB;
-            // The image can be near the floor only if each row of |I - Y J(domain)| times B's
-            // widest radius stays within half that row's b radius: checked first, for a few adds.
-            bool small = on_domain && on_domain->finite;
-            double widest = 0.0;
-            for (int j = 0; j < n; ++j) widest = std::max(widest, B[j].rad());
-            for (int i = 0; i < n && small; ++i) {
-                double row = 0.0;
-                for (int j = 0; j < n; ++j) row += std::fabs(on_domain->m[i * n + j]) + on_domain->r[i * n + j];
-                small = row * widest <= 0.5 * b->r[i];
-            }
-            if (small) {
-                KB = krawczyk_image(n, *on_domain, *b, B, xt);
-                tight = interior_of(KB, B) && near_floor(intersect(B, KB), b->r);
-            }
-            if (!tight) {
-                KB = krawczyk(pb_, rows, B, xt, Y, *b);
-                tight = interior_of(KB, B);
-            }
+            Box KB = at_xt && at_xt->finite ? krawczyk_image(*at_xt, *b, B) : krawczyk(pb_, rows, B, xt, Y, *b);
+            tight = interior_of(KB, B);
             if (tight) start = intersect(B, KB);
         }
     }
@@ -656,7 +637,14 @@ void fill_problem(const FKModel& md, const double* lengths, const Box& region, c
     }
     const double pos_bound = (sqrt(s) + sqrt(sb)).hi;
     const double eps = std::max(params.tolerance, params.min_tolerance);
-    make_targets(md, lengths, eps, params.min_tolerance, pos_bound, pb.targets);
+    pb.targets.resize(md.M);
+    cable_targets(md, lengths, eps, pos_bound, pb.targets.data());
+    if (!(pb.pair_cache_slack == params.min_tolerance) || pb.pair_cache.size() != std::size_t(md.M)) {
+        pb.pair_cache.resize(md.M);
+        pair_targets(md, params.min_tolerance, pb.pair_cache.data());
+        pb.pair_cache_slack = params.min_tolerance;
+    }
+    std::copy(pb.pair_cache.begin() + md.m, pb.pair_cache.end(), pb.targets.begin() + md.m);
     make_targets(md, lengths, 0.0, 0.0, pos_bound, pb.nominal);
 }
 

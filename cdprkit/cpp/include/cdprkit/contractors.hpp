@@ -28,6 +28,9 @@ struct Problem {
     std::vector<Interval> targets;  // what the solve certifies (lengths within the tolerance)
     std::vector<Interval> nominal;  // narrow targets around the measured lengths (existence test)
     Rows forced_rows;               // rows every square subsystem must contain (the pair equations)
+    // fill_problem's copy of the pair targets for one pair slack (they do not depend on the lengths).
+    std::vector<Interval> pair_cache;
+    double pair_cache_slack = -1.0;
 
     Problem() = default;
     Problem(const FKModel& md, std::vector<Interval> t, std::vector<Interval> nom)
@@ -37,6 +40,8 @@ struct Problem {
     // For a Problem kept between solves (SolveWorkspace): the model; targets are refilled per solve.
     void bind(const FKModel& md) {
         model = &md;
+        pair_cache.clear();
+        pair_cache_slack = -1.0;
         forced_rows.clear();
         for (int j = 0; j < md.npairs; ++j) forced_rows.push_back(md.m + j);
     }
@@ -254,46 +259,75 @@ inline bool linearise(const Problem& pb, const Rows& rows, const std::vector<Int
     return true;
 }
 
-// The Krawczyk operator's matrix on X: I - A, A = Y J_rows(X), in midpoint-radius form. It
-// encloses I - Y J(x) for every x in X, so it also serves the operator on any box inside X.
+// The Krawczyk operator's matrix I - Y J_rows(x) around a point xt, for every box at once. The
+// equations are quadratic, so J(x) = J(xt) + H[x - xt] exactly (H constant), and for every x, x'
+// in a box X and d = |X - xt| (componentwise magnitudes), with Jm the computed J_rows(xt),
+//   |(I - Y J(x)) (x' - xt)| <= |I - Y Jm| d + |Y| q(d),   q_r(d) >= |J_r(x) - Jm_r| d
+// (row_deviation_bound: d^T |H_r| d and Jm's rounding), which matrix-vector products bound
+// (midrad::linear_part_radius). Built once per xt (one point Jacobian and the product Y Jm); each
+// box then costs three matrix-vector products instead of the interval matrix Y J(X) of that box.
+// Row r's bound holds for J_r at any point of X, so it covers the mean-value (slope) matrices that
+// the Krawczyk theorem needs, row by row (docs/interval.md).
 struct KrawczykMatrix {
-    double m[max_unknowns * max_unknowns], r[max_unknowns * max_unknowns];
+    int n = 0;
+    const FKModel* model = nullptr;
+    int rows[max_unknowns];
+    double centre[max_unknowns];                     // xt
+    double ur[3 * max_unknowns];                     // per row: the rounding radii of its offsets at xt
+    double RT[max_unknowns * max_unknowns];          // |fl(I - Y Jm)|, transposed
+    double YaT[max_unknowns * max_unknowns];         // |Y|, transposed
+    double JaT[max_unknowns * max_unknowns];         // |Jm|, transposed
     bool finite = false;
 };
 
-inline bool krawczyk_matrix(const Problem& pb, const Rows& rows, const Box& X, const double* Y, KrawczykMatrix& B) {
-    const int n = pb.model->n;
-    double Am[max_unknowns * max_unknowns], Ar[max_unknowns * max_unknowns];
-    B.finite = preconditioned_jacobian(pb, rows, X, Y, Am, Ar);
-    if (B.finite) midrad::identity_minus(n, Am, Ar, B.m, B.r);
+inline bool krawczyk_matrix(const Problem& pb, const Rows& rows, const double* xt, const double* Y, KrawczykMatrix& B) {
+    const FKModel& md = *pb.model;
+    const int n = md.n;
+    double Jm[max_unknowns * max_unknowns];
+    const midrad::SumBound& bound = equation_sum_bound(md);
+    for (int r = 0; r < n; ++r) equation_gradient_point(md, rows[r], xt, bound, Jm + r * n, B.ur + 3 * r);
+    B.n = n;
+    B.model = &md;
+    std::copy(rows.begin(), rows.end(), B.rows);
+    std::copy(xt, xt + n, B.centre);
+    midrad::linear_part(n, Y, Jm, B.RT, B.YaT, B.JaT);
+    B.finite = midrad::finite(n * n, B.RT) && midrad::finite(n * n, B.YaT) && midrad::finite(n * n, B.JaT) &&
+               midrad::finite(3 * n, B.ur);
     return B.finite;
 }
 
-// K(X) = xt + b + B (X - xt), with B computed on X or on a box that holds X, and b at xt (the same
-// rows, targets and Y). If K(X) lies in the interior of X, the subsystem has exactly one zero in
-// X for every value of the targets (parametric Krawczyk); in any case every zero in X lies in
-// K(X). Nothing finite to compute: K is the whole space (no proof, no contraction).
-inline Box krawczyk_image(int n, const KrawczykMatrix& B, const KrawczykConstant& b, const Box& X, const double* xt) {
-    double dm[max_unknowns], dr[max_unknowns], km[max_unknowns], kr[max_unknowns];
+// K(X) = xt + b + (I - Y J(X)) (X - xt), with B and b built at the same xt (the same rows,
+// targets and Y), enclosed as xt + b +- s(|X - xt|). If K(X) lies in the interior of X, the
+// subsystem has exactly one zero in X for every value of the targets (parametric Krawczyk); in
+// any case every zero in X lies in K(X). Nothing finite to compute: K is the whole space (no
+// proof, no contraction).
+inline Box krawczyk_image(const KrawczykMatrix& B, const KrawczykConstant& b, const Box& X) {
+    const int n = B.n;
     Box K(n, Interval::entire());
     if (!B.finite || !b.finite) return K;
-    for (int j = 0; j < n; ++j) midrad::split(X[j] - Interval(xt[j]), dm[j], dr[j]);
-    if (!midrad::finite(n, dm) || !midrad::finite(n, dr)) return K;
-    midrad::times_vector(n, n, B.m, B.r, dm, dr, km, kr);
-    for (int i = 0; i < n; ++i)
-        K[i] = (Interval(xt[i]) + midrad::join(b.m[i], b.r[i])) + midrad::join(km[i], kr[i]);
+    const midrad::SumBound& bound = equation_sum_bound(*B.model);
+    double d[max_unknowns], q[max_unknowns], s[max_unknowns];
+    for (int j = 0; j < n; ++j)  // one rounding of each difference: next_up gives a bound
+        d[j] = rounding::next_up(std::max(B.centre[j] - X[j].lo, X[j].hi - B.centre[j]));
+    for (int r = 0; r < n; ++r) q[r] = row_deviation_bound(*B.model, B.rows[r], d, B.ur + 3 * r, bound);
+    midrad::linear_part_radius(n, B.RT, B.YaT, B.JaT, q, d, s);
+    if (!midrad::finite(n, s)) return K;
+    for (int i = 0; i < n; ++i) {
+        const double r = rounding::next_up_radius(b.r[i] + s[i]);
+        if (r <= std::numeric_limits<double>::max()) K[i] = Interval(B.centre[i]) + midrad::join(b.m[i], r);
+    }
     return K;
 }
 
-// The Krawczyk operator on X with its matrix computed on X (kept in `matrix` when given).
-// linearised (optional): whether the matrix and b were finite.
+// The Krawczyk operator on X around xt (its matrix kept in `matrix` when given, for other boxes
+// around the same xt). linearised (optional): whether the matrix and b were finite.
 inline Box krawczyk(const Problem& pb, const Rows& rows, const Box& X, const double* xt, const double* Y,
                     const KrawczykConstant& b, bool* linearised = nullptr, KrawczykMatrix* matrix = nullptr) {
     KrawczykMatrix own;
     KrawczykMatrix& B = matrix ? *matrix : own;
-    const bool ok = krawczyk_matrix(pb, rows, X, Y, B) && b.finite;
+    const bool ok = krawczyk_matrix(pb, rows, xt, Y, B) && b.finite;
     if (linearised) *linearised = ok;
-    return krawczyk_image(pb.model->n, B, b, X, xt);
+    return krawczyk_image(B, b, X);
 }
 
 // The same with b computed here. b_radius (optional, n values): the radii of b, below which no

@@ -269,6 +269,64 @@ CDPRKIT_INLINE void equation_value_midrad(const FKModel& md, int e, const double
     midrad::sum_squares(3, um, ur, b, gm, gr);
 }
 
+// Row e of the Jacobian at the point x in plain double (gm, n entries, zeros included) with the
+// rounding radii ur of its three offsets u_c (equation_offset_midrad at a point): each entry is an
+// exact factor (2 C_ek, or +-2) times one offset, so |J_e(x) - gm| <= |factor| ur_c + u |gm| (one
+// rounding of the product; row_deviation_bound and linear_part_radius bound the two parts).
+CDPRKIT_INLINE void equation_gradient_point(const FKModel& md, int e, const double* x, const midrad::SumBound& b,
+                                            double* gm, double* ur) {
+    for (int j = 0; j < md.n; ++j) gm[j] = 0.0;
+    for (int c = 0; c < 3; ++c) {
+        // midrad::affine at a point (radius 0): the sum and the bound of its rounding.
+        double um, size;
+        if (e < md.m) {
+            um = -md.anchors[3 * e + c];
+            size = std::fabs(um);
+            for (const auto& t : md.terms[e]) {
+                const double v = t.second * x[3 * t.first + c];
+                um += v;
+                size += std::fabs(v);
+            }
+        } else {
+            const auto& pq = md.pairs[e - md.m];
+            um = x[3 * pq[0] + c] - x[3 * pq[1] + c];
+            size = std::fabs(x[3 * pq[0] + c]) + std::fabs(x[3 * pq[1] + c]);
+        }
+        ur[c] = midrad::radius_up_row(b.g * size, b);
+        if (e < md.m) {
+            for (const auto& t : md.terms[e]) gm[3 * t.first + c] = (2.0 * t.second) * um;
+        } else {
+            const auto& pq = md.pairs[e - md.m];
+            gm[3 * pq[0] + c] = 2.0 * um;
+            gm[3 * pq[1] + c] = -2.0 * um;
+        }
+    }
+}
+
+// An upper bound of |J_e(x) - gm| d over every x with |x - xt| <= d (d >= 0, n values), for gm and
+// ur from equation_gradient_point at xt, except the products' rounding u |gm| d (the caller's):
+// g_e is quadratic, so J_e(x) - J_e(xt) = H_e (x - xt) with the constant Hessian H_e, and
+//   |J_e(x) - gm| d <= d^T |H_e| d + sum_c ur_c |factors of u_c| d + u |gm| d.
+// For a cable H_e = 2 (c c^T) (x) I_3 with c_k = C_ek, for a pair 2 [I -I; -I I] on its two points,
+// so with w_c = sum_k |C_ek| d_k,c (or d_p,c + d_q,c) the first two terms are 2 sum_c w_c (w_c + ur_c).
+// At most 11 roundings on each term's path, which b's safety factor covers (b = equation_sum_bound:
+// k >= 3, gamma_{k+8} >= gamma_11).
+CDPRKIT_INLINE double row_deviation_bound(const FKModel& md, int e, const double* d, const double* ur,
+                                          const midrad::SumBound& b) {
+    double s = 0.0;
+    for (int c = 0; c < 3; ++c) {
+        double w = 0.0;
+        if (e < md.m) {
+            for (const auto& t : md.terms[e]) w += std::fabs(t.second) * d[3 * t.first + c];
+        } else {
+            const auto& pq = md.pairs[e - md.m];
+            w = d[3 * pq[0] + c] + d[3 * pq[1] + c];
+        }
+        s += w * (w + ur[c]);
+    }
+    return midrad::radius_up_row(2.0 * s, b);
+}
+
 // h * det[P2 - P1, P3 - P1, P4 - P1] over a box (f = 4).
 inline Interval orientation(const FKModel& md, const Interval* x) {
     Interval c[3][3];
@@ -285,11 +343,12 @@ inline Interval orientation(const FKModel& md, const Interval* x) {
 // double-precision C exact for the real platform; they are of the order of 1e-15 m), and the
 // distance of each pair must lie within pair_slack of the platform's ||b_p - b_q|| (pair_slack = 0:
 // exactly the platform's distance, enclosed).
-// Into T (resized to M: no allocation once it has the capacity).
-inline void make_targets(const FKModel& md, const double* lengths, double tolerance, double pair_slack,
-                         double position_bound, std::vector<Interval>& T) {
+// make_targets fills T (resized to M: no allocation once it has the capacity); cable_targets and
+// pair_targets fill its two parts, T[0 .. m) and T[m .. M), the second depending on the model and
+// pair_slack only (a workspace computes it once: fill_problem).
+inline void cable_targets(const FKModel& md, const double* lengths, double tolerance, double position_bound,
+                          Interval* T) {
     const Interval positive(0.0, std::numeric_limits<double>::infinity());
-    T.resize(md.M);
     for (int i = 0; i < md.m; ++i) {
         Interval eps = Interval(tolerance) + Interval(md.model_error[i]) +
                        Interval(md.affine_defect[i]) * Interval(position_bound);
@@ -297,6 +356,10 @@ inline void make_targets(const FKModel& md, const double* lengths, double tolera
         Interval range = hull(L - Interval(eps.hi), L + Interval(eps.hi));
         T[i] = sqr(intersect(range, positive));
     }
+}
+
+inline void pair_targets(const FKModel& md, double pair_slack, Interval* T) {
+    const Interval positive(0.0, std::numeric_limits<double>::infinity());
     for (int j = 0; j < md.npairs; ++j) {
         if (pair_slack > 0.0) {
             Interval d = sqrt(md.pair_targets[j]);
@@ -305,6 +368,13 @@ inline void make_targets(const FKModel& md, const double* lengths, double tolera
             T[md.m + j] = md.pair_targets[j];
         }
     }
+}
+
+inline void make_targets(const FKModel& md, const double* lengths, double tolerance, double pair_slack,
+                         double position_bound, std::vector<Interval>& T) {
+    T.resize(md.M);
+    cable_targets(md, lengths, tolerance, position_bound, T.data());
+    pair_targets(md, pair_slack, T.data());
 }
 
 inline std::vector<Interval> make_targets(const FKModel& md, const double* lengths, double tolerance,

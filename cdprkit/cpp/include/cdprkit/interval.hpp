@@ -592,6 +592,109 @@ inline void identity_minus(int n, const double* Am, const double* Ar, double* Om
     }
 }
 
+// ---- the Krawczyk operator's linear part around a point (contractors.hpp, KrawczykMatrix) ----------
+//
+// For point matrices Y and Jm (n x n; Jm a computed Jacobian) in plain double:
+//   R = |fl(I - fl(Y Jm))|,  Ya = |Y|,  Ja = |Jm|,
+// each stored transposed (column by column: linear_part_radius sums them as vectors). For any
+// summation order of the product (so the clones may reorder it),
+//   |I - Y Jm| <= |I - fl(Y Jm)| + |fl(Y Jm) - Y Jm| <= (1 + u) R + gamma_n Ya Ja + n eta
+// (eta: a product's underflow error). N: n known at compile time (12), or 0.
+// p = y M for a row y (n) and M (n x n, row-major). GCC and clang do not vectorise the
+// fixed-size loop by themselves (they unroll it into scalar operations), hence the vector type
+// there; the same operations in any case (no FMA: -ffp-contract=off).
+#if defined(__GNUC__) || defined(__clang__)
+typedef double vector4 __attribute__((vector_size(32)));
+template <int N>
+CDPRKIT_INLINE void product_row(int n, const double* __restrict y, const double* __restrict M, double* __restrict p) {
+    if constexpr (N == 12) {
+        vector4 a = {0, 0, 0, 0}, b = a, c = a;
+        for (int j = 0; j < 12; ++j) {
+            vector4 m0, m1, m2;
+            std::memcpy(&m0, M + 12 * j, sizeof m0);
+            std::memcpy(&m1, M + 12 * j + 4, sizeof m1);
+            std::memcpy(&m2, M + 12 * j + 8, sizeof m2);
+            const double v = y[j];
+            a += v * m0;
+            b += v * m1;
+            c += v * m2;
+        }
+        std::memcpy(p, &a, sizeof a);
+        std::memcpy(p + 4, &b, sizeof b);
+        std::memcpy(p + 8, &c, sizeof c);
+        return;
+    }
+#else
+template <int N>
+CDPRKIT_INLINE void product_row(int n, const double* __restrict y, const double* __restrict M, double* __restrict p) {
+#endif
+    for (int l = 0; l < n; ++l) p[l] = 0.0;
+    for (int j = 0; j < n; ++j)
+        for (int l = 0; l < n; ++l) p[l] += y[j] * M[j * n + l];
+}
+
+template <int N>
+CDPRKIT_INLINE void linear_part_body(int n_, const double* __restrict Y, const double* __restrict Jm,
+                                     double* __restrict RT, double* __restrict YaT, double* __restrict JaT) {
+    const int n = N > 0 ? N : n_;
+    constexpr int cap = N > 0 ? N : max_vector;
+    for (int i = 0; i < n; ++i) {
+        double p[cap];
+        product_row<N>(n, Y + i * n, Jm, p);
+        for (int l = 0; l < n; ++l) {
+            RT[l * n + i] = std::fabs((i == l ? 1.0 : 0.0) - p[l]);
+            YaT[l * n + i] = std::fabs(Y[i * n + l]);
+            JaT[l * n + i] = std::fabs(Jm[i * n + l]);
+        }
+    }
+}
+
+// n <= max_vector.
+CDPRKIT_VECTOR_KERNEL
+inline void linear_part(int n, const double* __restrict Y, const double* __restrict Jm, double* __restrict RT,
+                        double* __restrict YaT, double* __restrict JaT) {
+    if (n == 12) return linear_part_body<12>(n, Y, Jm, RT, YaT, JaT);
+    linear_part_body<0>(n, Y, Jm, RT, YaT, JaT);
+}
+
+// s >= |I - Y Jm| d + |Y| (u |Jm| d + q) + |Y| eta sum(d) (n values, rounded up) for d >= 0 and
+// q >= 0 (q: bounds already), from linear_part's R, Ya, Ja: with the bound above,
+//   s = (1 + u) (R d + Ya t) + n eta sum(d),  t = q + gamma_{n+1} Ja d + eta sum(d)
+// (gamma_{n+1} >= gamma_n + u). Each is a sum of at most 2 n + 1 non-negative terms of a few
+// roundings each, made an upper bound by radius_up; the eta terms enter as 2^-1067 sum(d)
+// (n <= 64 = 2^6), whose own rounding radius_up's absolute term covers. A non-finite d or q gives
+// a non-finite s: no bound.
+template <int N>
+CDPRKIT_INLINE void linear_part_radius_body(int n_, const double* __restrict RT, const double* __restrict YaT,
+                                            const double* __restrict JaT, const double* __restrict q,
+                                            const double* __restrict d, double* __restrict s) {
+    const int n = N > 0 ? N : n_;
+    constexpr int cap = N > 0 ? N : max_vector;
+    const int k = 2 * n + 1;
+    const double g = gamma(n + 1), factor = rounding::next_up(safety(k) * (1.0 + 2.0 * unit_roundoff));
+    double a[cap], t[cap], v[cap], sum_d = 0.0;
+    for (int j = 0; j < n; ++j) {
+        sum_d += d[j];
+        a[j] = 0.0;
+    }
+    for (int l = 0; l < n; ++l)
+        for (int j = 0; j < n; ++j) a[j] += JaT[l * n + j] * d[l];
+    const double tiny = 0x1p-1067 * sum_d;
+    for (int j = 0; j < n; ++j) t[j] = radius_up(q[j] + g * a[j] + tiny, k, factor);
+    for (int i = 0; i < n; ++i) v[i] = tiny;
+    for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) v[i] += RT[j * n + i] * d[j] + YaT[j * n + i] * t[j];
+    for (int i = 0; i < n; ++i) s[i] = radius_up(v[i], k, factor);
+}
+
+CDPRKIT_VECTOR_KERNEL
+inline void linear_part_radius(int n, const double* __restrict RT, const double* __restrict YaT,
+                               const double* __restrict JaT, const double* __restrict q, const double* __restrict d,
+                               double* __restrict s) {
+    if (n == 12) return linear_part_radius_body<12>(n, RT, YaT, JaT, q, d, s);
+    linear_part_radius_body<0>(n, RT, YaT, JaT, q, d, s);
+}
+
 inline bool finite(int count, const double* values) {
     for (int i = 0; i < count; ++i)
         if (!std::isfinite(values[i])) return false;

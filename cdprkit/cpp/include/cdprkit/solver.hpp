@@ -229,10 +229,10 @@ class Prover {
     // Enclosures and the existence test on a proven uniqueness domain; K = Krawczyk image of it.
     // parametric: K proved the subsystem's uniqueness for every target value (else injectivity of
     // all equations proved at most one pose per length vector, and existence is checked apart).
-    // b (or null): K's constant term at xt, for a tight start of the refinement; on_domain (or
-    // null): K's matrix on the domain, which serves that start's Krawczyk test as well.
+    // b (or null): K's constant term at xt, for a tight start of the refinement; at_xt (or null):
+    // K's matrix around xt, which serves that start's Krawczyk test as well.
     Proof finish(const Rows& rows, const double* Y, const double* xt, const Box& domain, const Box& K,
-                 bool parametric, const KrawczykConstant* b = nullptr, const KrawczykMatrix* on_domain = nullptr);
+                 bool parametric, const KrawczykConstant* b = nullptr, const KrawczykMatrix* at_xt = nullptr);
     const Problem& pb_;
     const SolverParams& params_;
     HC4 hc4_;
