@@ -471,19 +471,28 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     // the handedness holds there; the point is then the witness, with no Krawczyk step. With exact
     // or consistent lengths it passes (the targets are at least min_tolerance wide, the point's
     // residuals are rounding noise); otherwise the least-squares witness below decides.
+    // The point is xt itself when b was computed there (after a parametric proof: xt is in the
+    // domain, and a solution there lies in E anyway): b's evaluation gives the subsystem's values,
+    // and only the other equations are evaluated.
     bool exists = false;
     if (!is_empty(E)) {
         Box point(n);
-        double xm[max_unknowns], zero[max_unknowns] = {};
-        for (int i = 0; i < n; ++i) point[i] = Interval(xm[i] = E[i].mid());
+        const bool at_xt = parametric && b && b->finite;
+        double xm[max_unknowns];
+        for (int i = 0; i < n; ++i) point[i] = Interval(xm[i] = at_xt ? xt[i] : E[i].mid());
         bool fits = subset_of(point, domain) && (md.f != 4 || orientation(md, point.data()).lo > 0.0);
         // Each value in midpoint-radius form first (cheaper); interval arithmetic where that misses.
         const midrad::SumBound& bound = equation_sum_bound(md);
-        for (int e = 0; e < md.M && fits; ++e) {
-            double gm, gr;
-            equation_value_midrad(md, e, xm, zero, bound, gm, gr);
-            fits = midrad::join(gm, gr).subset_of(pb_.targets[e]) ||
+        auto fits_target = [&](int e, double gm, double gr) {
+            return midrad::join(gm, gr).subset_of(pb_.targets[e]) ||
                    equation_value(md, e, point.data()).subset_of(pb_.targets[e]);
+        };
+        for (int r = 0; r < n && fits && at_xt; ++r) fits = fits_target(rows[r], b->gm[r], b->gr[r]);
+        for (int e = 0; e < md.M && fits; ++e) {
+            if (at_xt && in_rows[e]) continue;
+            double gm, gr;
+            equation_value_point(md, e, xm, bound, gm, gr);
+            fits = fits_target(e, gm, gr);
         }
         if (fits) {
             out.nominal = point;

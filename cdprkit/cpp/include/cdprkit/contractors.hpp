@@ -191,6 +191,7 @@ inline bool preconditioner(const Problem& pb, const Rows& rows, const double* xt
 // the same xt. finite: whether it is usable (else no test with it proves or contracts anything).
 struct KrawczykConstant {
     double m[max_unknowns], r[max_unknowns];
+    double gm[max_unknowns], gr[max_unknowns];  // g_rows(xt) on the way (finish's witness at xt reuses them)
     bool finite = false;
 };
 
@@ -198,14 +199,12 @@ inline bool krawczyk_constant(const Problem& pb, const Rows& rows, const std::ve
                               const double* xt, const double* Y, KrawczykConstant& b) {
     const FKModel& md = *pb.model;
     const int n = md.n;
-    // g_rows(xt) - T_rows in midpoint-radius form (equation_value_midrad at the point, radius 0).
-    const double zero[max_unknowns] = {};
+    // g_rows(xt) - T_rows in midpoint-radius form (equation_value_point).
     double Fm[max_unknowns], Fr[max_unknowns], W[max_unknowns];
     const midrad::SumBound& bound = equation_sum_bound(md);
     for (int r = 0; r < n; ++r) {
-        double gm, gr;
-        equation_value_midrad(md, rows[r], xt, zero, bound, gm, gr);
-        midrad::minus(gm, gr, targets[rows[r]], Fm[r], Fr[r]);
+        equation_value_point(md, rows[r], xt, bound, b.gm[r], b.gr[r]);
+        midrad::minus(b.gm[r], b.gr[r], targets[rows[r]], Fm[r], Fr[r]);
     }
     midrad::point_times(n, n, 1, Y, Fm, Fr, b.m, b.r, W);
     for (int i = 0; i < n; ++i) b.m[i] = -b.m[i];

@@ -269,30 +269,45 @@ CDPRKIT_INLINE void equation_value_midrad(const FKModel& md, int e, const double
     midrad::sum_squares(3, um, ur, b, gm, gr);
 }
 
+// u_c of equation e at the point x, into um +- ur: midrad::affine with radius 0 (the sum, and the
+// bound of its rounding from the sum of the terms' magnitudes), without the radius terms.
+CDPRKIT_INLINE void equation_offset_point(const FKModel& md, int e, int c, const double* x, const midrad::SumBound& b,
+                                          double& um, double& ur) {
+    double size;
+    if (e < md.m) {
+        um = -md.anchors[3 * e + c];
+        size = std::fabs(um);
+        for (const auto& t : md.terms[e]) {
+            const double v = t.second * x[3 * t.first + c];
+            um += v;
+            size += std::fabs(v);
+        }
+    } else {
+        const auto& pq = md.pairs[e - md.m];
+        um = x[3 * pq[0] + c] - x[3 * pq[1] + c];
+        size = std::fabs(x[3 * pq[0] + c]) + std::fabs(x[3 * pq[1] + c]);
+    }
+    ur = midrad::radius_up_row(b.g * size, b);
+}
+
+// g_e at the point x: gm +- gr (equation_value_midrad with radius 0, the same bits).
+CDPRKIT_INLINE void equation_value_point(const FKModel& md, int e, const double* x, const midrad::SumBound& b,
+                                         double& gm, double& gr) {
+    double um[3], ur[3];
+    for (int c = 0; c < 3; ++c) equation_offset_point(md, e, c, x, b, um[c], ur[c]);
+    midrad::sum_squares(3, um, ur, b, gm, gr);
+}
+
 // Row e of the Jacobian at the point x in plain double (gm, n entries, zeros included) with the
-// rounding radii ur of its three offsets u_c (equation_offset_midrad at a point): each entry is an
-// exact factor (2 C_ek, or +-2) times one offset, so |J_e(x) - gm| <= |factor| ur_c + u |gm| (one
+// rounding radii ur of its three offsets u_c (equation_offset_point): each entry is an exact
+// factor (2 C_ek, or +-2) times one offset, so |J_e(x) - gm| <= |factor| ur_c + u |gm| (one
 // rounding of the product; row_deviation_bound and linear_part_radius bound the two parts).
 CDPRKIT_INLINE void equation_gradient_point(const FKModel& md, int e, const double* x, const midrad::SumBound& b,
                                             double* gm, double* ur) {
     for (int j = 0; j < md.n; ++j) gm[j] = 0.0;
     for (int c = 0; c < 3; ++c) {
-        // midrad::affine at a point (radius 0): the sum and the bound of its rounding.
-        double um, size;
-        if (e < md.m) {
-            um = -md.anchors[3 * e + c];
-            size = std::fabs(um);
-            for (const auto& t : md.terms[e]) {
-                const double v = t.second * x[3 * t.first + c];
-                um += v;
-                size += std::fabs(v);
-            }
-        } else {
-            const auto& pq = md.pairs[e - md.m];
-            um = x[3 * pq[0] + c] - x[3 * pq[1] + c];
-            size = std::fabs(x[3 * pq[0] + c]) + std::fabs(x[3 * pq[1] + c]);
-        }
-        ur[c] = midrad::radius_up_row(b.g * size, b);
+        double um;
+        equation_offset_point(md, e, c, x, b, um, ur[c]);
         if (e < md.m) {
             for (const auto& t : md.terms[e]) gm[3 * t.first + c] = (2.0 * t.second) * um;
         } else {

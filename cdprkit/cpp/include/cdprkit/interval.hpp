@@ -26,6 +26,7 @@
 #include <limits>
 #include <vector>
 
+#include "cdprkit/simd.hpp"
 #include "cdprkit/small_vector.hpp"
 
 namespace cdprkit {
@@ -346,16 +347,8 @@ CDPRKIT_INLINE void split(const Interval& x, double& m, double& r) {
 // An interval containing m +- r.
 CDPRKIT_INLINE Interval join(double m, double r) { return Interval::outward(m - r, m + r); }
 
-// Plain double loops that gain from wider vector units: on x86-64 Linux with glibc (which has the
-// ifunc loader support this needs; macOS and musl do not) GCC and clang also compile an AVX2
-// version and pick one at load time. Either way no FMA is formed (-ffp-contract=off) and the
-// error bounds above hold for any order of the sums.
-#if defined(__x86_64__) && defined(__linux__) && defined(__GLIBC__) && (defined(__GNUC__) || defined(__clang__)) && \
-    !defined(CDPRKIT_NO_TARGET_CLONES)
-#define CDPRKIT_VECTOR_KERNEL __attribute__((target_clones("avx2", "default")))
-#else
-#define CDPRKIT_VECTOR_KERNEL
-#endif
+// CDPRKIT_VECTOR_KERNEL (simd.hpp): the kernels below also get an AVX2 clone; no FMA is formed
+// (-ffp-contract=off) and the error bounds above hold for any order of the sums.
 
 // Om +- Or contains Y M for every M in Mm +- Mr: Y is a point n x k matrix, M k x p, row-major.
 // W is scratch of k * p values. The radius is |Y| Mr + g (|Y| |Mm|): g multiplies the finished
@@ -600,33 +593,24 @@ inline void identity_minus(int n, const double* Am, const double* Ar, double* Om
 // summation order of the product (so the clones may reorder it),
 //   |I - Y Jm| <= |I - fl(Y Jm)| + |fl(Y Jm) - Y Jm| <= (1 + u) R + gamma_n Ya Ja + n eta
 // (eta: a product's underflow error). N: n known at compile time (12), or 0.
-// p = y M for a row y (n) and M (n x n, row-major). GCC and clang do not vectorise the
-// fixed-size loop by themselves (they unroll it into scalar operations), hence the vector type
-// there; the same operations in any case (no FMA: -ffp-contract=off).
-#if defined(__GNUC__) || defined(__clang__)
-typedef double vector4 __attribute__((vector_size(32)));
+// p = y M for a row y (n) and M (n x n, row-major); for n = 12 as vectors (simd.hpp), the same
+// operations in the same order.
 template <int N>
 CDPRKIT_INLINE void product_row(int n, const double* __restrict y, const double* __restrict M, double* __restrict p) {
+#ifdef CDPRKIT_VECTOR4
     if constexpr (N == 12) {
         vector4 a = {0, 0, 0, 0}, b = a, c = a;
         for (int j = 0; j < 12; ++j) {
-            vector4 m0, m1, m2;
-            std::memcpy(&m0, M + 12 * j, sizeof m0);
-            std::memcpy(&m1, M + 12 * j + 4, sizeof m1);
-            std::memcpy(&m2, M + 12 * j + 8, sizeof m2);
             const double v = y[j];
-            a += v * m0;
-            b += v * m1;
-            c += v * m2;
+            a += v * load4(M + 12 * j);
+            b += v * load4(M + 12 * j + 4);
+            c += v * load4(M + 12 * j + 8);
         }
-        std::memcpy(p, &a, sizeof a);
-        std::memcpy(p + 4, &b, sizeof b);
-        std::memcpy(p + 8, &c, sizeof c);
+        store4(p, a);
+        store4(p + 4, b);
+        store4(p + 8, c);
         return;
     }
-#else
-template <int N>
-CDPRKIT_INLINE void product_row(int n, const double* __restrict y, const double* __restrict M, double* __restrict p) {
 #endif
     for (int l = 0; l < n; ++l) p[l] = 0.0;
     for (int j = 0; j < n; ++j)

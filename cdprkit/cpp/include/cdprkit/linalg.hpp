@@ -9,6 +9,8 @@
 #include <type_traits>
 #include <vector>
 
+#include "cdprkit/simd.hpp"  // CDPRKIT_VECTOR_KERNEL
+
 namespace cdprkit {
 namespace linalg {
 
@@ -237,6 +239,7 @@ inline bool lu_factor_body(Size n, double* A, int* piv, double rel_tol) {
     return true;
 }
 
+CDPRKIT_VECTOR_KERNEL
 inline bool lu_factor(int n, double* A, int* piv, double rel_tol = 1e-13) {
     return n == 12 ? lu_factor_body(Twelve{}, A, piv, rel_tol) : lu_factor_body(n, A, piv, rel_tol);
 }
@@ -286,6 +289,7 @@ inline bool lu_inverse_body(Size n, const double* LU, const int* piv, double* in
         if (!std::isfinite(inv[i])) return false;
     return true;
 }
+CDPRKIT_VECTOR_KERNEL
 inline bool lu_inverse(int n, const double* LU, const int* piv, double* inv) {
     return n == 12 ? lu_inverse_body(Twelve{}, LU, piv, inv) : lu_inverse_body(n, LU, piv, inv);
 }
