@@ -188,8 +188,10 @@ Prover::NewtonEnd Prover::newton_on(const Rows& rows, double* x, double* Y, doub
     // again at the current point. Without Y (the branch and bound's proofs), plain Newton.
     const bool chord = Y != nullptr;
     bool converged = false, factored = false;
+    double target[max_unknowns];
+    for (int r = 0; r < n; ++r) target[r] = pb_.nominal[rows[r]].mid();
     for (int it = 0; it < params_.newton_iterations && !converged; ++it) {
-        for (int r = 0; r < n; ++r) F[r] = equation_value(md, rows[r], x) - pb_.nominal[rows[r]].mid();
+        for (int r = 0; r < n; ++r) F[r] = equation_value(md, rows[r], x) - target[r];
         if (chord && factored) {
             linalg::matvec(n, inv, F, step);
         } else {
@@ -280,7 +282,7 @@ Proof Prover::prove_at(const double* xt_in, double radius, const Box& region) {
         return b;
     };
     KrawczykMatrix B;  // around xt: one for every box tried
-    if (!krawczyk_matrix(pb_, rows, xt, Y, B)) return {};
+    if (!krawczyk_matrix(pb_, rows, xt, bc, Y, B)) return {};
     Box K, proven;  // Krawczyk images of the last domain tried and of the last one proven
     auto proves = [&](const Box& b) {
         K = krawczyk_image(B, bc, b);
@@ -477,9 +479,9 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     bool exists = false;
     if (!is_empty(E)) {
         Box point(n);
-        const bool at_xt = parametric && b && b->finite;
+        const bool witness_xt = parametric && b && b->finite;
         double xm[max_unknowns];
-        for (int i = 0; i < n; ++i) point[i] = Interval(xm[i] = at_xt ? xt[i] : E[i].mid());
+        for (int i = 0; i < n; ++i) point[i] = Interval(xm[i] = witness_xt ? xt[i] : E[i].mid());
         bool fits = subset_of(point, domain) && (md.f != 4 || orientation(md, point.data()).lo > 0.0);
         // Each value in midpoint-radius form first (cheaper); interval arithmetic where that misses.
         const midrad::SumBound& bound = equation_sum_bound(md);
@@ -487,9 +489,9 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
             return midrad::join(gm, gr).subset_of(pb_.targets[e]) ||
                    equation_value(md, e, point.data()).subset_of(pb_.targets[e]);
         };
-        for (int r = 0; r < n && fits && at_xt; ++r) fits = fits_target(rows[r], b->gm[r], b->gr[r]);
+        for (int r = 0; r < n && fits && witness_xt; ++r) fits = fits_target(rows[r], b->gm[r], b->gr[r]);
         for (int e = 0; e < md.M && fits; ++e) {
-            if (at_xt && in_rows[e]) continue;
+            if (witness_xt && in_rows[e]) continue;
             double gm, gr;
             equation_value_point(md, e, xm, bound, gm, gr);
             fits = fits_target(e, gm, gr);

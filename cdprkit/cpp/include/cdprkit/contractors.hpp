@@ -191,7 +191,9 @@ inline bool preconditioner(const Problem& pb, const Rows& rows, const double* xt
 // the same xt. finite: whether it is usable (else no test with it proves or contracts anything).
 struct KrawczykConstant {
     double m[max_unknowns], r[max_unknowns];
-    double gm[max_unknowns], gr[max_unknowns];  // g_rows(xt) on the way (finish's witness at xt reuses them)
+    // On the way: g_rows(xt) (finish's witness at xt reuses them) and the rows' offsets u_c at xt,
+    // 3 per row, with their radii (krawczyk_matrix's Jacobian at xt is made of them).
+    double gm[max_unknowns], gr[max_unknowns], um[3 * max_unknowns], ur[3 * max_unknowns];
     bool finite = false;
 };
 
@@ -199,11 +201,12 @@ inline bool krawczyk_constant(const Problem& pb, const Rows& rows, const std::ve
                               const double* xt, const double* Y, KrawczykConstant& b) {
     const FKModel& md = *pb.model;
     const int n = md.n;
-    // g_rows(xt) - T_rows in midpoint-radius form (equation_value_point).
+    // g_rows(xt) - T_rows in midpoint-radius form (from the offsets at the point).
     double Fm[max_unknowns], Fr[max_unknowns], W[max_unknowns];
     const midrad::SumBound& bound = equation_sum_bound(md);
     for (int r = 0; r < n; ++r) {
-        equation_value_point(md, rows[r], xt, bound, b.gm[r], b.gr[r]);
+        for (int c = 0; c < 3; ++c) equation_offset_point(md, rows[r], c, xt, bound, b.um[3 * r + c], b.ur[3 * r + c]);
+        equation_value_from_offsets(b.um + 3 * r, b.ur + 3 * r, bound, b.gm[r], b.gr[r]);
         midrad::minus(b.gm[r], b.gr[r], targets[rows[r]], Fm[r], Fr[r]);
     }
     midrad::point_times(n, n, 1, Y, Fm, Fr, b.m, b.r, W);
@@ -279,12 +282,14 @@ struct KrawczykMatrix {
     bool finite = false;
 };
 
-inline bool krawczyk_matrix(const Problem& pb, const Rows& rows, const double* xt, const double* Y, KrawczykMatrix& B) {
+// From b built at the same xt with the same rows (its offsets give the point Jacobian).
+inline bool krawczyk_matrix(const Problem& pb, const Rows& rows, const double* xt, const KrawczykConstant& b,
+                            const double* Y, KrawczykMatrix& B) {
     const FKModel& md = *pb.model;
     const int n = md.n;
     double Jm[max_unknowns * max_unknowns];
-    const midrad::SumBound& bound = equation_sum_bound(md);
-    for (int r = 0; r < n; ++r) equation_gradient_point(md, rows[r], xt, bound, Jm + r * n, B.ur + 3 * r);
+    for (int r = 0; r < n; ++r) equation_gradient_from_offsets(md, rows[r], b.um + 3 * r, Jm + r * n);
+    std::copy(b.ur, b.ur + 3 * n, B.ur);
     B.n = n;
     B.model = &md;
     std::copy(rows.begin(), rows.end(), B.rows);
@@ -324,7 +329,7 @@ inline Box krawczyk(const Problem& pb, const Rows& rows, const Box& X, const dou
                     const KrawczykConstant& b, bool* linearised = nullptr, KrawczykMatrix* matrix = nullptr) {
     KrawczykMatrix own;
     KrawczykMatrix& B = matrix ? *matrix : own;
-    const bool ok = krawczyk_matrix(pb, rows, xt, Y, B) && b.finite;
+    const bool ok = krawczyk_matrix(pb, rows, xt, b, Y, B) && b.finite;
     if (linearised) *linearised = ok;
     return krawczyk_image(B, b, X);
 }

@@ -290,36 +290,39 @@ CDPRKIT_INLINE void equation_offset_point(const FKModel& md, int e, int c, const
     ur = midrad::radius_up_row(b.g * size, b);
 }
 
+// g_e from its three offsets at a point (equation_offset_point): gm +- gr.
+CDPRKIT_INLINE void equation_value_from_offsets(const double* um, const double* ur, const midrad::SumBound& b,
+                                                double& gm, double& gr) {
+    midrad::sum_squares(3, um, ur, b, gm, gr);
+}
+
 // g_e at the point x: gm +- gr (equation_value_midrad with radius 0, the same bits).
 CDPRKIT_INLINE void equation_value_point(const FKModel& md, int e, const double* x, const midrad::SumBound& b,
                                          double& gm, double& gr) {
     double um[3], ur[3];
     for (int c = 0; c < 3; ++c) equation_offset_point(md, e, c, x, b, um[c], ur[c]);
-    midrad::sum_squares(3, um, ur, b, gm, gr);
+    equation_value_from_offsets(um, ur, b, gm, gr);
 }
 
-// Row e of the Jacobian at the point x in plain double (gm, n entries, zeros included) with the
-// rounding radii ur of its three offsets u_c (equation_offset_point): each entry is an exact
-// factor (2 C_ek, or +-2) times one offset, so |J_e(x) - gm| <= |factor| ur_c + u |gm| (one
-// rounding of the product; row_deviation_bound and linear_part_radius bound the two parts).
-CDPRKIT_INLINE void equation_gradient_point(const FKModel& md, int e, const double* x, const midrad::SumBound& b,
-                                            double* gm, double* ur) {
+// Row e of the Jacobian in plain double (gm, n entries, zeros included) from its three offsets
+// um at a point (equation_offset_point, whose radii ur go with it): each entry is an exact factor
+// (2 C_ek, or +-2) times one offset, so |J_e(x) - gm| <= |factor| ur_c + u |gm| (one rounding of
+// the product; row_deviation_bound and linear_part_radius bound the two parts).
+CDPRKIT_INLINE void equation_gradient_from_offsets(const FKModel& md, int e, const double* um, double* gm) {
     for (int j = 0; j < md.n; ++j) gm[j] = 0.0;
     for (int c = 0; c < 3; ++c) {
-        double um;
-        equation_offset_point(md, e, c, x, b, um, ur[c]);
         if (e < md.m) {
-            for (const auto& t : md.terms[e]) gm[3 * t.first + c] = (2.0 * t.second) * um;
+            for (const auto& t : md.terms[e]) gm[3 * t.first + c] = (2.0 * t.second) * um[c];
         } else {
             const auto& pq = md.pairs[e - md.m];
-            gm[3 * pq[0] + c] = 2.0 * um;
-            gm[3 * pq[1] + c] = -2.0 * um;
+            gm[3 * pq[0] + c] = 2.0 * um[c];
+            gm[3 * pq[1] + c] = -2.0 * um[c];
         }
     }
 }
 
 // An upper bound of |J_e(x) - gm| d over every x with |x - xt| <= d (d >= 0, n values), for gm and
-// ur from equation_gradient_point at xt, except the products' rounding u |gm| d (the caller's):
+// ur from equation_offset_point at xt (and gm from equation_gradient_from_offsets), except the products' rounding u |gm| d (the caller's):
 // g_e is quadratic, so J_e(x) - J_e(xt) = H_e (x - xt) with the constant Hessian H_e, and
 //   |J_e(x) - gm| d <= d^T |H_e| d + sum_c ur_c |factors of u_c| d + u |gm| d.
 // For a cable H_e = 2 (c c^T) (x) I_3 with c_k = C_ek, for a pair 2 [I -I; -I I] on its two points,

@@ -679,10 +679,12 @@ inline void linear_part_radius(int n, const double* __restrict RT, const double*
     linear_part_radius_body<0>(n, RT, YaT, JaT, q, d, s);
 }
 
+// v * 0 is NaN for an infinite or NaN v and a zero otherwise, so the sum is 0 exactly when every
+// value is finite: one branch-free reduction (it vectorises) instead of a test per value.
 inline bool finite(int count, const double* values) {
-    for (int i = 0; i < count; ++i)
-        if (!std::isfinite(values[i])) return false;
-    return true;
+    double s = 0.0;
+    for (int i = 0; i < count; ++i) s += values[i] * 0.0;
+    return s == 0.0;
 }
 
 // Whether <A> u > 0 (every component) for every A in Am +- Ar (n x n) and the point vector u > 0,
