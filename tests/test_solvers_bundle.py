@@ -105,6 +105,16 @@ def test_invalid_rows_do_not_stop_the_others(ipanema3_bundle):
         ipanema3_bundle.solve_many(lengths, method="magic")
 
 
+def test_bench_rounds_keep_each_methods_fastest_round(ipanema3_bundle):
+    report = run_bench(ipanema3_bundle, poses=4, seed=1, methods=("certified", "lm"), latency_poses=1, rounds=3)
+    assert report["rounds"] == 3
+    for entry in report["methods"].values():
+        assert len(entry["round_avg_time_s"]) == 3
+        assert entry["avg_time_s"] == min(entry["round_avg_time_s"])
+        assert entry["solved"] == 4
+    assert "fastest of 3 rounds" in format_table(report)
+
+
 def test_bench_report_has_the_documented_fields(ipanema3_bundle):
     report = run_bench(ipanema3_bundle, poses=4, seed=1, methods=("certified", "lm", "nn"), latency_poses=2)
     assert set(report) >= {"machine", "poses", "seed", "methods"}

@@ -63,12 +63,15 @@ def _stat(values, reduce) -> float | None:
 
 
 def run_bench(bundle, poses: int = 1000, seed: int = 0, methods=METHODS, latency_poses: int = 50,
-              progress=None, noise: float = 0.0, tolerance: float | None = None) -> dict:
+              progress=None, noise: float = 0.0, tolerance: float | None = None, rounds: int = 1) -> dict:
     """Solve `poses` test-region poses with each method; the JSON document `cdprkit bench` writes.
 
     noise: standard deviation (metres) of Gaussian noise added to the lengths (seeded by `seed`);
     tolerance: the length tolerance every method is given (None: the geometry's). Errors are then
-    against the true poses, which the noisy lengths only determine to about the noise."""
+    against the true poses, which the noisy lengths only determine to about the noise.
+    rounds: the methods solve the poses this many times in turn, and each keeps its fastest round
+    (by average time per pose): a slow phase of the machine in one method's turn then does not
+    decide the ratios. The results are the same in every round; only the times differ."""
     geometry = bundle.geometry
     region = bench_region(geometry.workspace)
     positions, angles = sample_poses(region, poses, seed)
@@ -82,22 +85,34 @@ def run_bench(bundle, poses: int = 1000, seed: int = 0, methods=METHODS, latency
               "region": {**region.to_dict(), "rule": "paper's test/training proportions of the workspace: "
                          "x, y, z spans x 2/3, 4/5, 3/4, angle ranges x 1/2, same centre"},
               "methods": {}}
+    def extra(method):
+        return options if method in ("certified", "nn-interval", "interval") else {}
+
+    fastest, round_times = {}, {method: [] for method in methods}
+    for round_ in range(rounds):
+        for method in methods:
+            if progress:
+                progress(method if rounds == 1 else f"{method} (round {round_ + 1} of {rounds})")
+            if round_ == 0:  # warm-up: compile, load, cache
+                bundle.solve_many(lengths[:2], method=method, threads=1, **extra(method))
+            result = bundle.solve_many(lengths, method=method, threads=1, **extra(method))
+            round_times[method].append(float(result.time_s.mean()))
+            if method not in fastest or result.time_s.mean() < fastest[method].time_s.mean():
+                fastest[method] = result
+    report["rounds"] = rounds
     for method in methods:
-        if progress:
-            progress(method)
-        extra = options if method in ("certified", "nn-interval", "interval") else {}
-        bundle.solve_many(lengths[:2], method=method, threads=1, **extra)  # warm-up: compile, load, cache
-        result = bundle.solve_many(lengths, method=method, threads=1, **extra)
+        result = fastest[method]
         ok = np.isin(result.status, SOLVED.get(method, ("unique", "multiple")))
         position_error = np.linalg.norm(result.position - positions, axis=1)
         angle_error = angle_error_deg(result.rotation, rotations)
         latency = []
         for k in range(min(latency_poses, poses)):
             start = time.perf_counter()
-            bundle.solve(lengths[k], method=method, **extra)
+            bundle.solve(lengths[k], method=method, **extra(method))
             latency.append(time.perf_counter() - start)
         entry = {
             "avg_time_s": float(result.time_s.mean()),
+            "round_avg_time_s": round_times[method],
             "max_time_s": float(result.time_s.max()),
             "avg_boxes": _stat(result.boxes, np.mean),
             "max_boxes": _stat(result.boxes, np.max),
@@ -177,6 +192,8 @@ def format_table(report: dict) -> str:
     header_lines = [f"{report['poses']} poses, seed {report['seed']}, bundle {report['bundle']}{noisy}", f"machine: {report['machine']}"]
     if "region" in report:
         header_lines.append("region: " + describe_region(report["region"]))
+    if report.get("rounds", 1) > 1:
+        header_lines.append(f"times: each method's fastest of {report['rounds']} rounds, the methods in turn")
     ratios += statuses
     return "\n".join(header_lines + [""] + out + [""] + ratios)
 

@@ -30,10 +30,13 @@ def _methods(ctx, param, value: str) -> tuple[str, ...]:
               help="Gaussian noise (standard deviation, metres) added to the lengths.")
 @click.option("--tolerance", default=None, type=click.FloatRange(min=0),
               help="Cable-length tolerance in metres for the interval methods (default: the geometry's).")
+@click.option("--rounds", default=1, show_default=True, type=click.IntRange(1),
+              help="Solve the poses this many times, the methods in turn, and keep each method's fastest "
+                   "round (for a machine whose speed swings).")
 @click.option("--force", is_flag=True, help="Replace existing --json / --plot files.")
 @domain_errors
 def bench(bundle: str, poses: int, seed: int, methods: tuple[str, ...], json_path, plot_path, noise: float,
-          tolerance, force: bool) -> None:
+          tolerance, rounds: int, force: bool) -> None:
     """Reproduce the paper's Table 1 on BUNDLE.
 
     Poses are drawn in the paper's test region scaled to the robot: the same fractions of the
@@ -58,6 +61,7 @@ def bench(bundle: str, poses: int, seed: int, methods: tuple[str, ...], json_pat
             if path:
                 outputs[name] = AtomicFile(path, force)
         report = run_bench(loaded, poses=poses, seed=seed, methods=methods, noise=noise, tolerance=tolerance,
+                           rounds=rounds,
                            progress=lambda m: click.echo(f"solving {poses} poses with {m} ...", err=True))
         click.echo(format_table(report))
         if "json" in outputs:
