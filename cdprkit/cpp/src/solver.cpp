@@ -473,9 +473,9 @@ Proof Prover::finish(const Rows& rows, const double* Y, const double* xt, const 
     // the handedness holds there; the point is then the witness, with no Krawczyk step. With exact
     // or consistent lengths it passes (the targets are at least min_tolerance wide, the point's
     // residuals are rounding noise); otherwise the least-squares witness below decides.
-    // The point is xt itself when b was computed there (after a parametric proof: xt is in the
-    // domain, and a solution there lies in E anyway): b's evaluation gives the subsystem's values,
-    // and only the other equations are evaluated.
+    // The point is xt itself, not E's middle, when b was computed there (after a parametric proof:
+    // xt is in the domain, and a solution there lies in E anyway): b's evaluation gives the
+    // subsystem's values, and only the other equations are evaluated.
     bool exists = false;
     if (!is_empty(E)) {
         Box point(n);

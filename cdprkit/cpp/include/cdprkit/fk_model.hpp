@@ -321,9 +321,10 @@ CDPRKIT_INLINE void equation_gradient_from_offsets(const FKModel& md, int e, con
     }
 }
 
-// An upper bound of |J_e(x) - gm| d over every x with |x - xt| <= d (d >= 0, n values), for gm and
-// ur from equation_offset_point at xt (and gm from equation_gradient_from_offsets), except the products' rounding u |gm| d (the caller's):
-// g_e is quadratic, so J_e(x) - J_e(xt) = H_e (x - xt) with the constant Hessian H_e, and
+// An upper bound of |J_e(x) - gm| d over every x with |x - xt| <= d (d >= 0, n values), for ur
+// from equation_offset_point at xt and gm from equation_gradient_from_offsets, except the
+// products' rounding u |gm| d (the caller's): g_e is quadratic, so J_e(x) - J_e(xt) =
+// H_e (x - xt) with the constant Hessian H_e, and
 //   |J_e(x) - gm| d <= d^T |H_e| d + sum_c ur_c |factors of u_c| d + u |gm| d.
 // For a cable H_e = 2 (c c^T) (x) I_3 with c_k = C_ek, for a pair 2 [I -I; -I I] on its two points,
 // so with w_c = sum_k |C_ek| d_k,c (or d_p,c + d_q,c) the first two terms are 2 sum_c w_c (w_c + ur_c).
