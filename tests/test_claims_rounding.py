@@ -74,6 +74,24 @@ def is_empty(result) -> bool:
 N = 600
 
 
+@pytest.mark.parametrize("mode", list(MODES))
+def test_outward_steps_one_double_each_way_like_nextafter_in_each_rounding_mode(mode):
+    """next_up / next_down (bit arithmetic, branch-free) agree with nextafter everywhere, whatever
+    the FPU's rounding mode: signed zeros, subnormals, the largest doubles, infinities and NaN."""
+    tiny, big, normal = np.nextafter(0.0, 1.0), np.finfo(float).max, np.finfo(float).tiny
+    special = np.array([0.0, -0.0, tiny, -tiny, 2 * tiny, -2 * tiny, normal, -normal, 1.0, -1.0, big, -big,
+                        INF, -INF, np.nan])
+    values = np.concatenate([special, np.random.default_rng(3).normal(0, 1, 500) * 10.0 ** np.arange(-250, 250)])
+    r = op("outward", np.stack([values, values], axis=1), np.zeros((len(values), 2)), mode)
+    with np.errstate(over="ignore"):  # the largest doubles step to infinity
+        np.testing.assert_array_equal(r[:, 1], np.nextafter(values, INF))
+        np.testing.assert_array_equal(r[:, 0], np.nextafter(values, -INF))
+    # Zero results keep nextafter's signs: next_up(-tiny) is -0, next_down(tiny) is +0.
+    assert np.signbit(r[3, 1]) and not np.signbit(r[2, 0])
+
+
+
+
 @pytest.mark.parametrize("mode", DIRECTED + ["nearest"])
 def test_every_scalar_operation_encloses_the_exact_result_in_each_rounding_mode(mode):
     """add, sub, mul, div, scale, neg, sqr, sqrt, sqr_backward, intersect, hull against Fraction;

@@ -2,6 +2,7 @@
 // operations, midpoint-radius products, one contractor or Krawczyk step, the equations).
 // Production code does not import this submodule (tests/test_bindings.py checks it).
 #include <nanobind/stl/optional.h>
+#include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
@@ -45,6 +46,7 @@ Owned interval_op(const std::string& op, Matrix a, Matrix b) {
         else if (op == "sin") z = cdprkit::sin(x);
         else if (op == "cos") z = cdprkit::cos(x);
         else if (op == "sqr_backward") z = sqr_backward(y, x);  // part of x with x^2 in y
+        else if (op == "outward") z = Interval::outward(x.lo, x.hi);  // one ulp out on each side
         else if (op == "intersect") z = intersect(x, y);
         else if (op == "hull") z = hull(x, y);
         else if (op == "ball_add") z = (midrad::Ball(x) + midrad::Ball(y)).interval();  // balls around x and y
@@ -154,8 +156,21 @@ void bind_testing(nb::module_& m) {
     m.doc() = "Test-only hooks into the interval core; not part of any API.";
     m.def("interval_op", &interval_op, nb::arg("op"), nb::arg("a"), nb::arg("b"),
           "Elementwise interval operation on (N, 2) arrays: add, sub, mul, div, scale, neg, sqr, sqrt, "
-          "sin, cos, sqr_backward, intersect, hull; ball_add, ball_sub, ball_mul, ball_sqr (midrad::Ball "
+          "sin, cos, sqr_backward, outward (of a, one ulp each way), intersect, hull; ball_add, ball_sub, ball_mul, ball_sqr (midrad::Ball "
           "around each operand, the result as an interval). Empty results are [inf, -inf].");
+    m.def(
+        "inverse",
+        [](Matrix a) -> std::optional<std::pair<Owned, double>> {
+            const std::size_t n = a.shape(0);
+            if (a.shape(1) != n) throw std::invalid_argument("the matrix must be square");
+            std::vector<double> inv(n * n);
+            double ratio = 0.0;
+            if (!linalg::inverse(int(n), a.data(), inv.data(), 1e-13, &ratio)) return std::nullopt;
+            return std::make_pair(make_array(inv, {n, n}), ratio);
+        },
+        nb::arg("a"),
+        "linalg::inverse (Gauss-Jordan with partial pivoting) of a square matrix: (inverse, min / max "
+        "|pivot|), or None when a pivot is negligible or something is not finite.");
     m.def("midrad_form", &midrad_form, nb::arg("form"), nb::arg("c"), nb::arg("x"), nb::arg("offset"),
           "One-row midpoint-radius enclosure [lo, hi]: 'affine' offset + c . x, 'scale' offset * x[0], "
           "'sum_squares' sum x_j^2, over intervals x (k, 2).");

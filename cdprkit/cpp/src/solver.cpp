@@ -130,11 +130,9 @@ void Prover::choose_model_rows() {
         for (int d = 0; d < 3; ++d) x[3 * k + d] = md.body[3 * k + d] + centre[d];
     Rows rows;
     if (!choose_square_rows(pb_, x, rows)) return;
-    int piv[max_unknowns];
+    double q = 0.0;
     for (int r = 0; r < n; ++r) equation_gradient(md, rows[r], x, J + r * n);
-    if (!linalg::lu_factor(n, J, piv)) return;
-    const double q = linalg::lu_pivot_ratio(n, J);
-    if (!(q > 0.0)) return;
+    if (!linalg::inverse(n, J, J, 1e-13, &q) || !(q > 0.0)) return;
     model_rows_ = rows;
     model_quality_ = q;
 }
@@ -178,35 +176,32 @@ bool Prover::newton(double* x, Rows* rows_used, double* Y) {
 Prover::NewtonEnd Prover::newton_on(const Rows& rows, double* x, double* Y, double min_quality, double* quality) {
     const FKModel& md = *pb_.model;
     const int n = md.n;
-    double J[max_unknowns * max_unknowns], inv[max_unknowns * max_unknowns], F[max_unknowns], step[max_unknowns];
-    int piv[max_unknowns];
+    double inv[max_unknowns * max_unknowns], F[max_unknowns], step[max_unknowns];
     double scale = 1.0 + linalg::norm_inf(n, x), previous = std::numeric_limits<double>::infinity();
-    // With a preconditioner wanted (the fast path, the tracker), Newton's first step factorises
-    // J(x0) and later steps are chord steps x -= J(x0)^-1 F(x) with the inverse that Y needs
-    // anyway: a matrix-vector product instead of a new Jacobian and LU. They converge linearly, at
-    // about the first step's relative size; where they contract by less than 10x, J is factorised
-    // again at the current point. Without Y (the branch and bound's proofs), plain Newton.
+    // Each Newton step inverts J (Gauss-Jordan: cheaper than an LU factorisation and its inverse,
+    // and the inverse is the preconditioner Y). With Y wanted (the fast path, the tracker), later
+    // steps are chord steps x -= J(x0)^-1 F(x): a matrix-vector product instead of a new Jacobian
+    // and inverse. They converge linearly, at about the first step's relative size; where they
+    // contract by less than 10x, J is inverted again at the current point. Without Y (the branch
+    // and bound's proofs), plain Newton.
     const bool chord = Y != nullptr;
     bool converged = false, factored = false;
     double target[max_unknowns];
     for (int r = 0; r < n; ++r) target[r] = pb_.nominal[rows[r]].mid();
     for (int it = 0; it < params_.newton_iterations && !converged; ++it) {
         for (int r = 0; r < n; ++r) F[r] = equation_value(md, rows[r], x) - target[r];
-        if (chord && factored) {
-            linalg::matvec(n, inv, F, step);
-        } else {
-            for (int r = 0; r < n; ++r) equation_gradient(md, rows[r], x, J + r * n);
-            if (!linalg::lu_factor(n, J, piv)) return min_quality > 0.0 ? NewtonEnd::poor_rows : NewtonEnd::failed;
-            if (it == 0 && (quality || min_quality > 0.0)) {
-                const double q = linalg::lu_pivot_ratio(n, J);
+        if (!chord || !factored) {
+            for (int r = 0; r < n; ++r) equation_gradient(md, rows[r], x, inv + r * n);
+            double q = 0.0;
+            if (!linalg::inverse(n, inv, inv, 1e-13, &q))
+                return min_quality > 0.0 ? NewtonEnd::poor_rows : NewtonEnd::failed;
+            if (it == 0) {
                 if (quality) *quality = q;
                 if (!(q >= min_quality)) return NewtonEnd::poor_rows;
             }
-            if (chord && !linalg::lu_inverse(n, J, piv, inv)) return NewtonEnd::failed;
             factored = true;
-            std::copy(F, F + n, step);
-            linalg::lu_solve(n, J, piv, step);
         }
+        linalg::matvec(n, inv, F, step);
         for (int j = 0; j < n; ++j) x[j] -= step[j];
         double s = linalg::norm_inf(n, step);
         if (!std::isfinite(s)) return NewtonEnd::failed;
@@ -217,13 +212,12 @@ Prover::NewtonEnd Prover::newton_on(const Rows& rows, double* x, double* Y, doub
         converged = converged || (started && s <= 1e-8 * scale &&
                                   (chord ? s * s <= 1e-15 * scale * previous
                                          : s * s * s <= 1e-15 * scale * previous * previous));
-        if (chord && !converged && started && s > 0.1 * previous) factored = false;  // slow: refactorise
+        if (chord && !converged && started && s > 0.1 * previous) factored = false;  // slow: invert again
         previous = s;
     }
     if (!converged && !(linalg::norm_inf(n, step) <= 1e-9 * scale)) return NewtonEnd::failed;
-    // The preconditioner: the inverse of the last factorisation (at the start, or where J was last
-    // factorised; about the first step's relative size from the zero: as good as J(x)^-1 for the
-    // Krawczyk test).
+    // The preconditioner: the last inverse (at the start, or where J was last inverted; about the
+    // first step's relative size from the zero: as good as J(x)^-1 for the Krawczyk test).
     if (Y) std::copy(inv, inv + n * n, Y);
     return NewtonEnd::converged;
 }

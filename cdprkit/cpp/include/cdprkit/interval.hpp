@@ -31,24 +31,21 @@
 
 namespace cdprkit {
 
-#if defined(__GNUC__) || defined(__clang__)
-#define CDPRKIT_INLINE inline __attribute__((always_inline))
-#else
-#define CDPRKIT_INLINE inline
-#endif
-
 namespace rounding {
 
 // The next double above x (x itself for +inf and NaN); bit arithmetic, same result as
-// std::nextafter(x, +inf) but always inlined (it is on the hot path of every operation).
+// std::nextafter(x, +inf) but always inlined and without branches (it is on the hot path of every
+// operation, where the signs of the bounds vary and a branch on them is often mispredicted).
 CDPRKIT_INLINE double next_up(double x) {
-    if (!(x < std::numeric_limits<double>::infinity())) return x;  // +inf or NaN
-    if (x == 0.0) return std::numeric_limits<double>::denorm_min();
     std::uint64_t bits;
     std::memcpy(&bits, &x, sizeof bits);
-    bits += (x > 0.0) ? 1 : std::uint64_t(-1);  // away from zero if positive, towards if negative
-    std::memcpy(&x, &bits, sizeof bits);
-    return x;
+    // -0 becomes +0, whose successor is the smallest subnormal (a comparison, not x + 0, which
+    // keeps -0 when rounding downwards).
+    bits &= ~(std::uint64_t(x == 0.0) << 63);
+    bits += 1 - ((bits >> 63) << 1);  // away from zero if positive (+1), towards it if negative (-1)
+    double up;
+    std::memcpy(&up, &bits, sizeof bits);
+    return x < std::numeric_limits<double>::infinity() ? up : x;  // +inf and NaN stay
 }
 
 CDPRKIT_INLINE double next_down(double x) { return -next_up(-x); }
@@ -680,11 +677,15 @@ inline void linear_part_radius(int n, const double* __restrict RT, const double*
 }
 
 // v * 0 is NaN for an infinite or NaN v and a zero otherwise, so the sum is 0 exactly when every
-// value is finite: one branch-free reduction (it vectorises) instead of a test per value.
+// value is finite, in any order of the additions: one branch-free reduction instead of a test per
+// value, in four running sums (one chain of dependent additions would take four times as long).
 inline bool finite(int count, const double* values) {
-    double s = 0.0;
-    for (int i = 0; i < count; ++i) s += values[i] * 0.0;
-    return s == 0.0;
+    double s[4] = {0.0, 0.0, 0.0, 0.0};
+    int i = 0;
+    for (; i + 4 <= count; i += 4)
+        for (int k = 0; k < 4; ++k) s[k] += values[i + k] * 0.0;
+    for (; i < count; ++i) s[0] += values[i] * 0.0;
+    return (s[0] + s[1]) + (s[2] + s[3]) == 0.0;
 }
 
 // Whether <A> u > 0 (every component) for every A in Am +- Ar (n x n) and the point vector u > 0,

@@ -49,53 +49,6 @@ inline double max_abs(int count, const double* a) {
     return std::max(std::max(s[0], s[1]), std::max(s[2], s[3]));
 }
 
-// Inverse of the n x n matrix A by Gauss-Jordan elimination with partial pivoting. Returns false
-// when a pivot is (relatively) negligible: the matrix is numerically singular.
-inline bool inverse(int n, const double* A, double* inv, double rel_tol = 1e-13) {
-    double stack[stack_dim * stack_dim];
-    std::vector<double> heap;
-    double* a = stack;
-    if (n > stack_dim) {
-        heap.resize(std::size_t(n) * n);
-        a = heap.data();
-    }
-    std::copy(A, A + n * n, a);
-    std::fill(inv, inv + n * n, 0.0);
-    for (int i = 0; i < n; ++i) inv[i * n + i] = 1.0;
-    const double scale = max_abs(n * n, a);
-    if (!(scale > 0.0) || !std::isfinite(scale)) return false;
-    for (int col = 0; col < n; ++col) {
-        int piv = col;
-        for (int r = col + 1; r < n; ++r)
-            if (std::fabs(a[r * n + col]) > std::fabs(a[piv * n + col])) piv = r;
-        double p = a[piv * n + col];
-        if (!(std::fabs(p) > rel_tol * scale)) return false;
-        if (piv != col) {
-            for (int c = 0; c < n; ++c) {
-                std::swap(a[piv * n + c], a[col * n + c]);
-                std::swap(inv[piv * n + c], inv[col * n + c]);
-            }
-        }
-        double ip = 1.0 / p;
-        for (int c = 0; c < n; ++c) {
-            a[col * n + c] *= ip;
-            inv[col * n + c] *= ip;
-        }
-        for (int r = 0; r < n; ++r) {
-            if (r == col) continue;
-            double factor = a[r * n + col];
-            if (factor == 0.0) continue;
-            for (int c = 0; c < n; ++c) {
-                a[r * n + c] -= factor * a[col * n + c];
-                inv[r * n + c] -= factor * inv[col * n + c];
-            }
-        }
-    }
-    for (int i = 0; i < n * n; ++i)
-        if (!std::isfinite(inv[i])) return false;
-    return true;
-}
-
 inline double dot(int n, const double* a, const double* b) {
     double s = 0.0;
     for (int j = 0; j < n; ++j) s += a[j] * b[j];
@@ -198,22 +151,64 @@ bool select_rows(int M, int n, const double* J, const RowList& forced, RowList& 
     return true;
 }
 
-// min / max |U_ii| of an LU factorisation (lu_factor's output): how well conditioned the
-// subsystem is, compared between points for the same rows.
-inline double lu_pivot_ratio(int n, const double* LU) {
-    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
-    for (int i = 0; i < n; ++i) {
-        lo = std::min(lo, std::fabs(LU[i * n + i]));
-        hi = std::max(hi, std::fabs(LU[i * n + i]));
-    }
-    return hi > 0.0 ? lo / hi : 0.0;
-}
-
 // row -= l src over n values, skipped where l is 0 (the sparse Jacobian's LU has many).
 template <class Size>
 inline void row_minus(Size n, double* __restrict row, double l, const double* __restrict src) {
     if (l != 0.0)
         for (int j = 0; j < n; ++j) row[j] -= l * src[j];
+}
+
+// Inverse of the n x n matrix a in place, by Gauss-Jordan elimination with partial pivoting: each
+// pivot row is scaled and subtracted from every other row, whose pivot-column entry becomes that
+// of the inverse (row interchanges are undone as column interchanges at the end). Whole-row
+// operations only, which vectorise for n = 12: about a third of the instructions of an LU
+// factorisation followed by its inverse. Returns false when a pivot is (relatively) negligible
+// or something is not finite. pivot_ratio: min / max |pivot|, the pivots being those of an LU
+// factorisation with partial pivoting (lu_pivot_ratio's |U_ii|, up to rounding).
+template <class Size>
+CDPRKIT_INLINE bool inverse_body(Size n, double* a, double rel_tol, double* pivot_ratio) {
+    const double scale = max_abs(n * n, a);
+    if (!(scale > 0.0) || !std::isfinite(scale)) return false;
+    Scratch<int, stack_dim> piv(n);
+    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+    for (int k = 0; k < n; ++k) {
+        int p = k;
+        for (int r = k + 1; r < n; ++r)
+            if (std::fabs(a[r * n + k]) > std::fabs(a[p * n + k])) p = r;
+        piv[k] = p;
+        const double pivot = a[p * n + k];
+        if (!(std::fabs(pivot) > rel_tol * scale)) return false;
+        lo = std::min(lo, std::fabs(pivot));
+        hi = std::max(hi, std::fabs(pivot));
+        if (p != k)
+            for (int j = 0; j < n; ++j) std::swap(a[p * n + j], a[k * n + j]);
+        double* pivot_row = a + k * n;
+        const double ip = 1.0 / pivot;
+        pivot_row[k] = 1.0;
+        for (int j = 0; j < n; ++j) pivot_row[j] *= ip;
+        auto eliminate = [&](int r) {
+            double* row = a + r * n;
+            const double l = row[k];
+            row[k] = 0.0;
+            row_minus(n, row, l, pivot_row);
+        };
+        for (int r = 0; r < k; ++r) eliminate(r);
+        for (int r = k + 1; r < n; ++r) eliminate(r);
+    }
+    for (int k = n - 1; k >= 0; --k)
+        if (piv[k] != k)
+            for (int r = 0; r < n; ++r) std::swap(a[r * n + k], a[r * n + piv[k]]);
+    double zero = 0.0;  // stays 0 unless some entry is infinite or NaN (no branch per entry)
+    for (int i = 0; i < n * n; ++i) zero += a[i] * 0.0;
+    if (!(zero == 0.0)) return false;
+    if (pivot_ratio) *pivot_ratio = lo / hi;
+    return true;
+}
+
+CDPRKIT_VECTOR_KERNEL
+inline bool inverse(int n, const double* A, double* inv, double rel_tol = 1e-13, double* pivot_ratio = nullptr) {
+    if (inv != A) std::copy(A, A + n * n, inv);
+    return n == 12 ? inverse_body(Twelve{}, inv, rel_tol, pivot_ratio) : inverse_body(n, inv, rel_tol, pivot_ratio);
 }
 
 // LU factorisation with partial pivoting of the n x n matrix A (in place), for Newton steps.
@@ -259,39 +254,6 @@ inline void lu_solve_body(Size n, const double* LU, const int* piv, double* b) {
 
 inline void lu_solve(int n, const double* LU, const int* piv, double* b) {
     n == 12 ? lu_solve_body(Twelve{}, LU, piv, b) : lu_solve_body(n, LU, piv, b);
-}
-
-// Inverse of A from lu_factor's factors: P I, then L and U solved for all n columns at once (row
-// operations on whole rows, which vectorise). False when something is not finite.
-template <class Size>
-inline bool lu_inverse_body(Size n, const double* LU, const int* piv, double* inv) {
-    std::fill(inv, inv + n * n, 0.0);
-    for (int i = 0; i < n; ++i) inv[i * n + i] = 1.0;
-    for (int c = 0; c < n; ++c)
-        if (piv[c] != c)
-            for (int j = 0; j < n; ++j) std::swap(inv[c * n + j], inv[piv[c] * n + j]);
-    // Row by row, each row accumulated in registers (the rows it uses are final by then); per
-    // entry the same subtractions in the same order as column by column.
-    Scratch<double, stack_dim> buffer(n);
-    double* row = buffer.data();
-    for (int r = 1; r < n; ++r) {
-        std::copy(inv + r * n, inv + r * n + n, row);
-        for (int c = 0; c < r; ++c) row_minus(n, row, LU[r * n + c], inv + c * n);
-        std::copy(row, row + n, inv + r * n);
-    }
-    for (int r = n - 1; r >= 0; --r) {
-        std::copy(inv + r * n, inv + r * n + n, row);
-        for (int k = r + 1; k < n; ++k) row_minus(n, row, LU[r * n + k], inv + k * n);
-        const double d = 1.0 / LU[r * n + r];
-        for (int j = 0; j < n; ++j) inv[r * n + j] = row[j] * d;
-    }
-    for (int i = 0; i < n * n; ++i)
-        if (!std::isfinite(inv[i])) return false;
-    return true;
-}
-CDPRKIT_VECTOR_KERNEL
-inline bool lu_inverse(int n, const double* LU, const int* piv, double* inv) {
-    return n == 12 ? lu_inverse_body(Twelve{}, LU, piv, inv) : lu_inverse_body(n, LU, piv, inv);
 }
 
 }  // namespace linalg

@@ -16,6 +16,14 @@
 #define CDPRKIT_VECTOR_KERNEL
 #endif
 
+// Inlined even where the compiler would not: small hot helpers, and the bodies of the kernels
+// above (so that each clone gets its own copy, compiled for its target).
+#if defined(__GNUC__) || defined(__clang__)
+#define CDPRKIT_INLINE inline __attribute__((always_inline))
+#else
+#define CDPRKIT_INLINE inline
+#endif
+
 #if defined(__GNUC__) || defined(__clang__)
 #define CDPRKIT_VECTOR4 1
 #include <cstring>
