@@ -676,17 +676,8 @@ inline void linear_part_radius(int n, const double* __restrict RT, const double*
     linear_part_radius_body<0>(n, RT, YaT, JaT, q, d, s);
 }
 
-// v * 0 is NaN for an infinite or NaN v and a zero otherwise, so the sum is 0 exactly when every
-// value is finite, in any order of the additions: one branch-free reduction instead of a test per
-// value, in four running sums (one chain of dependent additions would take four times as long).
-inline bool finite(int count, const double* values) {
-    double s[4] = {0.0, 0.0, 0.0, 0.0};
-    int i = 0;
-    for (; i + 4 <= count; i += 4)
-        for (int k = 0; k < 4; ++k) s[k] += values[i + k] * 0.0;
-    for (; i < count; ++i) s[0] += values[i] * 0.0;
-    return (s[0] + s[1]) + (s[2] + s[3]) == 0.0;
-}
+// Whether every value is finite (all_finite: one branch-free reduction).
+inline bool finite(int count, const double* values) { return all_finite(count, values); }
 
 // Whether <A> u > 0 (every component) for every A in Am +- Ar (n x n) and the point vector u > 0,
 // with <A> the comparison matrix (|a_ii| on the diagonal, -|a_ij| off it). Row i is bounded below by

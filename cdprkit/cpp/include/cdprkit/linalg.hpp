@@ -198,16 +198,76 @@ CDPRKIT_INLINE bool inverse_body(Size n, double* a, double rel_tol, double* pivo
     for (int k = n - 1; k >= 0; --k)
         if (piv[k] != k)
             for (int r = 0; r < n; ++r) std::swap(a[r * n + k], a[r * n + piv[k]]);
-    double zero = 0.0;  // stays 0 unless some entry is infinite or NaN (no branch per entry)
-    for (int i = 0; i < n * n; ++i) zero += a[i] * 0.0;
-    if (!(zero == 0.0)) return false;
+    if (!all_finite(n * n, a)) return false;
     if (pivot_ratio) *pivot_ratio = lo / hi;
     return true;
 }
 
+#ifdef CDPRKIT_VECTOR4
+// The same elimination for n = 12 with the rows held as vectors: each row is read and written
+// whole (three vectors), its pivot-column entry set by a lane select. Writing that one entry to
+// memory and then reading the row as vectors stalls every row update on store forwarding
+// (inverse_body takes 2.3x as long for n = 12). The same operations on every entry: the same bits.
+typedef long long mask4 __attribute__((vector_size(32)));
+
+CDPRKIT_INLINE bool inverse_12(double* a, double rel_tol, double* pivot_ratio) {
+    constexpr int n = 12;
+    const double scale = max_abs(n * n, a);
+    if (!(scale > 0.0) || !std::isfinite(scale)) return false;
+    vector4 row[n][3];
+    for (int r = 0; r < n; ++r)
+        for (int c = 0; c < 3; ++c) row[r][c] = load4(a + n * r + 4 * c);
+    int piv[n];
+    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+    const vector4 lanes = {0.0, 1.0, 2.0, 3.0};
+    for (int k = 0; k < n; ++k) {
+        const int kb = k / 4, kl = k % 4;  // the pivot column's vector and lane
+        int p = k;
+        double largest = std::fabs(row[k][kb][kl]);
+        for (int r = k + 1; r < n; ++r) {
+            const double v = std::fabs(row[r][kb][kl]);
+            if (v > largest) {
+                largest = v;
+                p = r;
+            }
+        }
+        piv[k] = p;
+        const double pivot = row[p][kb][kl];
+        if (!(largest > rel_tol * scale)) return false;
+        lo = std::min(lo, largest);
+        hi = std::max(hi, largest);
+        for (int c = 0; c < 3; ++c) std::swap(row[p][c], row[k][c]);
+        const double ip = 1.0 / pivot;
+        const mask4 at_k = lanes == double(kl);
+        const vector4 one = {1.0, 1.0, 1.0, 1.0};
+        row[k][kb] = at_k ? one : row[k][kb];
+        for (int c = 0; c < 3; ++c) row[k][c] *= ip;
+        for (int r = 0; r < n; ++r) {
+            if (r == k) continue;
+            const double l = row[r][kb][kl];
+            const double v = 0.0 - l * ip;  // the inverse's entry: 0 - l (1 / pivot), as inverse_body
+            const vector4 entry = {v, v, v, v};
+            for (int c = 0; c < 3; ++c) row[r][c] -= l * row[k][c];
+            row[r][kb] = at_k ? entry : row[r][kb];
+        }
+    }
+    for (int r = 0; r < n; ++r)
+        for (int c = 0; c < 3; ++c) store4(a + n * r + 4 * c, row[r][c]);
+    for (int k = n - 1; k >= 0; --k)
+        if (piv[k] != k)
+            for (int r = 0; r < n; ++r) std::swap(a[r * n + k], a[r * n + piv[k]]);
+    if (!all_finite(n * n, a)) return false;
+    if (pivot_ratio) *pivot_ratio = lo / hi;
+    return true;
+}
+#endif
+
 CDPRKIT_VECTOR_KERNEL
 inline bool inverse(int n, const double* A, double* inv, double rel_tol = 1e-13, double* pivot_ratio = nullptr) {
     if (inv != A) std::copy(A, A + n * n, inv);
+#ifdef CDPRKIT_VECTOR4
+    if (n == 12) return inverse_12(inv, rel_tol, pivot_ratio);
+#endif
     return n == 12 ? inverse_body(Twelve{}, inv, rel_tol, pivot_ratio) : inverse_body(n, inv, rel_tol, pivot_ratio);
 }
 

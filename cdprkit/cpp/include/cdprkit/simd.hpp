@@ -24,6 +24,20 @@
 #define CDPRKIT_INLINE inline
 #endif
 
+namespace cdprkit {
+// v * 0 is NaN for an infinite or NaN v and a zero otherwise, so the sum is 0 exactly when every
+// value is finite, in any order of the additions: one branch-free reduction instead of a test per
+// value, in four running sums (one chain of dependent additions would take four times as long).
+CDPRKIT_INLINE bool all_finite(int count, const double* values) {
+    double s[4] = {0.0, 0.0, 0.0, 0.0};
+    int i = 0;
+    for (; i + 4 <= count; i += 4)
+        for (int k = 0; k < 4; ++k) s[k] += values[i + k] * 0.0;
+    for (; i < count; ++i) s[0] += values[i] * 0.0;
+    return (s[0] + s[1]) + (s[2] + s[3]) == 0.0;
+}
+}  // namespace cdprkit
+
 #if defined(__GNUC__) || defined(__clang__)
 #define CDPRKIT_VECTOR4 1
 #include <cstring>
