@@ -161,10 +161,10 @@ inline void row_minus(Size n, double* __restrict row, double l, const double* __
 // Inverse of the n x n matrix a in place, by Gauss-Jordan elimination with partial pivoting: each
 // pivot row is scaled and subtracted from every other row, whose pivot-column entry becomes that
 // of the inverse (row interchanges are undone as column interchanges at the end). Whole-row
-// operations only, which vectorise for n = 12: about a third of the instructions of an LU
-// factorisation followed by its inverse. Returns false when a pivot is (relatively) negligible
-// or something is not finite. pivot_ratio: min / max |pivot|, the pivots being those of an LU
-// factorisation with partial pivoting (lu_pivot_ratio's |U_ii|, up to rounding).
+// operations only (inverse_12 below does them as vectors). Returns false when a pivot is
+// (relatively) negligible or something is not finite. pivot_ratio: min / max |pivot|, the pivots
+// being those of an LU factorisation with partial pivoting (its |U_ii|, up to rounding): how well
+// conditioned a subsystem is, compared between points for the same rows.
 template <class Size>
 CDPRKIT_INLINE bool inverse_body(Size n, double* a, double rel_tol, double* pivot_ratio) {
     const double scale = max_abs(n * n, a);
@@ -271,7 +271,8 @@ inline bool inverse(int n, const double* A, double* inv, double rel_tol = 1e-13,
     return n == 12 ? inverse_body(Twelve{}, inv, rel_tol, pivot_ratio) : inverse_body(n, inv, rel_tol, pivot_ratio);
 }
 
-// LU factorisation with partial pivoting of the n x n matrix A (in place), for Newton steps.
+// LU factorisation with partial pivoting of the n x n matrix A (in place), for the Gauss-Newton
+// and minimax steps.
 // Returns false when a pivot is (relatively) negligible.
 template <class Size>
 inline bool lu_factor_body(Size n, double* A, int* piv, double rel_tol) {
