@@ -94,3 +94,18 @@ def test_ball_pose_equations_are_as_tight_as_the_interval_ones_on_small_boxes():
         point = np.stack([centre, centre], axis=1)
         Gb, _ = _testing.pose_equations(model, point, "ball")
         assert np.all(Gb[:, 1] - Gb[:, 0] <= 1e-12 * (1 + np.abs(Gb[:, 0])))
+
+
+@pytest.mark.parametrize("name", ["ipanema3", "segesta", "nist-robocrane"])  # 8, 10 and 6 cables
+def test_ball_equations_four_cables_at_a_time_are_the_scalar_ones_bit_for_bit(name):
+    """The enclose path evaluates the balls of four cables as one vector value (the last group
+    padded): lane by lane the scalar operations, so the same enclosures, for any number of cables."""
+    geometry = cdprkit.Geometry.from_yaml(GEOMETRIES / f"{name}.yaml")
+    _, model = interval_model(geometry)
+    positions, angles = cdprkit.sample_poses(geometry.workspace, 8, seed=11)
+    for centre in np.hstack([positions, angles]):
+        for half in (np.zeros(6), np.full(6, 1e-4), np.r_[np.full(3, 0.05), np.full(3, 0.1)], np.full(6, 2.0)):
+            box = np.stack([centre - half, centre + half], axis=1)
+            (G, JJ), (G1, JJ1) = (_testing.pose_equations(model, box, s) for s in ("ball", "ball_one_by_one"))
+            np.testing.assert_array_equal(G, G1)
+            np.testing.assert_array_equal(JJ, JJ1)

@@ -248,22 +248,23 @@ m.def(
             std::vector<Interval> g(md.m), J(md.m * 6);
             if (scalar == "interval") {
                 pose_equations<Interval>(md, pc, u.data(), g.data(), J.data());
-            } else if (scalar == "ball") {
+            } else if (scalar == "ball" || scalar == "ball_one_by_one") {
                 midrad::Ball ub[6];
                 std::vector<midrad::Ball> gb(md.m), Jb(md.m * 6);
                 for (int a = 0; a < 6; ++a) ub[a] = midrad::Ball(u[a]);
-                pose_equations<midrad::Ball>(md, pc, ub, gb.data(), Jb.data());
+                if (scalar == "ball") pose_equations<midrad::Ball>(md, pc, ub, gb.data(), Jb.data());
+                else pose_equations<midrad::Ball, false>(md, pc, ub, gb.data(), Jb.data());
                 for (int i = 0; i < md.m; ++i) g[i] = gb[i].interval();
                 for (int k = 0; k < md.m * 6; ++k) J[k] = Jb[k].interval();
             } else {
-                throw std::invalid_argument("scalar must be 'interval' or 'ball'");
+                throw std::invalid_argument("scalar must be 'interval', 'ball' or 'ball_one_by_one'");
             }
             return nb::make_tuple(box_array(g), interval_matrix_array(J, md.m, 6));
         },
         nb::arg("model"), nb::arg("box"), nb::arg("scalar") = "interval",
         "Enclosures of the m cable equations g_i (m, 2) and their Jacobian (m, 6, 2) over a pose box "
         "(position, XYZ angles; 6, 2), in interval arithmetic or as balls (midrad::Ball, what the "
-        "enclose path's contraction evaluates).");
+        "enclose path's contraction evaluates: four cables at a time; 'ball_one_by_one': the scalar loop).");
     m.def(
         "tolerance_preconditioners",
         [](const FKModel& md, Vector lengths, double tolerance, Matrix region) {

@@ -26,6 +26,9 @@ namespace cdprkit {
 inline double square(double v) { return v * v; }
 inline Interval square(const Interval& v) { return sqr(v); }
 inline midrad::Ball square(const midrad::Ball& v) { return midrad::sqr(v); }
+#ifdef CDPRKIT_VECTOR4
+inline midrad::Ball4 square(const midrad::Ball4& v) { return midrad::sqr(v); }
+#endif
 
 constexpr int max_unknowns = 12;  // 3 f with f <= 4: fixed-size scratch arrays
 static_assert(max_unknowns <= box_capacity, "a Box holds every unknown");
@@ -519,6 +522,9 @@ void rotation_from(const T* cs, T* R) {
 inline double tighter(double a, double) { return a; }
 inline Interval tighter(const Interval& a, const Interval& b) { return intersect(a, b); }
 inline midrad::Ball tighter(const midrad::Ball& a, const midrad::Ball& b) { return midrad::intersect(a, b); }
+#ifdef CDPRKIT_VECTOR4
+inline midrad::Ball4 tighter(const midrad::Ball4& a, const midrad::Ball4& b) { return midrad::intersect(a, b); }
+#endif
 
 // dR/db for R = Rx(a) Ry(b) Rz(c), written out: Rx (dRy/db) Rz (R from rotation_from).
 template <class T>
@@ -538,7 +544,7 @@ void rotation_dy(const T* cs, const T* R, T* D) {
 // dR_k q for the three angles: dR/da = [e_x]x R (so (0, -(Rq)_z, (Rq)_y)), dR/db = D (rotation_dy),
 // dR/dc = R [e_z]x (columns R e_y, -R e_x, 0).
 template <class T>
-void rotation_derivatives_times(const T*, const T* R, const T* D, const T* q, const T* Rq, T (*out)[3]) {
+CDPRKIT_INLINE void rotation_derivatives_times(const T*, const T* R, const T* D, const T* q, const T* Rq, T (*out)[3]) {
     out[0][0] = T(0.0);
     out[0][1] = -Rq[2];
     out[0][2] = Rq[1];
@@ -557,14 +563,84 @@ void sines_cosines(const T* ang, T* cs) {
 }
 }  // namespace detail
 
+namespace detail {
+// One cable's g_i and (when J is given) its Jacobian row (6 values), from the pose's position u
+// (3 values), the sines and cosines cs, R and dR/db of its angles, and the cable's s_i, q_i and
+// anchor a_i. T: a scalar type, or four balls (four cables at once, the same operations per lane).
+template <class T>
+CDPRKIT_INLINE void cable_pose_equation(const T* u, const T* cs, const T* R, const T* dRy, const T& s, const T* q,
+                                        const T* a, T& g, T* J) {
+    const T two(2.0);
+    T p[3], Rq[3];
+    for (int d = 0; d < 3; ++d) {
+        p[d] = s * u[d] - a[d];
+        Rq[d] = R[3 * d] * q[0] + R[3 * d + 1] * q[1] + R[3 * d + 2] * q[2];
+    }
+    const T w[3] = {p[0] + Rq[0], p[1] + Rq[1], p[2] + Rq[2]};
+    g = square(w[0]) + square(w[1]) + square(w[2]);
+    if (!J) return;
+    const T s2 = two * s;
+    for (int d = 0; d < 3; ++d) J[d] = s2 * w[d];
+    // Two forms of the same real number, 2 n_k . (R q x p) and 2 w . (dR_k q): over a box each
+    // loses to dependency differently, so the interval Jacobian is their intersection.
+    const T c[3] = {Rq[1] * p[2] - Rq[2] * p[1], Rq[2] * p[0] - Rq[0] * p[2], Rq[0] * p[1] - Rq[1] * p[0]};
+    T dq[3][3];
+    rotation_derivatives_times(cs, R, dRy, q, Rq, dq);
+    for (int k = 0; k < 3; ++k) {
+        const T b = two * (w[0] * dq[k][0] + w[1] * dq[k][1] + w[2] * dq[k][2]);
+        const T a = k == 0 ? two * c[0]
+                    : k == 1 ? two * (cs[0] * c[1] + cs[1] * c[2])
+                             : two * (R[2] * c[0] + R[5] * c[1] + R[8] * c[2]);
+        J[3 + k] = tighter(a, b);
+    }
+}
+
+#ifdef CDPRKIT_VECTOR4
+// The cable loop of pose_equations<Ball> four cables at a time (the last group padded with its
+// last cable, whose extra lanes are dropped): the same bits as the scalar loop, about a third of
+// its time. Its own AVX2 clone, as the kernels of interval.hpp.
+CDPRKIT_VECTOR_KERNEL
+inline void ball_cables_by_four(const FKModel& md, const PoseCables& pc, const midrad::Ball* u, const midrad::Ball* cs,
+                                const midrad::Ball* R, const midrad::Ball* dRy, midrad::Ball* g, midrad::Ball* J) {
+    using midrad::Ball;
+    using midrad::Ball4;
+    Ball4 u4[3], cs4[6], R4[9], dRy4[9];
+    for (int d = 0; d < 3; ++d) u4[d] = u[d];
+    for (int k = 0; k < 6; ++k) cs4[k] = cs[k];
+    for (int k = 0; k < 9; ++k) R4[k] = R[k];
+    if (J)
+        for (int k = 0; k < 9; ++k) dRy4[k] = dRy[k];
+    for (int first = 0; first < md.m; first += 4) {
+        Ball4 s, q[3], a[3], g4, J4[6];
+        for (int lane = 0; lane < 4; ++lane) {
+            const int i = std::min(first + lane, md.m - 1);
+            s.set(lane, Ball(pc.s[i]));
+            for (int d = 0; d < 3; ++d) {
+                q[d].set(lane, Ball(pc.q[3 * i + d]));
+                a[d].set(lane, Ball(md.anchors[3 * i + d]));
+            }
+        }
+        cable_pose_equation<Ball4>(u4, cs4, R4, dRy4, s, q, a, g4, J ? J4 : nullptr);
+        for (int lane = 0; lane < 4 && first + lane < md.m; ++lane) {
+            const int i = first + lane;
+            g[i] = g4.lane(lane);
+            if (J)
+                for (int k = 0; k < 6; ++k) J[i * 6 + k] = J4[k].lane(lane);
+        }
+    }
+}
+#endif
+}  // namespace detail
+
 // g_i(u) for every cable (m values) and, when J is given, the Jacobian dg/du (m x 6, row-major),
 // in double or over a box of poses (Interval, or midrad::Ball on the enclose path), in one pass
 // with one rotation (and one dR/db) for all cables: w_i = p_i + R q_i with p_i = s_i r - a_i,
 // dg/dr = 2 s_i w_i, dg/dangle_k = 2 w_i . (dR_k q_i) = 2 n_k . (R q_i x p_i) (dR_k = [n_k]x R,
 // n = e_x, Rx e_y, Rx Ry e_z; the R q_i x R q_i term is zero). Every interval (or ball) value
 // encloses its real value at every pose of the box, so the results enclose g and its Jacobian
-// there (tests/test_pose_equations.py).
-template <class T>
+// there (tests/test_pose_equations.py). Balls go four cables at a time where the compiler has
+// vector types (by_four = false: one at a time, the same bits; for the tests).
+template <class T, bool by_four = true>
 void pose_equations(const FKModel& md, const PoseCables& pc, const T* u, T* g, T* J = nullptr) {
     auto val = [](const Interval& v) -> T {
         if constexpr (std::is_same_v<T, double>) return v.mid();
@@ -574,32 +650,20 @@ void pose_equations(const FKModel& md, const PoseCables& pc, const T* u, T* g, T
     detail::sines_cosines(u + 3, cs);
     detail::rotation_from(cs, R);
     if (J) detail::rotation_dy(cs, R, dRy);
-    const T two(2.0);
+#ifdef CDPRKIT_VECTOR4
+    if constexpr (std::is_same_v<T, midrad::Ball> && by_four) {
+        detail::ball_cables_by_four(md, pc, u, cs, R, dRy, g, J);
+        return;
+    }
+#endif
     for (int i = 0; i < md.m; ++i) {
-        T q[3], p[3], Rq[3];
+        T q[3], a[3];
         const T s = val(pc.s[i]);
-        for (int d = 0; d < 3; ++d) q[d] = val(pc.q[3 * i + d]);
         for (int d = 0; d < 3; ++d) {
-            p[d] = s * u[d] - T(md.anchors[3 * i + d]);
-            Rq[d] = R[3 * d] * q[0] + R[3 * d + 1] * q[1] + R[3 * d + 2] * q[2];
+            q[d] = val(pc.q[3 * i + d]);
+            a[d] = T(md.anchors[3 * i + d]);
         }
-        const T w[3] = {p[0] + Rq[0], p[1] + Rq[1], p[2] + Rq[2]};
-        g[i] = square(w[0]) + square(w[1]) + square(w[2]);
-        if (!J) continue;
-        const T s2 = two * s;
-        for (int d = 0; d < 3; ++d) J[i * 6 + d] = s2 * w[d];
-        // Two forms of the same real number, 2 n_k . (R q x p) and 2 w . (dR_k q): over a box each
-        // loses to dependency differently, so the interval Jacobian is their intersection.
-        const T c[3] = {Rq[1] * p[2] - Rq[2] * p[1], Rq[2] * p[0] - Rq[0] * p[2], Rq[0] * p[1] - Rq[1] * p[0]};
-        T dq[3][3];
-        detail::rotation_derivatives_times(cs, R, dRy, q, Rq, dq);
-        for (int k = 0; k < 3; ++k) {
-            const T b = two * (w[0] * dq[k][0] + w[1] * dq[k][1] + w[2] * dq[k][2]);
-            const T a = k == 0 ? two * c[0]
-                        : k == 1 ? two * (cs[0] * c[1] + cs[1] * c[2])
-                                 : two * (R[2] * c[0] + R[5] * c[1] + R[8] * c[2]);
-            J[i * 6 + 3 + k] = detail::tighter(a, b);
-        }
+        detail::cable_pose_equation<T>(u, cs, R, dRy, s, q, a, g[i], J ? J + i * 6 : nullptr);
     }
 }
 

@@ -569,6 +569,58 @@ inline Ball intersect(const Ball& a, const Ball& b) {
     return i.is_empty() ? a : Ball(i);  // (empty only if one of them were wrong: a then still holds)
 }
 
+#ifdef CDPRKIT_VECTOR4
+// Four balls as one value: the enclose path's cable equations four cables at a time
+// (pose_equations, fk_model.hpp). Each lane gets the operations of Ball above in the same order,
+// so the same bits as four scalar balls.
+typedef unsigned long long bits4 __attribute__((vector_size(32)));
+
+CDPRKIT_INLINE vector4 abs4(vector4 v) { return (vector4)((bits4)v & (~0ull >> 1)); }
+// next_up_radius lane by lane: the double above |x|.
+CDPRKIT_INLINE vector4 next_up_radius4(vector4 x) { return (vector4)((bits4)abs4(x) + 1ull); }
+CDPRKIT_INLINE vector4 radius_up_row4(vector4 computed, const SumBound& b) {
+    return next_up_radius4(next_up_radius4(computed + (2 * b.k + 8) * smallest_normal) * b.factor);
+}
+
+struct Ball4 {
+    vector4 m = {0.0, 0.0, 0.0, 0.0}, r = {0.0, 0.0, 0.0, 0.0};
+    Ball4() = default;
+    Ball4(double v) : m{v, v, v, v} {}  // NOLINT: the exact ball v +- 0 in every lane
+    Ball4(const Ball& b) : m{b.m, b.m, b.m, b.m}, r{b.r, b.r, b.r, b.r} {}  // NOLINT: b in every lane
+    Ball4(vector4 mid, vector4 rad) : m(mid), r(rad) {}
+    Ball lane(int k) const { return {m[k], r[k]}; }
+    void set(int k, const Ball& b) {
+        m[k] = b.m;
+        r[k] = b.r;
+    }
+};
+
+CDPRKIT_INLINE Ball4 operator-(const Ball4& a) { return {-a.m, a.r}; }
+CDPRKIT_INLINE Ball4 operator+(const Ball4& a, const Ball4& b) {
+    const vector4 m = a.m + b.m;
+    return {m, radius_up_row4(a.r + b.r + 2.0 * unit_roundoff * abs4(m), ball_bound())};
+}
+CDPRKIT_INLINE Ball4 operator-(const Ball4& a, const Ball4& b) {
+    const vector4 m = a.m - b.m;
+    return {m, radius_up_row4(a.r + b.r + 2.0 * unit_roundoff * abs4(m), ball_bound())};
+}
+CDPRKIT_INLINE Ball4 operator*(const Ball4& a, const Ball4& b) {
+    const vector4 m = a.m * b.m;
+    const vector4 spread = abs4(a.m) * b.r + a.r * (abs4(b.m) + b.r);
+    return {m, radius_up_row4(spread + 2.0 * unit_roundoff * abs4(m), ball_bound())};
+}
+CDPRKIT_INLINE Ball4 sqr(const Ball4& a) {
+    const vector4 m = a.m * a.m;
+    const vector4 spread = a.r * (2.0 * abs4(a.m) + a.r);
+    return {m, radius_up_row4(spread + 2.0 * unit_roundoff * m, ball_bound())};
+}
+inline Ball4 intersect(const Ball4& a, const Ball4& b) {
+    Ball4 out;
+    for (int k = 0; k < 4; ++k) out.set(k, intersect(a.lane(k), b.lane(k)));
+    return out;
+}
+#endif
+
 // Om +- Or contains I - A for every A in Am +- Ar (n x n).
 inline void identity_minus(int n, const double* Am, const double* Ar, double* Om, double* Or) {
     for (int i = 0; i < n * n; ++i) {
