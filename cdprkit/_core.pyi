@@ -63,6 +63,7 @@ class SolverParams:
     enclose_ratio: float  # enclose: contract again while the box keeps less than this
     enclose_splits: int  # enclose: parts contracted apart when the enclosure touches the searched box
     fit_only: bool  # enclose: only the least-squares pose (an estimate, status undecided)
+    prove_inconsistent: bool  # enclose: without a witness, prove that no pose fits (else stop: undecided)
     def __init__(self) -> None: ...
 
 class Network:

@@ -131,3 +131,21 @@ def test_tracker_with_a_tolerance_certifies_a_noisy_trajectory(ipanema3_bundle):
         assert np.all(np.abs(fitted - noisy[k]) <= tol)  # the witness
     # the first sample and the outlier (tracked box, then the network's) used the network
     assert tracker.fallbacks == 2 and tracker.tracked == len(t) - 2
+
+
+def test_prove_inconsistent_off_stops_at_no_witness_and_changes_nothing_else(ipanema3_bundle):
+    """prove_inconsistent=False (what a tracker's own box uses) gives undecided where the
+    least-squares pose misses the tolerance, instead of proving that no pose fits; samples with a
+    witness come out the same, bit for bit."""
+    geometry = ipanema3_bundle.geometry
+    positions, angles = cdprkit.sample_poses(geometry.workspace, 6, seed=1)
+    lengths = geometry.inverse_kinematics(positions, cdprkit.rotation_xyz(angles))
+    lengths += np.random.default_rng(1).uniform(-4e-4, 4e-4, lengths.shape)
+    lengths[::2, 2] += 0.02  # an outlier on every other sample
+    full = ipanema3_bundle.solve_many(lengths, tolerance=1e-3)
+    quick = ipanema3_bundle.solve_many(lengths, tolerance=1e-3, prove_inconsistent=False)
+    assert list(full.status) == ["inconsistent", "unique"] * 3
+    assert list(quick.status) == ["undecided", "unique"] * 3
+    assert all("no witness" in reason for reason in quick.reason[::2])
+    np.testing.assert_array_equal(full.position_box[1::2], quick.position_box[1::2])
+    np.testing.assert_array_equal(full.position[1::2], quick.position[1::2])

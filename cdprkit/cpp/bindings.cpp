@@ -157,6 +157,8 @@ void bind_solver_params(nb::module_& mod) {
     field(cls, names, "enclose_splits", &SolverParams::enclose_splits,
           "enclose: parts of the enclosure contracted apart when it touches the searched box (0: none)");
     field(cls, names, "fit_only", &SolverParams::fit_only, "enclose: only the least-squares pose");
+    field(cls, names, "prove_inconsistent", &SolverParams::prove_inconsistent,
+          "enclose: without a witness, prove that no pose fits (else stop: undecided)");
     cls.attr("FIELDS") = nb::tuple(names);
     cls.def("__repr__", [](nb::handle self) {
         std::string out = "SolverParams(";

@@ -336,6 +336,7 @@ void reset_result(PoseResult& out) {
     std::vector<double> residuals = std::move(out.residuals);
     out = PoseResult();
     reason.clear();
+    reason.reserve(reason_capacity);
     residuals.clear();
     out.reason = std::move(reason);
     out.residuals = std::move(residuals);
@@ -416,6 +417,7 @@ void PoseSolver::solve_in(const double* lengths, const Box& region, const Solver
 PoseTracker::PoseTracker(std::shared_ptr<const PoseSolver> solver, double max_speed, double max_angular_speed,
                          bool predict)
     : solver_(std::move(solver)), max_speed_(max_speed), max_angular_speed_(max_angular_speed), predict_(predict) {
+    fallback_.reason.reserve(reason_capacity);  // it swaps with the caller's result: both keep room
     if (!(max_speed_ >= 0.0 && std::isfinite(max_speed_)) || !(max_angular_speed_ >= 0.0 && std::isfinite(max_angular_speed_)))
         throw std::invalid_argument("max_speed and max_angular_speed must be finite numbers >= 0");
     const FKModel& md = solver_->model();
@@ -446,7 +448,12 @@ void PoseTracker::solve(const double* lengths, double t, const SolverParams& par
             for (int d = 0; d < 3; ++d) region[3 * k + d] = last_box_[3 * k + d] + Interval(-reach, reach);
         }
         if (predict_ && !params.enclose && have_velocity_) centre_on_prediction(region, dt);
-        solver_->solve_in(lengths, region, params, workspace_, out);
+        // Without a witness in this box the sample falls back to the network's box below, whose
+        // outcome is the one reported: no inconsistency proof here (short option strings: the
+        // copy allocates nothing).
+        SolverParams own = params;
+        own.prove_inconsistent = false;
+        solver_->solve_in(lengths, region, own, workspace_, out);
         out.tracked = out.status == Status::unique;
         if (out.tracked && !params.enclose && workspace_.result.at_once) ++at_once_;
         if (!out.tracked && out.status != Status::invalid_input) {  // fall back: the network's box, widened

@@ -1395,10 +1395,15 @@ const ToleranceProver::Outcome& ToleranceProver::run(const Box& region) {
     scratch_.gc_at_fit = true;
     Box Y;
     bool first_done = false;  // Y, out.searched and out.injective hold the first attempt's
+    if (!fits && !params_.prove_inconsistent) {  // no witness in sight, and no proof wanted: stop
+        out.box = region;
+        return out;  // unknown (the minimax fit, tried below only after the proof fails, costs more)
+    }
     if (!fits) {
         // Without a witness in sight the sample is likely inconsistent: every preconditioner
         // then, the square subsets too. When they empty U no pose of it fits, so no minimax
-        // fit could be a witness: skip it (what an outlier costs, twice in a tracker's fallback).
+        // fit could be a witness: skip it (what an outlier costs; a tracker's own box stops before
+        // this, prove_inconsistent, and only its fallback to the network's box pays it).
         add_subset_preconditioners();
         out.searched = searched(params_.growth);
         Y = enclose(out.searched, u, count_, out.injective);

@@ -61,6 +61,12 @@ struct SolverParams {
     // enclose: the contraction is repeated while it leaves less than this of the box's width sum.
     double enclose_ratio = 0.8;
     bool fit_only = false;  // enclose: only the least-squares pose (status undecided), for estimates
+    // enclose: when the least-squares pose misses the tolerance, prove that no pose in the searched
+    // box fits (status inconsistent; every square subset as a preconditioner), then try the minimax
+    // pose if the proof fails. false: stop there, undecided: for the tracker's own box, which then
+    // falls back to the network's box and reports that outcome (the proof in its own box would be
+    // thrown away).
+    bool prove_inconsistent = true;
     // enclose: contractions of parts of the enclosure when it touches the searched box, then 4 and
     // 16 times as many while it still does (0: no split).
     int enclose_splits = 4;
