@@ -158,6 +158,18 @@ inline void row_minus(Size n, double* __restrict row, double l, const double* __
         for (int j = 0; j < n; ++j) row[j] -= l * src[j];
 }
 
+// The end of a Gauss-Jordan inverse: the row interchanges (piv) undone as column interchanges,
+// last first; then the check that every entry is finite, and min / max |pivot| (lo / hi).
+template <class Size>
+CDPRKIT_INLINE bool finish_inverse(Size n, double* a, const int* piv, double lo, double hi, double* pivot_ratio) {
+    for (int k = n - 1; k >= 0; --k)
+        if (piv[k] != k)
+            for (int r = 0; r < n; ++r) std::swap(a[r * n + k], a[r * n + piv[k]]);
+    if (!all_finite(n * n, a)) return false;
+    if (pivot_ratio) *pivot_ratio = lo / hi;
+    return true;
+}
+
 // Inverse of the n x n matrix a in place, by Gauss-Jordan elimination with partial pivoting: each
 // pivot row is scaled and subtracted from every other row, whose pivot-column entry becomes that
 // of the inverse (row interchanges are undone as column interchanges at the end). Whole-row
@@ -195,12 +207,7 @@ CDPRKIT_INLINE bool inverse_body(Size n, double* a, double rel_tol, double* pivo
         for (int r = 0; r < k; ++r) eliminate(r);
         for (int r = k + 1; r < n; ++r) eliminate(r);
     }
-    for (int k = n - 1; k >= 0; --k)
-        if (piv[k] != k)
-            for (int r = 0; r < n; ++r) std::swap(a[r * n + k], a[r * n + piv[k]]);
-    if (!all_finite(n * n, a)) return false;
-    if (pivot_ratio) *pivot_ratio = lo / hi;
-    return true;
+    return finish_inverse(n, a, piv.data(), lo, hi, pivot_ratio);
 }
 
 #ifdef CDPRKIT_VECTOR4
@@ -253,12 +260,7 @@ CDPRKIT_INLINE bool inverse_12(double* a, double rel_tol, double* pivot_ratio) {
     }
     for (int r = 0; r < n; ++r)
         for (int c = 0; c < 3; ++c) store4(a + n * r + 4 * c, row[r][c]);
-    for (int k = n - 1; k >= 0; --k)
-        if (piv[k] != k)
-            for (int r = 0; r < n; ++r) std::swap(a[r * n + k], a[r * n + piv[k]]);
-    if (!all_finite(n * n, a)) return false;
-    if (pivot_ratio) *pivot_ratio = lo / hi;
-    return true;
+    return finish_inverse(Twelve{}, a, piv, lo, hi, pivot_ratio);
 }
 #endif
 
