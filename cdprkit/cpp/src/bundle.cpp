@@ -490,6 +490,7 @@ struct TrackerData {
     TrackerData(std::shared_ptr<const BundleData> b, double v, double w)
         : bundle(std::move(b)), tracker(bundle->solver, v, w), params(bundle->params) {
         params.reuse_rows = true;
+        result.reason.reserve(reason_capacity);  // swapped with the tracker's fallback result: both keep room
     }
 };
 

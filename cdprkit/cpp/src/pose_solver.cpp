@@ -336,7 +336,6 @@ void reset_result(PoseResult& out) {
     std::vector<double> residuals = std::move(out.residuals);
     out = PoseResult();
     reason.clear();
-    reason.reserve(reason_capacity);
     residuals.clear();
     out.reason = std::move(reason);
     out.residuals = std::move(residuals);

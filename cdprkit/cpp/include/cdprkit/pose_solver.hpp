@@ -85,7 +85,10 @@ struct CellBound {
 constexpr std::size_t reason_capacity = 256;
 
 struct PoseWorkspace {
-    PoseWorkspace() { result.reason.reserve(reason_capacity); }
+    PoseWorkspace() {
+        result.reason.reserve(reason_capacity);
+        pose.reason.reserve(reason_capacity);
+    }
     SolveWorkspace solve;
     SolveResult result;
     std::vector<double> network;
