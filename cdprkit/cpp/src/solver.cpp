@@ -1071,8 +1071,8 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
             Jr[k] = Jb[k].r;
         }
         for (int a = 0; a < n; ++a) midrad::split(Y[a] - Interval(uc[a]), dm[a], dr[a]);
-        if (!midrad::finite(m * n, Jm.data()) || !midrad::finite(m * n, Jr.data()) || !midrad::finite(m, rm.data()) ||
-            !midrad::finite(m, rr.data()) || !midrad::finite(n, dm) || !midrad::finite(n, dr))
+        if (!all_finite(m * n, Jm.data()) || !all_finite(m * n, Jr.data()) || !all_finite(m, rm.data()) ||
+            !all_finite(m, rr.data()) || !all_finite(n, dm) || !all_finite(n, dr))
             return Y;
         for (std::size_t z = 0; z < count; ++z) {
             const double* Z = inverses_.data() + z * n * m;
@@ -1081,7 +1081,7 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
             midrad::times_vector(n, n, Bm, Br, dm, dr, qm, qr);
             midrad::point_times(n, m, 1, Z, rm.data(), rr.data(), cm, cr, Wv);
             if (z == 0) {  // least squares: ||I - Z J(Y)|| < 1 proves g injective on Y
-                bool inj = midrad::finite(n * n, Bm) && midrad::finite(n * n, Br);
+                bool inj = all_finite(n * n, Bm) && all_finite(n * n, Br);
                 const double factor = midrad::safety(2 * n);
                 for (int a = 0; a < n && inj; ++a) {
                     double row = 0.0;
@@ -1090,7 +1090,7 @@ Box ToleranceProver::enclose(Box Y, const double* fit, std::size_t count, bool& 
                 }
                 injective = inj;
             }
-            if (!midrad::finite(n, qm) || !midrad::finite(n, qr) || !midrad::finite(n, cm) || !midrad::finite(n, cr))
+            if (!all_finite(n, qm) || !all_finite(n, qr) || !all_finite(n, cm) || !all_finite(n, cr))
                 continue;
             for (int a = 0; a < n; ++a) {
                 Interval k = (Interval(uc[a]) + midrad::join(cm[a], cr[a])) + midrad::join(qm[a], qr[a]);

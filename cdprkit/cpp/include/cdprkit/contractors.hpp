@@ -211,7 +211,7 @@ inline bool krawczyk_constant(const Problem& pb, const Rows& rows, const std::ve
     }
     midrad::point_times(n, n, 1, Y, Fm, Fr, b.m, b.r, W);
     for (int i = 0; i < n; ++i) b.m[i] = -b.m[i];
-    b.finite = midrad::finite(n, b.m) && midrad::finite(n, b.r);
+    b.finite = all_finite(n, b.m) && all_finite(n, b.r);
     return b.finite;
 }
 
@@ -227,7 +227,7 @@ inline bool preconditioned_jacobian(const Problem& pb, const Rows& rows, const B
     const midrad::SumBound& bound = equation_sum_bound(md);
     for (int r = 0; r < n; ++r) equation_gradient_midrad(md, rows[r], xm, xr, bound, Jm + r * n, Jr + r * n);
     midrad::point_times(n, n, n, Y, Jm, Jr, Am, Ar, W);
-    return midrad::finite(n * n, Am) && midrad::finite(n * n, Ar);
+    return all_finite(n * n, Am) && all_finite(n * n, Ar);
 }
 
 // Preconditioned linearisation of the subsystem on box X around xt in X, in midpoint-radius form:
@@ -295,8 +295,8 @@ inline bool krawczyk_matrix(const Problem& pb, const Rows& rows, const double* x
     std::copy(rows.begin(), rows.end(), B.rows);
     std::copy(xt, xt + n, B.centre);
     midrad::linear_part(n, Y, Jm, B.RT, B.YaT, B.JaT);
-    B.finite = midrad::finite(n * n, B.RT) && midrad::finite(n * n, B.YaT) && midrad::finite(n * n, B.JaT) &&
-               midrad::finite(3 * n, B.ur);
+    B.finite = all_finite(n * n, B.RT) && all_finite(n * n, B.YaT) && all_finite(n * n, B.JaT) &&
+               all_finite(3 * n, B.ur);
     return B.finite;
 }
 
@@ -315,7 +315,7 @@ inline Box krawczyk_image(const KrawczykMatrix& B, const KrawczykConstant& b, co
         d[j] = rounding::next_up(std::max(B.centre[j] - X[j].lo, X[j].hi - B.centre[j]));
     for (int r = 0; r < n; ++r) q[r] = row_deviation_bound(*B.model, B.rows[r], d, B.ur + 3 * r, bound);
     midrad::linear_part_radius(n, B.RT, B.YaT, B.JaT, q, d, s);
-    if (!midrad::finite(n, s)) return K;
+    if (!all_finite(n, s)) return K;
     for (int i = 0; i < n; ++i) {
         const double r = rounding::next_up_radius(b.r[i] + s[i]);
         if (r <= std::numeric_limits<double>::max()) K[i] = Interval(B.centre[i]) + midrad::join(b.m[i], r);
@@ -409,7 +409,7 @@ inline bool injective_on(const Problem& pb, const Box& X, const double* xt) {
     double Bm[max_unknowns * max_unknowns], Br[max_unknowns * max_unknowns];
     midrad::point_times(n, M, n, Z.data(), Jm.data(), Jr.data(), Am, Ar, W.data());
     midrad::identity_minus(n, Am, Ar, Bm, Br);
-    if (!midrad::finite(n * n, Bm) || !midrad::finite(n * n, Br)) return false;
+    if (!all_finite(n * n, Bm) || !all_finite(n * n, Br)) return false;
     const double factor = midrad::safety(2 * n);  // sums of 2n terms
     for (int i = 0; i < n; ++i) {  // row sums of |I - Z J(X)|, rounded up
         double s = 0.0;

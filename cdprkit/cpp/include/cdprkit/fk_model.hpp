@@ -478,6 +478,11 @@ inline void position_enclosure(const FKModel& md, const Box& x, Interval* r) {
 struct PoseCables {
     std::vector<Interval> s;  // m
     std::vector<Interval> q;  // m x 3
+    // The same as balls, with the anchors, four cables a group (the last padded with its last
+    // cable), for pose_equations' four-cable loop: per group s, q (3) and a (3), each as its four
+    // midpoints then its four radii (56 doubles; plain doubles, so that no allocation needs more
+    // than the default alignment).
+    std::vector<double> by_four;
 };
 
 inline PoseCables pose_cables(const FKModel& md) {
@@ -489,6 +494,22 @@ inline PoseCables pose_cables(const FKModel& md) {
             pc.s[i] += Interval(t.second);
             for (int d = 0; d < 3; ++d) pc.q[3 * i + d] += Interval(t.second) * Interval(md.body[3 * t.first + d]);
         }
+    pc.by_four.assign(56 * std::size_t((md.m + 3) / 4), 0.0);
+    for (int first = 0; first < md.m; first += 4) {
+        double* group = pc.by_four.data() + 56 * (first / 4);
+        auto put = [&](int value, int lane, const midrad::Ball& b) {
+            group[8 * value + lane] = b.m;
+            group[8 * value + 4 + lane] = b.r;
+        };
+        for (int lane = 0; lane < 4; ++lane) {
+            const int i = std::min(first + lane, md.m - 1);
+            put(0, lane, midrad::Ball(pc.s[i]));
+            for (int d = 0; d < 3; ++d) {
+                put(1 + d, lane, midrad::Ball(pc.q[3 * i + d]));
+                put(4 + d, lane, midrad::Ball(md.anchors[3 * i + d]));
+            }
+        }
+    }
     return pc;
 }
 
@@ -561,9 +582,7 @@ void sines_cosines(const T* ang, T* cs) {
         cs[2 * k + 1] = sin_of(ang[k]);
     }
 }
-}  // namespace detail
 
-namespace detail {
 // One cable's g_i and (when J is given) its Jacobian row (6 values), from the pose's position u
 // (3 values), the sines and cosines cs, R and dR/db of its angles, and the cable's s_i, q_i and
 // anchor a_i. T: a scalar type, or four balls (four cables at once, the same operations per lane).
@@ -596,9 +615,8 @@ CDPRKIT_INLINE void cable_pose_equation(const T* u, const T* cs, const T* R, con
 }
 
 #ifdef CDPRKIT_VECTOR4
-// The cable loop of pose_equations<Ball> four cables at a time (the last group padded with its
-// last cable, whose extra lanes are dropped): the same bits as the scalar loop, about a third of
-// its time. Its own AVX2 clone, as the kernels of interval.hpp.
+// The cable loop of pose_equations<Ball> four cables at a time (pc.by_four; the padded lanes of
+// the last group are dropped): the same bits as the scalar loop, about a third of its time. Its own AVX2 clone, as the kernels of interval.hpp.
 CDPRKIT_VECTOR_KERNEL
 inline void ball_cables_by_four(const FKModel& md, const PoseCables& pc, const midrad::Ball* u, const midrad::Ball* cs,
                                 const midrad::Ball* R, const midrad::Ball* dRy, midrad::Ball* g, midrad::Ball* J) {
@@ -611,16 +629,10 @@ inline void ball_cables_by_four(const FKModel& md, const PoseCables& pc, const m
     if (J)
         for (int k = 0; k < 9; ++k) dRy4[k] = dRy[k];
     for (int first = 0; first < md.m; first += 4) {
-        Ball4 s, q[3], a[3], g4, J4[6];
-        for (int lane = 0; lane < 4; ++lane) {
-            const int i = std::min(first + lane, md.m - 1);
-            s.set(lane, Ball(pc.s[i]));
-            for (int d = 0; d < 3; ++d) {
-                q[d].set(lane, Ball(pc.q[3 * i + d]));
-                a[d].set(lane, Ball(md.anchors[3 * i + d]));
-            }
-        }
-        cable_pose_equation<Ball4>(u4, cs4, R4, dRy4, s, q, a, g4, J ? J4 : nullptr);
+        const double* group = pc.by_four.data() + 56 * (first / 4);  // s, q, a (pose_cables)
+        Ball4 v[7], g4, J4[6];
+        for (int k = 0; k < 7; ++k) v[k] = Ball4(load4(group + 8 * k), load4(group + 8 * k + 4));
+        cable_pose_equation<Ball4>(u4, cs4, R4, dRy4, v[0], v + 1, v + 4, g4, J ? J4 : nullptr);
         for (int lane = 0; lane < 4 && first + lane < md.m; ++lane) {
             const int i = first + lane;
             g[i] = g4.lane(lane);

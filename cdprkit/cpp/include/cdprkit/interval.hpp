@@ -728,16 +728,13 @@ inline void linear_part_radius(int n, const double* __restrict RT, const double*
     linear_part_radius_body<0>(n, RT, YaT, JaT, q, d, s);
 }
 
-// Whether every value is finite (all_finite: one branch-free reduction).
-inline bool finite(int count, const double* values) { return all_finite(count, values); }
-
 // Whether <A> u > 0 (every component) for every A in Am +- Ar (n x n) and the point vector u > 0,
 // with <A> the comparison matrix (|a_ii| on the diagonal, -|a_ij| off it). Row i is bounded below by
 // (|Am_ii| - Ar_ii) u_i - sum_{j != i} (|Am_ij| + Ar_ij) u_j in outward-rounded interval operations,
 // so a true answer holds for the exact real numbers. Non-finite entries or u_i <= 0 give false.
 inline bool comparison_positive(int n, const double* Am, const double* Ar, const double* u) {
     // (NaN would slip through the min/max of an interval product.)
-    if (!finite(n * n, Am) || !finite(n * n, Ar) || !finite(n, u)) return false;
+    if (!all_finite(n * n, Am) || !all_finite(n * n, Ar) || !all_finite(n, u)) return false;
     for (int i = 0; i < n; ++i) {
         if (!(u[i] > 0.0) || !std::isfinite(u[i])) return false;
         Interval row = (Interval(std::fabs(Am[i * n + i])) - Interval(Ar[i * n + i])) * Interval(u[i]);

@@ -79,11 +79,11 @@ struct CellBound {
     double lookup(int f, const double* guess) const;
 };
 
-// Per-call data of a PoseSolver (Pinocchio's Data): the solver's workspace, its result and the
-// network's scratch, reused from call to call so that a solve allocates nothing after the first.
 // Room for any status reason, reserved once, so that no solve after the first allocates for one.
 constexpr std::size_t reason_capacity = 256;
 
+// Per-call data of a PoseSolver (Pinocchio's Data): the solver's workspace, its result and the
+// network's scratch, reused from call to call so that a solve allocates nothing after the first.
 struct PoseWorkspace {
     PoseWorkspace() {
         result.reason.reserve(reason_capacity);
